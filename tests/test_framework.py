@@ -2,8 +2,6 @@
 
 import json
 import sys
-import types
-
 import numpy as np
 import pytest
 
@@ -26,7 +24,7 @@ def test_memo_computes_once(tmp_path):
 
 def test_memo_recovers_from_a_truncated_file(tmp_path):
     ctx = fw.Context("t", tmp_path, stream=None)
-    path = tmp_path / f"memo-{fw.key_of({'p': 2})}.json"
+    path = ctx._memo.path({"p": 2})
     path.write_text('{"key": {"p": 2}, "val')  # what an interrupt mid-write would leave
     assert ctx.memo({"p": 2}, lambda: {"v": 1}) == {"v": 1}
 
@@ -45,23 +43,37 @@ def test_ragged_table_rejected():
         fw.FigureData(tables={"a": {"x": np.zeros(3), "y": np.zeros(4)}})
 
 
-def _fake_figure(name, fail):
-    mod = types.ModuleType(f"wavefamily_testfig_{name}")
-    mod.NAME, mod.PAPER_LABEL, mod.TITLE, mod.VERSION = name, None, name, 1
-    mod.params = lambda level: {"level": level}
+FAKE = """
+import numpy as np
+from wavefamily.figures import _framework as fw
+NAME, PAPER_LABEL, TITLE = {name!r}, None, {name!r}
+def params(level):
+    return {{"level": level}}
+def compute(params, ctx):
+    if {fail!r}:
+        raise RuntimeError("boom")
+    return fw.FigureData(tables={{"t": {{"x": np.arange(3.0)}}}})
+def plot(data, stem):
+    for suffix in (".png", ".pdf"):
+        stem.with_suffix(suffix).write_bytes(b"x")
+"""
 
-    def compute(params, ctx):
-        if fail:
-            raise RuntimeError("boom")
-        return fw.FigureData(tables={"t": {"x": np.arange(3.0)}})
 
-    def plot(data, stem):
-        for suffix in (".png", ".pdf"):
-            stem.with_suffix(suffix).write_bytes(b"x")
+def _fake_figure(name, fail, folder=None):
+    """A figure module written as a real file (its source is what the store fingerprints)."""
+    import importlib
+    import tempfile
+    from pathlib import Path
 
-    mod.compute, mod.plot = compute, plot
-    sys.modules[mod.__name__] = mod
-    return mod.__name__
+    folder = Path(folder or tempfile.mkdtemp())
+    mod_name = f"wavefamily_testfig_{name}"
+    (folder / f"{mod_name}.py").write_text(FAKE.format(name=name, fail=fail))
+    if str(folder) not in sys.path:
+        sys.path.insert(0, str(folder))
+    sys.modules.pop(mod_name, None)
+    importlib.invalidate_caches()
+    importlib.import_module(mod_name)
+    return mod_name
 
 
 def test_one_failure_keeps_the_others(tmp_path, monkeypatch):
@@ -89,7 +101,8 @@ def test_report_lists_comparisons_failures_and_errata(tmp_path, monkeypatch):
     fw.write_data(data, tmp_path / "data", "good", record)
     res.append({"name": "gone", "status": "failed", "error": "RuntimeError: boom"})
     text = report.write_report(tmp_path, "quick", res).read_text()
-    assert "| beta (Eq. R) | 0.05 +- 0.0005 | 0.0501 ± 0.0001 | BVP | yes |" in text
+    assert "| beta (Eq. R) | 0.05 +- 0.0005 | 0.0501 ± 0.0001 | BVP | yes | this run |" in text
+    assert "**Computed in this run**" in text and "No number here" not in text
     assert "`gone`: failed: RuntimeError: boom" in text
     assert "*This level:* cut N" in text
     assert "## Errata found in the paper" in text

@@ -7,16 +7,17 @@ cluster takes the same sweep with no code change.  :func:`continuation_sweep` ru
 points in order, each starting from the previous point's final state (hysteresis: sweep h up
 and then down).
 
-Each finished point is written at once, atomically (temporary file + ``os.replace``), as
-``OUT/point-<key>.json`` holding its scene, the package version, the result summary and the
-final state.  A sweep that is killed resumes where it stopped: points whose file exists (same
-scene, same package version) are read back, not recomputed.
+Each finished point is written at once, atomically, as a sealed record of
+:mod:`wavefamily.store` in ``OUT/point-<key>.json`` holding its scene, the source fingerprint of
+the simulator (:data:`SOURCES`), the environment, the result summary and the final state.  A
+sweep that is killed resumes where it stopped: points whose record verifies (checksum) and
+whose key matches (same scene, same simulator source) are read back, not recomputed; a damaged
+record is recomputed with a :class:`wavefamily.store.StoreWarning` naming the file;
+``force=True`` recomputes every point.
 """
 
 from __future__ import annotations
 
-import json
-import os
 import time
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -24,9 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
+from wavefamily import store
 from wavefamily.scene import Scene
 
-__all__ = ["sweep", "continuation_sweep", "SweepPoint", "point_path"]
+__all__ = ["sweep", "continuation_sweep", "SweepPoint", "point_path", "SOURCES"]
+
+#: the modules whose source (with everything they import) keys a point
+SOURCES = ("wavefamily.chain.simulate", "wavefamily.chain.sweep")
 
 
 @dataclass(frozen=True)
@@ -40,46 +45,50 @@ class SweepPoint:
     computed: bool
 
 
-def _version() -> str:
-    from wavefamily import __version__
+def _fingerprint() -> str:
+    return store.fingerprint(*SOURCES)
 
-    return __version__
+
+def _key(scene: Scene, tag: str) -> dict:
+    return {"scene": scene.to_dict(), "tag": tag, "fingerprint": _fingerprint()}
 
 
 def point_path(out_dir: Path, scene: Scene, tag: str = "") -> Path:
-    from wavefamily.figures._framework import key_of
-
-    return Path(out_dir) / f"point-{key_of({'scene': scene.to_dict(), 'tag': tag})}.json"
-
-
-def _write_point(path: Path, scene: Scene, summary: dict, final_state: np.ndarray) -> None:
-    record = {"scene": scene.to_dict(), "version": _version(), "summary": summary,
-              "final_state": np.asarray(final_state).tolist()}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(record))
-    os.replace(tmp, path)  # atomic: a point file is whole or absent
+    """The file of one point: its key is the scene, the tag and the simulator's source fingerprint."""
+    return Path(out_dir) / f"point-{store.key_of(_key(scene, tag))}.json"
 
 
-def _read_point(path: Path, scene: Scene) -> SweepPoint | None:
-    if not path.exists():
+def _write_point(path: Path, scene: Scene, summary: dict, final_state: np.ndarray, tag: str = "",
+                 run: str = "") -> None:
+    from wavefamily import __version__
+
+    store.write_json(path, {"kind": "sweep-point", "key": _key(scene, tag), "scene": scene.to_dict(),
+                            "fingerprint": _fingerprint(), "version": __version__, "run": run,
+                            "created": store.utc_now(), "environment": store.environment(),
+                            "summary": summary, "final_state": np.asarray(final_state).tolist()})
+
+
+def _read_point(path: Path, scene: Scene, tag: str = "", run: str | None = None) -> SweepPoint | None:
+    expect = {"key": _key(scene, tag)}
+    if run is not None:  # force: only what this run wrote
+        expect["run"] = run
+    rec = store.read_json(path, expect=expect)
+    if rec is None:
         return None
     try:
-        rec = json.loads(path.read_text())
-    except json.JSONDecodeError:
+        state = np.array(rec["final_state"], dtype=float)
+        return SweepPoint(scene=scene, summary=dict(rec["summary"]), final_state=state, computed=False)
+    except (KeyError, TypeError, ValueError):
         return None
-    if rec.get("scene") != json.loads(json.dumps(scene.to_dict())) or rec.get("version") != _version():
-        return None
-    return SweepPoint(scene=scene, summary=rec["summary"], final_state=np.array(rec["final_state"]), computed=False)
 
 
-def _run_point(scene_dict: dict, path: str, initial: list | None) -> dict:
+def _run_point(scene_dict: dict, path: str, initial: list | None, tag: str = "", run: str = "") -> dict:
     # top-level so that process pools can pickle it; imports here keep workers light
     from wavefamily.chain.simulate import simulate
 
     scene = Scene.from_dict(scene_dict)
     res = simulate(scene, initial=None if initial is None else np.array(initial), raise_on_failure=False)
-    _write_point(Path(path), scene, res.summary(), res.final_state)
+    _write_point(Path(path), scene, res.summary(), res.final_state, tag=tag, run=run)
     return {"summary": res.summary(), "final_state": res.final_state.tolist()}
 
 
@@ -101,7 +110,7 @@ class _Progress:
 
 
 def sweep(scenes, out_dir, *, executor: Executor | None = None, max_workers: int | None = None,
-          progress=None) -> list[SweepPoint]:
+          progress=None, force: bool = False) -> list[SweepPoint]:
     """Run independent scenes through an Executor; finished points are kept on disk.
 
     Parameters
@@ -114,6 +123,8 @@ def sweep(scenes, out_dir, *, executor: Executor | None = None, max_workers: int
         Default: a ``ProcessPoolExecutor(max_workers)`` created and shut down here.
     progress : callable(str), optional
         Called once per finished point (points done, simulated time, time left).
+    force : bool
+        Recompute every point, even where a verified record exists.
 
     Returns
     -------
@@ -123,9 +134,10 @@ def sweep(scenes, out_dir, *, executor: Executor | None = None, max_workers: int
     out_dir = Path(out_dir)
     points: list[SweepPoint | None] = [None] * len(scenes)
     bar = _Progress(len(scenes), progress)
+    run = store.new_run_id()
     todo = []
     for i, sc in enumerate(scenes):
-        points[i] = _read_point(point_path(out_dir, sc), sc)
+        points[i] = None if force else _read_point(point_path(out_dir, sc), sc)
         if points[i] is None:
             todo.append(i)
         else:
@@ -134,7 +146,7 @@ def sweep(scenes, out_dir, *, executor: Executor | None = None, max_workers: int
         own = executor is None
         ex = ProcessPoolExecutor(max_workers=max_workers) if own else executor
         try:
-            futures = {ex.submit(_run_point, scenes[i].to_dict(), str(point_path(out_dir, scenes[i])), None): i
+            futures = {ex.submit(_run_point, scenes[i].to_dict(), str(point_path(out_dir, scenes[i])), None, "", run): i
                        for i in todo}
             for fut in as_completed(futures):
                 i = futures[fut]
@@ -147,21 +159,23 @@ def sweep(scenes, out_dir, *, executor: Executor | None = None, max_workers: int
     return points
 
 
-def continuation_sweep(scenes, out_dir, *, progress=None, tag: str = "continuation") -> list[SweepPoint]:
+def continuation_sweep(scenes, out_dir, *, progress=None, tag: str = "continuation",
+                       force: bool = False) -> list[SweepPoint]:
     """Run scenes in order, each from the previous point's final state (the first from its own
-    initial condition); resumable like :func:`sweep`.  Used for hysteresis (h up, then down)."""
+    initial condition); resumable like :func:`sweep`.  Used for hysteresis (h up, then down).
+    ``force`` recomputes every point (a point recomputed in this call is then reused by none but it)."""
     scenes = list(scenes)
     bar = _Progress(len(scenes), progress)
+    run = store.new_run_id()
     points, prev_state = [], None
     for i, sc in enumerate(scenes):
         # the key includes the position in the chain of states: the same scene reached from
         # another predecessor is another point
-        from wavefamily.figures._framework import key_of
-
-        path = point_path(out_dir, sc, tag=f"{tag}:{i}:{key_of([s.to_dict() for s in scenes[:i]])}")
-        pt = _read_point(path, sc)
+        ptag = f"{tag}:{i}:{store.key_of([s.to_dict() for s in scenes[:i]])}"
+        path = point_path(out_dir, sc, tag=ptag)
+        pt = None if force else _read_point(path, sc, tag=ptag)
         if pt is None:
-            out = _run_point(sc.to_dict(), str(path), None if prev_state is None else prev_state.tolist())
+            out = _run_point(sc.to_dict(), str(path), None if prev_state is None else prev_state.tolist(), ptag, run)
             pt = SweepPoint(sc, out["summary"], np.array(out["final_state"]), True)
         points.append(pt)
         bar.tick(pt)

@@ -18,9 +18,7 @@ POINT_COLUMNS = ("h", "links", "Rc_mid", "Rc_mid_err", "period", "period_err", "
 
 def points_context(ctx: Context) -> Context:
     """A Context whose memos live in the shared ``chain_points`` folder (same stream)."""
-    shared = Context("chain_points", ctx.cache_dir.parent / "chain_points", stream=ctx.stream)
-    shared.t0 = ctx.t0
-    return shared
+    return ctx.shared("chain_points", "wavefamily.chain.studies")  # keyed by the source that simulates
 
 
 def table(points: list[dict]) -> dict:

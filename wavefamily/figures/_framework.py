@@ -8,10 +8,10 @@ A figure is a module with
     The paper's label (``"fig:AlphaVsE"``) or None for a figure the package adds.
 ``TITLE`` : str
     One line for the report.
-``VERSION`` : int
-    Bump when the computation changes, so that cached data is recomputed.
 ``params(level) -> dict``
-    The JSON-able inputs at ``level`` ("quick" or "full"); they are the cache key.
+    The JSON-able inputs at ``level`` ("quick" or "full").  The cache key is these inputs and
+    the source fingerprint of the module and of every package module it imports
+    (:func:`wavefamily.store.fingerprint`): no hand-maintained version number.
 ``compute(params, ctx) -> FigureData``
     The computation.  Long sweeps call ``ctx.memo(key, fn)`` for each point so that an
     interrupted run resumes without loss, and ``ctx.progress(...)`` to report.
@@ -19,13 +19,12 @@ A figure is a module with
     Writes ``stem.with_suffix(".png")`` and ``".pdf"`` from the data alone (no computing).
 
 Data flows one way: params -> compute -> FigureData (cached as CSV + JSON) -> plot.
+Storage (keys, checksums, atomic writes) is :mod:`wavefamily.store`'s; this module only adds
+the figure-shaped types.
 """
 
 from __future__ import annotations
 
-import csv
-import hashlib
-import json
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -33,6 +32,10 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+
+from wavefamily import store
+from wavefamily.store import jsonable as _jsonable
+from wavefamily.store import key_of
 
 LEVELS = ("quick", "full")
 
@@ -55,6 +58,7 @@ class Comparison:
         How ours was obtained (solver, resolution, tolerance).
     agrees : bool or None
         Whether ours agrees with the paper within the combined uncertainty (None: no verdict).
+        Always computed from numbers of the same run (see :func:`within`), never a literal.
     """
 
     statement: str
@@ -92,26 +96,16 @@ class FigureData:
                 raise ValueError(f"table {tname!r}: columns must be 1-D of equal length, got {lengths}")
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        return float(obj)  # json writes NaN/Infinity and reads them back
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
-    return obj
+def within(value, target, tol, *, rel: bool = False) -> bool:
+    """The verdict of a Comparison: ``|value - target| <= tol`` (``rel``: ``<= tol |target|``).
 
-
-def key_of(obj) -> str:
-    """A stable 16-hex-digit hash of a JSON-able object (the cache key)."""
-    text = json.dumps(_jsonable(obj), sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    A non-finite ``value`` never agrees.
+    """
+    value, target, tol = float(value), float(target), float(tol)
+    if not np.isfinite(value):
+        return False
+    bound = tol * abs(target) if rel else tol
+    return bool(abs(value - target) <= bound)
 
 
 class Context:
@@ -125,15 +119,38 @@ class Context:
         Folder for memos of this figure (created on demand).
     stream : file-like or None
         Where progress lines go (stderr by default; None silences them).
+    fingerprint : str or None
+        Source fingerprint that keys the memos (default: that of the whole package, which is
+        safe but invalidates on any edit; ``reproduce`` passes the figure's).
+    force : bool
+        Recompute every memo not written by this run (``run_id``).
+    run_id : str or None
+        Token of the run (memos it wrote are fresh under ``force``).
     """
 
-    def __init__(self, name: str, cache_dir: Path, stream=sys.stderr):
+    def __init__(self, name: str, cache_dir: Path, stream=sys.stderr, *, fingerprint: str | None = None,
+                 force: bool = False, run_id: str | None = None):
         self.name = name
         self.cache_dir = Path(cache_dir)
         self.stream = stream
         self.t0 = time.perf_counter()
-        self.memo_hits = 0
-        self.memo_misses = 0
+        self.force = force
+        self.run_id = run_id or store.new_run_id()
+        if fingerprint is None:
+            fingerprint = store.fingerprint(*store.all_modules())
+        self._memo = store.Memo(self.cache_dir, fingerprint, force=force, run_id=self.run_id)
+
+    @property
+    def fingerprint(self) -> str:
+        return self._memo.fingerprint
+
+    @property
+    def memo_hits(self) -> int:
+        return self._memo.hits
+
+    @property
+    def memo_misses(self) -> int:
+        return self._memo.misses
 
     def progress(self, message: str, done: int | None = None, total: int | None = None) -> None:
         """Print one progress line: ``[name] done/total message (elapsed)``."""
@@ -144,79 +161,44 @@ class Context:
         print(f"  [{self.name}]{count} {message} ({elapsed:.1f} s)", file=self.stream, flush=True)
 
     def memo(self, key: dict, fn: Callable[[], dict]) -> dict:
-        """Return ``fn()``, cached on disk under ``key`` (a JSON-able dict).
+        """Return ``fn()``, cached on disk under ``key`` (a JSON-able dict) and this context's fingerprint.
 
         The result must be a JSON-able dict (arrays are stored as lists and come back as lists).
-        A finished point is never recomputed: an interrupted sweep resumes where it stopped.
+        A finished point is not recomputed (an interrupted sweep resumes where it stopped) unless
+        its source changed, its record fails its checksum (a :class:`wavefamily.store.StoreWarning`
+        names the file) or ``force`` is set.
         """
-        path = self.cache_dir / f"memo-{key_of(key)}.json"
-        if path.exists():
-            try:
-                stored = json.loads(path.read_text())
-                if stored.get("key") == _jsonable(key):
-                    self.memo_hits += 1
-                    return stored["value"]
-            except (json.JSONDecodeError, KeyError):
-                pass  # a file cut short by an interrupt: recompute it
-        value = fn()
-        if not isinstance(value, dict):
-            raise TypeError(f"memo function for {key} must return a dict, got {type(value).__name__}")
-        self.cache_dir.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(json.dumps({"key": _jsonable(key), "value": _jsonable(value)}))
-        tmp.replace(path)  # atomic: a memo is either whole or absent
-        self.memo_misses += 1
-        # return what a later run will read from disk, so that a hit and a miss look the same
-        return json.loads(json.dumps(_jsonable(value)))
+        return self._memo(key, fn)
+
+    def shared(self, name: str, *sources: str) -> "Context":
+        """A Context for memos shared between figures: folder ``cache/NAME`` beside this one's,
+        keyed by the fingerprint of ``sources`` (the modules that compute them); same stream,
+        clock, force and run."""
+        ctx = Context(name, self.cache_dir.parent / name, stream=self.stream, fingerprint=store.fingerprint(*sources),
+                      force=self.force, run_id=self.run_id)
+        ctx.t0 = self.t0
+        return ctx
 
 
 def write_data(data: FigureData, data_dir: Path, name: str, record: dict) -> list[Path]:
-    """Write every table as CSV and the record (meta, comparisons, provenance) as JSON."""
-    data_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for tname, cols in data.tables.items():
-        path = data_dir / f"{name}__{tname}.csv"
-        names = list(cols)
-        arrays = [np.asarray(cols[c]) for c in names]
-        with path.open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(names)
-            for row in zip(*arrays):
-                w.writerow([repr(float(x)) if np.issubdtype(np.asarray(x).dtype, np.number) else str(x) for x in row])
-        written.append(path)
-    path = data_dir / f"{name}.json"
+    """Write every table as CSV and then the sealed record (meta, comparisons, provenance, the
+    CSVs' checksums) as JSON, each atomically, the JSON last (:func:`wavefamily.store.write_tables`)."""
     full = dict(record)
     full["meta"] = _jsonable(data.meta)
     full["comparisons"] = [_jsonable(asdict(c)) for c in data.comparisons]
-    full["tables"] = {t: list(cols) for t, cols in data.tables.items()}
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(_jsonable(full), indent=2))
-    tmp.replace(path)
-    written.append(path)
-    return written
+    return store.write_tables(data_dir, name, data.tables, full)
 
 
-def read_data(data_dir: Path, name: str) -> tuple[FigureData, dict] | None:
-    """Read back what :func:`write_data` wrote, or None if it is missing or incomplete."""
-    path = data_dir / f"{name}.json"
-    if not path.exists():
+def read_data(data_dir: Path, name: str, key: str | None = None) -> tuple[FigureData, dict] | None:
+    """Read back what :func:`write_data` wrote, verified; None if missing, of another ``key``,
+    or damaged (then a :class:`wavefamily.store.StoreWarning` names the file)."""
+    got = store.read_tables(data_dir, name, expect=None if key is None else {"key": key})
+    if got is None:
         return None
+    tables, record = got
     try:
-        record = json.loads(path.read_text())
-        tables = {}
-        for tname, cols in record["tables"].items():
-            with (data_dir / f"{name}__{tname}.csv").open() as fh:
-                rows = list(csv.reader(fh))
-            header, body = rows[0], rows[1:]
-            table = {}
-            for j, c in enumerate(header):
-                col = [r[j] for r in body]
-                try:
-                    table[c] = np.array([float(x) for x in col])
-                except ValueError:
-                    table[c] = np.array(col)
-            tables[tname] = table
         comps = tuple(Comparison(**c) for c in record.get("comparisons", []))
         return FigureData(tables=tables, meta=record.get("meta", {}), comparisons=comps), record
-    except (OSError, KeyError, ValueError, json.JSONDecodeError, IndexError):
+    except (TypeError, ValueError) as exc:
+        store._warn(Path(data_dir) / f"{name}.json", f"malformed record ({exc})")
         return None

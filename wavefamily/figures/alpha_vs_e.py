@@ -15,7 +15,6 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "alpha_vs_e"
 PAPER_LABEL = "fig:AlphaVsE"
 TITLE = "alpha = <w_z> against E/g on the librating and rotating branches"
-VERSION = 3
 
 
 def params(level: str) -> dict:

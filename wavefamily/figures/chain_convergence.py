@@ -17,7 +17,6 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "chain_convergence"
 PAPER_LABEL = None
 TITLE = "bead chain -> continuum: Rc' and P' vs N at fixed L' (h = 0)"
-VERSION = 4
 
 
 def params(level: str) -> dict:

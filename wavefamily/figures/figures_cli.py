@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from wavefamily.figures.reproduce import add_run_arguments, resolve, run_figures
+from wavefamily._validate import path_writable
+from wavefamily.figures.reproduce import add_run_arguments, jobs_of, resolve, run_figures
 
 
 def add_arguments(parser) -> None:
@@ -13,7 +14,9 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    results = run_figures(resolve(args.names), args.level, args.out, force=args.force)
+    modules = resolve(args.names)
+    out = path_writable("--out", args.out)  # checked (and created) before any computing
+    results = run_figures(modules, args.level, out, force=args.force, jobs=jobs_of(args))
     bad = [r["name"] for r in results if r["status"] in ("failed", "missing")]
     if bad:
         print(f"wavefamily figures: not made: {', '.join(bad)}", file=sys.stderr)

@@ -14,7 +14,6 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "period_vs_h"
 PAPER_LABEL = "fig:PeriodVSh"
 TITLE = "P' vs h (a) for 64 and 128 links and (b) against Eq. PvsRc from the measured Rc' and alpha"
-VERSION = 1
 
 
 def params(level: str) -> dict:

@@ -15,7 +15,6 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "prolate"
 PAPER_LABEL = "fig:prolate"
 TITLE = "planar travelling waves: a looping (rotating) one and a sine-like (librating) one"
-VERSION = 2
 
 
 def params(level: str) -> dict:

@@ -16,7 +16,6 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "rad_curv_vs_h"
 PAPER_LABEL = "fig:RadCurvVSh"
 TITLE = "Rc' at the middle link vs h (bead chain, 64 and 128 links, no wall)"
-VERSION = 1
 
 
 def params(level: str) -> dict:

@@ -23,54 +23,97 @@ def _fmt(x) -> str:
     return str(x)
 
 
-def comparison_row(c) -> str:
+def provenance(status: str, record: dict) -> str:
+    """One sentence: were this figure's numbers computed in this run or reused, and if reused,
+    when, by which source fingerprint and on what platform."""
+    env = record.get("environment") or {}
+    where = (f"{env.get('platform', 'an unrecorded platform')} (Python {env.get('python', '?')}, numpy "
+             f"{env.get('numpy', '?')}, scipy {env.get('scipy', '?')})")
+    fp = record.get("fingerprint", "unrecorded")
+    if status == "computed":
+        return (f"**Computed in this run** at {record.get('computed_at', '?')} in {record.get('compute_seconds', 0):.1f} s "
+                f"on {where}; source fingerprint `{fp}`; point memos: {record.get('memo_misses', 0)} computed, "
+                f"{record.get('memo_hits', 0)} reused from earlier runs of the same source.")
+    return (f"**Reused, not recomputed in this run**: computed at {record.get('computed_at', '?')} on {where} by "
+            f"source fingerprint `{fp}` (the same source as now: the key matched), at level "
+            f"`{record.get('level')}`. `--force` recomputes it.")
+
+
+def comparison_row(c, origin: str = "this run") -> str:
     unc = "" if c.uncertainty is None else f" ± {_fmt(c.uncertainty)}"
     verdict = {True: "yes", False: "**no**", None: "–"}[c.agrees]
-    return f"| {c.statement} | {c.paper} | {_fmt(c.ours)}{unc} | {c.method} | {verdict} |"
+    return f"| {c.statement} | {c.paper} | {_fmt(c.ours)}{unc} | {c.method} | {verdict} | {origin} |"
 
 
-def _figure_section(name: str, data, record: dict) -> list[str]:
+def _figure_section(name: str, data, record: dict, status: str) -> list[str]:
     label = record.get("paper_label")
     head = f"### {record.get('title', name)}" + (f" (`{label}`)" if label else "")
-    out = [head, "", f"![{name}]({name}.png)", ""]
+    out = [head, "", f"![{name}]({name}.png)", "", provenance(status, record), ""]
     for key, prefix in (("summary", ""), ("level_note", "*This level:* ")):
         if data.meta.get(key):
             out += [prefix + str(data.meta[key]), ""]
     if data.meta.get("report_markdown"):
         out += [str(data.meta["report_markdown"]).strip(), ""]
     out += [f"Data: `data/{name}__*.csv`; how it was made: `data/{name}.json` "
-            f"(level `{record.get('level')}`, computed in {record.get('compute_seconds', 0):.1f} s, "
-            f"package {record.get('package_version')}).", ""]
+            f"(level `{record.get('level')}`, package {record.get('package_version')}).", ""]
     return out
 
 
-def write_report(out_dir: Path, level: str, results: list[dict]) -> Path:
+def write_report(out_dir: Path, level: str, results: list[dict], seconds: float | None = None) -> Path:
+    """Write REPORT.md from the verified records of ``results`` (the run records of run_figures)."""
+    from wavefamily import store
+
     out_dir = Path(out_dir)
     paper, added, costs, failed, rows = [], [], [], [], []
+    computed, reused = [], []
     for r in results:
         name = r["name"]
         if r["status"] in ("failed", "missing"):
             failed.append(f"- `{name}`: {r['status']}: {r['error']}")
             continue
-        got = read_data(out_dir / "data", name)
+        data_dir = Path(r["fallback"]) if r.get("fallback") else out_dir / "data"
+        got = read_data(data_dir, name)
         if got is None:
-            failed.append(f"- `{name}`: its data could not be read back")
+            failed.append(f"- `{name}`: its data could not be read back (see the warning naming the file)")
             continue
         data, record = got
-        rows += [comparison_row(c) for c in data.comparisons]
+        if r["status"] == "computed":
+            computed.append(name)
+            origin = "this run"
+        else:
+            reused.append(name)
+            origin = f"reused ({record.get('computed_at', '?')[:10]})"
+        rows += [comparison_row(c, origin) for c in data.comparisons]
         if data.meta.get("report_section") == "costs":
             target = costs
         else:
             target = paper if record.get("paper_label") else added
-        target.extend(_figure_section(name, data, record))
+        target.extend(_figure_section(name, data, record, r["status"]))
+    env = store.environment()
+    took = "" if seconds is None else f" in {seconds:.0f} s"
     lines = [f"# wavefamily: the paper reproduced (level `{level}`)", "",
-             "Written by `wavefamily reproduce`. Every number here was recomputed by that command on "
-             "this machine; each figure's JSON record says how.", ""]
+             f"Written by `wavefamily reproduce` at {store.utc_now()}{took} on {env['platform']} "
+             f"(Python {env['python']}, numpy {env['numpy']}, scipy {env['scipy']}, {env['cpus']} CPUs).", ""]
+    if reused and not computed:
+        lines += [f"**No number here was computed in this run.** All {len(reused)} figures were reused from the "
+                  "store (their sealed records verified, their keys -- inputs and source fingerprint -- matched); "
+                  "each figure says when, by which source fingerprint and on what platform it was computed. "
+                  "`wavefamily reproduce --force` recomputes everything.", ""]
+    elif reused:
+        lines += [f"{len(computed)} of {len(computed) + len(reused)} figures were computed in this run on this "
+                  f"machine ({', '.join(computed)}); {len(reused)} were reused from the store, computed earlier, "
+                  f"possibly on another machine ({', '.join(reused)}): each figure says when, by which source "
+                  "fingerprint and on what platform. `wavefamily reproduce --force` recomputes everything.", ""]
+    elif computed:
+        lines += ["Every figure here was computed in this run on this machine (each says how many of its point "
+                  "memos were reused from earlier runs of the same source; `--force` recomputes those too).", ""]
+    lines += ["Every verdict (`agrees`) is computed from the numbers of the run that made its figure, against "
+              "the tolerance its method column states.", ""]
     if failed:
         lines += ["## Figures not made", ""] + failed + [""]
     if rows:
         lines += ["## The paper's statements against ours", "",
-                  "| statement | paper | ours | method | agrees |", "|---|---|---|---|---|"] + rows + [""]
+                  "| statement | paper | ours | method | agrees | numbers from |", "|---|---|---|---|---|---|"] + rows + [""]
     if paper:
         lines += ["## The paper's figures", ""] + paper
     if added:
@@ -81,5 +124,5 @@ def write_report(out_dir: Path, level: str, results: list[dict]) -> Path:
         body = ERRATA.read_text().split("\n", 1)[-1].strip()
         lines += ["## Errata found in the paper", "", "(from `docs/errata.md`)", "", body, ""]
     path = out_dir / "REPORT.md"
-    path.write_text("\n".join(lines) + "\n")
+    store.write_text_atomic(path, "\n".join(lines) + "\n")
     return path

@@ -8,12 +8,16 @@ from __future__ import annotations
 
 import importlib
 import json
+import os
 import platform
 import sys
+import tempfile
 import time
 import traceback
 from pathlib import Path
 
+from wavefamily import store
+from wavefamily._validate import ValidationError, choice, integer, path_writable
 from wavefamily.figures import FIGURES, GROUPS, short_name
 from wavefamily.figures._framework import LEVELS, Context, key_of, read_data, write_data
 
@@ -29,8 +33,7 @@ def resolve(names: list[str]) -> list[str]:
     for n in names:
         for s in GROUPS.get(n, [n]):
             if s not in by_short:
-                valid = ", ".join(sorted(list(by_short) + list(GROUPS)))
-                raise SystemExit(f"wavefamily: unknown figure {s!r}; valid: {valid}")
+                raise ValidationError("figure", s, "one of " + ", ".join(sorted(list(by_short) + list(GROUPS))))
             if by_short[s] not in out:
                 out.append(by_short[s])
     return out
@@ -42,12 +45,25 @@ def _say(stream, message: str) -> None:
         print(message, file=stream, flush=True)
 
 
-def run_one(module_name: str, level: str, out_dir: Path, force: bool = False, stream=sys.stderr) -> dict:
-    """Compute (or reuse) and plot one figure; return its run record (status, files, seconds)."""
+def figure_key(name: str, params: dict, fingerprint: str) -> str:
+    """The cache key of a figure's data: its name, inputs and source fingerprint."""
+    return key_of({"name": name, "params": params, "fingerprint": fingerprint})
+
+
+def run_one(module_name: str, level: str, out_dir: Path, force: bool = False, stream=sys.stderr,
+            run_id: str | None = None) -> dict:
+    """Compute (or reuse) and plot one figure; return its run record (status, files, seconds).
+
+    The figure's data is reused only if its sealed record verifies (checksums of the JSON and of
+    every CSV) and its key matches: same params, same source fingerprint
+    (:func:`wavefamily.store.fingerprint` of the module and everything it imports).  ``force``
+    recomputes the figure and every memo it uses that this run (``run_id``) has not written.
+    """
     from wavefamily import __version__
 
     name = short_name(module_name)
     t0 = time.perf_counter()
+    run_id = run_id or store.new_run_id()
     try:
         mod = importlib.import_module(module_name)
     except ModuleNotFoundError as exc:
@@ -55,81 +71,189 @@ def run_one(module_name: str, level: str, out_dir: Path, force: bool = False, st
             return {"name": name, "status": "missing", "error": f"module {module_name} is not written yet"}
         raise
     params = mod.params(level)
-    key = key_of({"name": name, "version": mod.VERSION, "params": params})
+    fp = store.fingerprint(module_name)
+    key = figure_key(name, params, fp)
     data_dir = out_dir / "data"
-    cached = read_data(data_dir, name)
-    reused = False
-    if cached is not None and not force and cached[1].get("key") == key:
+    cached = None if force else read_data(data_dir, name, key=key)
+    written_to = None
+    if cached is not None:
         data, record = cached
-        reused = True
-        _say(stream, f"[{name}] reusing data computed {record.get('computed_at', '?')}")
+        status = "reused"
+        _say(stream, f"[{name}] reusing data computed {record.get('computed_at', '?')} "
+             f"(source fingerprint {fp}, {record.get('environment', {}).get('platform', '?')})")
     else:
-        _say(stream, f"[{name}] computing at level {level!r}")
-        ctx = Context(name, out_dir / "cache" / name, stream=stream)
+        _say(stream, f"[{name}] computing at level {level!r} (source fingerprint {fp})")
+        ctx = Context(name, out_dir / "cache" / name, stream=stream, fingerprint=fp, force=force, run_id=run_id)
         data = mod.compute(params, ctx)
         record = {
+            "kind": "figure",
             "name": name,
             "paper_label": mod.PAPER_LABEL,
             "title": mod.TITLE,
             "level": level,
             "key": key,
+            "fingerprint": fp,
+            "sources": store.module_closure(module_name),
             "params": params,
             "package_version": __version__,
+            "environment": store.environment(),
             "python": platform.python_version(),
-            "computed_at": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "computed_at": store.utc_now(),
+            "run": run_id,
             "compute_seconds": time.perf_counter() - t0,
             "memo_hits": ctx.memo_hits,
             "memo_misses": ctx.memo_misses,
         }
-        write_data(data, data_dir, name, record)
+        written_to = _write_or_fallback(data, data_dir, name, record, stream)
+        record = dict(record, tables=list(data.tables))
+        status = "computed"
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    stem = out_dir / name
+    stem = (out_dir if written_to is None else written_to.parent) / name
     mod.plot(data, stem)
     plt.close("all")
     files = [p for p in (stem.with_suffix(".png"), stem.with_suffix(".pdf")) if p.exists()]
     missing = [str(p) for p in (stem.with_suffix(".png"), stem.with_suffix(".pdf")) if not p.exists()]
     if missing:
         raise RuntimeError(f"plot() did not write {missing}")
-    return {
-        "name": name,
-        "status": "reused" if reused else "computed",
-        "files": [str(f) for f in files],
-        "seconds": time.perf_counter() - t0,
-        "record": record,
-    }
+    out = {"name": name, "status": status, "files": [str(f) for f in files],
+           "seconds": time.perf_counter() - t0, "run": run_id}
+    if written_to is not None:
+        out["fallback"] = str(written_to)
+    return out
 
 
-def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = False, stream=sys.stderr) -> list[dict]:
-    """Run figures one after another; failures are caught, logged and returned, never raised."""
-    if level not in LEVELS:
-        raise ValueError(f"level must be one of {LEVELS}, got {level!r}")
+def _write_or_fallback(data, data_dir: Path, name: str, record: dict, stream) -> Path | None:
+    """Write the figure's data; if ``data_dir`` cannot be written, write it to a new folder in the
+    system temp dir (and say where) so that a computed result is never lost.  Returns that
+    folder's ``data`` dir when the fallback was used, else None."""
+    try:
+        write_data(data, data_dir, name, record)
+        return None
+    except OSError as exc:
+        alt = Path(tempfile.mkdtemp(prefix=f"wavefamily-{name}-")) / "data"
+        write_data(data, alt, name, record)
+        msg = (f"[{name}] could not write {data_dir} ({exc.strerror or exc}); the computed data is saved "
+               f"in {alt}")
+        _say(stream if stream is not None else sys.stderr, msg)
+        return alt
+
+
+def _run_isolated(module_name: str, level: str, out_dir: str, force: bool, run_id: str, quiet: bool) -> dict:
+    """:func:`run_one` with its failure caught and logged (top level, so a process pool can run it)."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    results = []
-    for i, m in enumerate(modules, 1):
-        name = short_name(m)
-        _say(stream, f"=== figure {i}/{len(modules)}: {name}")
+    name = short_name(module_name)
+    stream = None if quiet else sys.stderr
+    try:
+        res = run_one(module_name, level, out_dir, force=force, stream=stream, run_id=run_id)
+    except Exception as exc:  # noqa: BLE001 - one figure's failure must not lose the others
+        log = out_dir / "logs" / f"{name}.err"
         try:
-            res = run_one(m, level, out_dir, force=force, stream=stream)
-        except KeyboardInterrupt:
-            _say(stream, f"[{name}] interrupted: finished points are kept in {out_dir / 'cache' / name}; "
-                 "run the same command again to resume")
-            raise
-        except Exception as exc:  # noqa: BLE001 - one figure's failure must not lose the others
-            log = out_dir / "logs" / f"{name}.err"
             log.parent.mkdir(parents=True, exist_ok=True)
             log.write_text(traceback.format_exc())
-            res = {"name": name, "status": "failed", "error": f"{type(exc).__name__}: {exc}", "log": str(log)}
-        if res["status"] in ("failed", "missing"):
-            _say(stream, f"[{name}] {res['status'].upper()}: {res['error']}")
+        except OSError:
+            log = Path(tempfile.mkstemp(prefix=f"wavefamily-{name}-", suffix=".err")[1])
+            log.write_text(traceback.format_exc())
+        res = {"name": name, "status": "failed", "error": f"{type(exc).__name__}: {exc}", "log": str(log)}
+    return res
+
+
+def _tasks(modules: list[str]) -> list[list[str]]:
+    """Modules grouped into tasks that may run in parallel: a figure whose source imports another
+    figure of the list (it reuses that figure's points, e.g. period_vs_h of rad_curv_vs_h) runs
+    after it, in the same task."""
+    names = set(modules)
+    tasks: list[list[str]] = []
+    where: dict[str, int] = {}
+    for m in modules:
+        deps = [d for d in store.module_closure(m) if d in names and d != m]
+        home = next((where[d] for d in deps if d in where), None)
+        if home is None:
+            tasks.append([m])
+            where[m] = len(tasks) - 1
         else:
-            _say(stream, f"[{name}] {res['status']} in {res['seconds']:.1f} s -> {', '.join(res['files'])}")
-        results.append(res)
-    return results
+            tasks[home].append(m)
+            where[m] = home
+    return tasks
+
+
+def _run_task(task: list[str], level: str, out_dir: str, force: bool, run_id: str, quiet: bool) -> list[dict]:
+    return [_run_isolated(m, level, out_dir, force, run_id, quiet) for m in task]
+
+
+def default_jobs() -> int:
+    """Worker processes for independent figures: the CPUs this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = False, stream=sys.stderr,
+                jobs: int = 1, executor=None) -> list[dict]:
+    """Run figures; failures are caught, logged and returned, never raised.
+
+    ``jobs`` > 1 (or an ``executor``, any ``concurrent.futures.Executor``) runs independent
+    figures in parallel worker processes; their progress lines go to stderr, each prefixed by
+    the figure's name.  Results come back in the order of ``modules``.
+    """
+    level = choice("level", level, LEVELS)
+    jobs = integer("jobs", jobs, 1, 256)
+    out_dir = path_writable("out", out_dir)
+    run_id = store.new_run_id()
+    by_name: dict[str, dict] = {}
+    total = len(modules)
+    count = [0]
+
+    def report(res):
+        count[0] += 1
+        name = res["name"]
+        if res["status"] in ("failed", "missing"):
+            _say(stream, f"[{name}] {res['status'].upper()}: {res['error']}" + (f" (log: {res['log']})" if "log" in res else ""))
+        else:
+            where = f" (data in the fallback folder {res['fallback']})" if "fallback" in res else ""
+            _say(stream, f"=== {count[0]}/{total} [{name}] {res['status']} in {res['seconds']:.1f} s -> "
+                 f"{', '.join(res['files'])}{where}")
+        by_name[name] = res
+
+    tasks = _tasks(modules)
+    if jobs == 1 and executor is None or len(tasks) == 1 and executor is None:
+        for task in tasks:
+            for m in task:
+                name = short_name(m)
+                _say(stream, f"=== figure {count[0] + 1}/{total}: {name}")
+                try:
+                    report(_run_isolated(m, level, str(out_dir), force, run_id, stream is None))
+                except KeyboardInterrupt:
+                    _say(stream, f"[{name}] interrupted: finished points are kept in {out_dir / 'cache'}; "
+                         "run the same command again to resume")
+                    raise
+    else:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        own = executor is None
+        ex = ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) if own else executor
+        # longest tasks first (by the number of figures; the chain figures are the long ones)
+        try:
+            _say(stream, f"=== {total} figures in {len(tasks)} independent tasks, "
+                 f"{min(jobs, len(tasks)) if own else 'executor'} workers")
+            futures = [ex.submit(_run_task, t, level, str(out_dir), force, run_id, stream is None) for t in tasks]
+            for fut in as_completed(futures):
+                for res in fut.result():
+                    report(res)
+        except KeyboardInterrupt:
+            _say(stream, f"interrupted: finished points are kept in {out_dir / 'cache'}; "
+                 "run the same command again to resume")
+            if own:
+                ex.shutdown(wait=False, cancel_futures=True)
+            raise
+        finally:
+            if own:
+                ex.shutdown()
+    return [by_name[short_name(m)] for m in modules]
 
 
 def add_run_arguments(parser) -> None:
@@ -141,7 +265,15 @@ def add_run_arguments(parser) -> None:
                      help="the paper's settings (about an hour); resumable")
     parser.set_defaults(level="quick")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default: paper_figures)")
-    parser.add_argument("--force", action="store_true", help="recompute even where cached data matches")
+    parser.add_argument("--force", action="store_true",
+                        help="recompute everything, point memos included (stored data is not reused)")
+    parser.add_argument("--jobs", type=int, default=None, metavar="N",
+                        help="worker processes for independent figures (default: the CPUs available)")
+
+
+def jobs_of(args) -> int:
+    """The --jobs value, validated (default: :func:`default_jobs`)."""
+    return default_jobs() if args.jobs is None else integer("--jobs", args.jobs, 1, 256)
 
 
 def add_arguments(parser) -> None:
@@ -152,20 +284,23 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     modules = resolve(args.only)
+    out = path_writable("--out", args.out)  # checked (and created) before any computing
+    jobs = jobs_of(args)
     t0 = time.perf_counter()
-    results = run_figures(modules, args.level, args.out, force=args.force)
-    (args.out / "logs").mkdir(parents=True, exist_ok=True)
-    (args.out / "logs" / "last_run.json").write_text(json.dumps(
-        {"level": args.level, "seconds": time.perf_counter() - t0,
-         "figures": [{k: v for k, v in r.items() if k != "record"} for r in results]}, indent=2))
+    results = run_figures(modules, args.level, out, force=args.force, jobs=jobs)
+    seconds = time.perf_counter() - t0
+    store.write_json(out / "logs" / "last_run.json",
+                     {"kind": "run", "level": args.level, "seconds": seconds, "jobs": jobs, "force": args.force,
+                      "finished_at": store.utc_now(), "environment": store.environment(),
+                      "figures": results}, indent=2)
     if not args.no_report:
         from wavefamily.figures.report import write_report
 
-        path = write_report(args.out, args.level, results)
+        path = write_report(out, args.level, results, seconds=seconds)
         print(f"report: {path}", file=sys.stderr)
     bad = [r["name"] for r in results if r["status"] in ("failed", "missing")]
     if bad:
         print(f"wavefamily reproduce: {len(bad)} figure(s) not made: {', '.join(bad)}", file=sys.stderr)
         return 1
-    print(f"wavefamily reproduce: {len(results)} figures in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    print(f"wavefamily reproduce: {len(results)} figures in {seconds:.0f} s", file=sys.stderr)
     return 0

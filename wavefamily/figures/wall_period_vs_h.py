@@ -19,7 +19,6 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "wall_period_vs_h"
 PAPER_LABEL = "fig:WallPeriodVSh"
 TITLE = "P' vs h with the wall (128 links), swept up and down (hysteresis), with the shape's flatness"
-VERSION = 2
 
 FLAT = 0.3  # window-mean x_rms / y_rms below this: "flat" (quick run, N = 64: 0.05-0.15 flat, 0.55 helix)
 

@@ -19,7 +19,6 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "wave_shapes"
 PAPER_LABEL = None
 TITLE = "Travelling waves by BVP: sine-like libration, looping rotation, helix and a (2, 3) wave"
-VERSION = 1
 
 # (label, family, parameter, value)
 _WAVES = [

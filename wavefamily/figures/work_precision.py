@@ -30,7 +30,6 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "work_precision"
 PAPER_LABEL = None
 TITLE = "What accuracy costs: error against wall time, every method, one run"
-VERSION = 2
 
 
 def params(level: str) -> dict:
