@@ -17,6 +17,16 @@ PAPER_LABEL = "fig:prolate"
 TITLE = "planar travelling waves: a looping (rotating) one and a sine-like (librating) one"
 
 
+GAP_RANGE = (1e-3, 0.5)
+
+
+def verdicts(num: dict) -> dict:
+    """The verdicts of the figure's comparisons from their numbers (see ``compute``)."""
+    return {"rotating_loops": bool(num["rot_wz"][0] < 0.0 < num["rot_wz"][1]),
+            "cycloid": bool(GAP_RANGE[0] < num["gap"] < GAP_RANGE[1]),
+            "librating_no_loops": bool(not (num["lib_wz"][0] < 0.0 < num["lib_wz"][1]))}
+
+
 def params(level: str) -> dict:
     return {"e_rotating": 1.5, "e_librating": -0.5, "g": 1.0, "periods": 3,
             "n_per_period": {"quick": 400, "full": 2000}[level]}
@@ -58,21 +68,26 @@ def compute(params: dict, ctx) -> FigureData:
     rot = tables["rotating"]
     one = rot["sigma"] <= info["rotating"]["period"] * (1 + 1e-12)
     gap, ratio = _cycloid_gap(rot["z"][one], rot["x"][one], info["rotating"]["wavelength"])
+    num = {"rot_wz": [float(rot["w_z"].min()), float(rot["w_z"].max())],
+           "lib_wz": [float(tables["librating"]["w_z"].min()), float(tables["librating"]["w_z"].max())], "gap": gap}
+    v = verdicts(num)
     comps = (
         Comparison("rotating-branch waves loop backwards (Sec. Two Dimensional Solutions, Fig. prolate)",
                    "loops back", f"dz/dsigma = w_z spans [{rot['w_z'].min():.3f}, {rot['w_z'].max():.3f}] "
                    f"(E/g = {info['rotating']['e']}, alpha = {info['rotating']['alpha']:.6f})", None,
-                   "closed form (Jacobi functions)", bool(info["rotating"]["loops_back"])),
+                   "closed form (Jacobi functions); agrees if w_z takes both signs", v["rotating_loops"]),
         Comparison("close to a prolate cycloid but differs from it in functional form (Fig. prolate)",
                    "close, but not equal", f"max distance to the matched prolate cycloid = {gap:.3f} x loop half-width "
                    f"(d/r = {ratio:.3f})", None,
-                   "cycloid with the same wavelength and x-range, phase matched at sigma = 0", bool(1e-3 < gap < 0.5)),
+                   "cycloid with the same wavelength and x-range, phase matched at sigma = 0; agrees if "
+                   f"{GAP_RANGE[0]:g} < gap < {GAP_RANGE[1]:g} (close: below half the loop; not equal: above the "
+                   "polyline's 1e-3 resolution)", v["cycloid"]),
         Comparison("librating waves look sinusoidal, no loops (Sec. Two Dimensional Solutions)", "no loops",
                    f"min w_z = {tables['librating']['w_z'].min():.3f}, max w_z = {tables['librating']['w_z'].max():.3f}",
-                   None, "w_z keeps one sign: the filament never turns back", bool(not info["librating"]["loops_back"])),
+                   None, "agrees if w_z keeps one sign: the filament never turns back", v["librating_no_loops"]),
     )
     meta = {"level_note": "quick: 400 points per period; full: 2000 (the curves are exact either way)",
-            "orbits": info, "cycloid_gap_over_halfwidth": gap}
+            "orbits": info, "cycloid_gap_over_halfwidth": gap, "verdict_numbers": num}
     return FigureData(tables=tables, meta=meta, comparisons=comps)
 
 
