@@ -11,7 +11,6 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
@@ -323,3 +322,20 @@ def test_sigkill_mid_write_leaves_a_whole_record(tmp_path):
 
 
 pytestmark = pytest.mark.filterwarnings("error::wavefamily.store.StoreWarning")
+
+
+def test_a_result_that_cannot_be_written_goes_to_a_fallback_folder(fig, monkeypatch):
+    mod, out = fig
+    real, calls = reproduce.write_data, []
+
+    def failing_once(data, data_dir, name, record):
+        calls.append(data_dir)
+        if len(calls) == 1:
+            raise PermissionError(13, "Permission denied", str(data_dir))
+        return real(data, data_dir, name, record)
+
+    monkeypatch.setattr(reproduce, "write_data", failing_once)
+    res = reproduce.run_figures([mod.__name__], "quick", out, force=True, stream=None)[0]
+    assert res["status"] == "computed" and "fallback" in res
+    back, record = fw.read_data(Path(res["fallback"]), "storefig")  # the computed data, whole
+    assert back.meta["v"] == 0.25 and record["run"] == res["run"]

@@ -3,6 +3,17 @@
 Each subcommand lives in the module that owns its computation.  That module defines
 ``add_arguments(parser)`` and ``run(args) -> int``; only the module of the command that is run
 is imported, so ``wavefamily --help`` is instant.
+
+One error boundary for every subcommand (:func:`main`):
+
+* exit 2, one line ``wavefamily COMMAND: message``: a usage error -- a bad option (argparse),
+  a bad parameter refused by the library (:class:`wavefamily._validate.ValidationError`, any
+  ``ValueError``), a missing or unreadable input file, an output location that cannot be
+  created or written (checked, and created, before any computing: :data:`OUTPUTS`);
+* exit 1, one line: a failed computation (:class:`wavefamily.errors.SolverError`) or any other
+  error (then the line says so and names ``--debug``);
+* exit 130: interrupted (Ctrl-C); finished points of ``reproduce`` are kept;
+* ``--debug`` anywhere on the command line: the Python traceback instead of the one line.
 """
 
 from __future__ import annotations
@@ -23,6 +34,39 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+# command -> [(argparse dest, kind)]: output locations checked (and created) before the command
+# runs.  kind "dir": the value is a folder; "file" / "stem": its parent folder must be writable.
+OUTPUTS: dict[str, list[tuple[str, str]]] = {
+    "reproduce": [("out", "dir")],
+    "figures": [("out", "dir")],
+    "branch": [("out", "dir")],
+    "rotating": [("shape", "file")],
+    "simulate": [("out", "stem")],
+}
+
+
+def check_outputs(command: str, args) -> None:
+    """Check (and create) the output locations of ``command`` before anything is computed."""
+    from pathlib import Path
+
+    from wavefamily._validate import path_writable
+
+    for dest, kind in OUTPUTS.get(command, []):
+        value = getattr(args, dest, None)
+        if value is None:
+            continue
+        folder = Path(value) if kind == "dir" else (Path(value).parent if str(Path(value).parent) else Path("."))
+        path_writable(f"--{dest.replace('_', '-')}", folder)
+
+
+def _usage_errors() -> tuple:
+    from wavefamily._validate import ValidationError
+
+    errs = [ValidationError, ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
+            UnicodeDecodeError]
+    return tuple(errs)
+
+
 def _top_parser() -> argparse.ArgumentParser:
     lines = "\n".join(f"  {name:<15} {summary}" for name, (_, summary) in COMMANDS.items())
     parser = argparse.ArgumentParser(
@@ -32,12 +76,15 @@ def _top_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="store_true", help="print the package version")
+    parser.add_argument("--debug", action="store_true", help="show Python tracebacks (anywhere on the line)")
     parser.add_argument("command", nargs="?", choices=sorted(COMMANDS), metavar="COMMAND")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
     if not argv or argv[0].startswith("-"):
         args = _top_parser().parse_args(argv)
         if args.version:
@@ -55,7 +102,48 @@ def main(argv: list[str] | None = None) -> int:
     module = import_module(module_name)
     parser = argparse.ArgumentParser(prog=f"wavefamily {name}", description=summary)
     module.add_arguments(parser)
-    return int(module.run(parser.parse_args(rest)) or 0)
+    parser.add_argument("--debug", action="store_true", help="show Python tracebacks")
+    args = parser.parse_args(rest)  # a usage error exits 2 with argparse's message
+    args.debug = debug
+    return boundary(name, lambda: (check_outputs(name, args), module.run(args))[1], debug=debug)
+
+
+def boundary(name: str, fn, *, debug: bool = False) -> int:
+    """Run ``fn()`` (a subcommand) and turn what it raises into one line and an exit code."""
+    from wavefamily.errors import SolverError
+
+    prefix = f"wavefamily {name}:"
+    if debug:
+        return int(fn() or 0)
+    try:
+        return int(fn() or 0)
+    except KeyboardInterrupt:
+        print(f"{prefix} interrupted", file=sys.stderr)
+        return 130
+    except SystemExit as exc:  # raise SystemExit("message"): a usage error of the command
+        if isinstance(exc.code, str):
+            print(f"{prefix} {_one_line(exc.code)}", file=sys.stderr)
+            return 2
+        return 0 if exc.code is None else int(exc.code)
+    except SolverError as exc:
+        print(f"{prefix} {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except _usage_errors() as exc:
+        print(f"{prefix} {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        print(f"{prefix} {exc.strerror or exc}{where}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # noqa: BLE001 - the boundary: one line, never a traceback
+        print(f"{prefix} internal error: {type(exc).__name__}: {_one_line(exc)} (run again with --debug for the "
+              "traceback)", file=sys.stderr)
+        return 1
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 400 else text[:397] + "..."
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ import numpy as np
 
 from wavefamily import store
 from wavefamily.store import jsonable as _jsonable
-from wavefamily.store import key_of
+from wavefamily.store import key_of  # noqa: F401 - re-exported (the figures' historical import)
 
 LEVELS = ("quick", "full")
 

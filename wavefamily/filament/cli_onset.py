@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 
 
 
@@ -16,16 +15,12 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from wavefamily.errors import SolverError
     from wavefamily.filament.onset import critical_length, straight_spectrum
 
-    try:
-        ra = critical_length("airy", dps=args.dps, full_result=True)
-        rc = critical_length("collocation", full_result=True)
-        spectra = {L: straight_spectrum(L, k=args.k) for L in (args.L or [])}
-    except (ValueError, SolverError) as exc:
-        print(f"wavefamily onset: {exc}", file=sys.stderr)
-        return 1
+    # errors go to the CLI's one boundary (wavefamily.cli): ValueError exit 2, SolverError exit 1
+    ra = critical_length("airy", dps=args.dps, full_result=True)
+    rc = critical_length("collocation", full_result=True)
+    spectra = {L: straight_spectrum(L, k=args.k) for L in (args.L or [])}
     out = {
         "L_c": ra.L_c, "L_c_error_bound": ra.error_bound, "L_c_collocation": rc.L_c,
         "methods_differ_by": abs(ra.L_c - rc.L_c), "f_c = L_c^3": ra.f_c,
