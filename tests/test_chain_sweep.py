@@ -10,8 +10,10 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+import pytest
 
-from wavefamily.chain.sweep import continuation_sweep, point_path, sweep
+from wavefamily import store
+from wavefamily.chain.sweep import SOURCES, continuation_sweep, point_path, sweep
 from wavefamily.scene import Effects, Filament, Observe, Run, Scene, Steady
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,6 +35,20 @@ def test_sweep_with_a_thread_pool_and_with_the_default_process_pool(tmp_path):
     assert not any(p.computed for p in again)  # read back, not recomputed
     rec = __import__("json").loads(point_path(tmp_path / "a", scenes[0]).read_text())
     assert rec["version"] == __import__("wavefamily").__version__ and rec["scene"] == scenes[0].to_dict()
+    assert rec["fingerprint"] == store.fingerprint(*SOURCES) and store.verify(rec) is None
+
+
+def test_a_damaged_point_is_recomputed_and_force_recomputes_all(tmp_path):
+    scenes = _scenes(2, t_max=20.0)
+    first = sweep(scenes, tmp_path, executor=ThreadPoolExecutor(1))
+    path = point_path(tmp_path, scenes[0])
+    path.write_bytes(b"\x00garbage")  # what blocked its figure on every rerun before the store
+    with pytest.warns(store.StoreWarning, match=path.name):
+        again = sweep(scenes, tmp_path, executor=ThreadPoolExecutor(1))
+    assert [p.computed for p in again] == [True, False]
+    np.testing.assert_array_equal(again[0].final_state, first[0].final_state)  # deterministic: same numbers
+    forced = sweep(scenes, tmp_path, executor=ThreadPoolExecutor(1), force=True)
+    assert all(p.computed for p in forced)
 
 
 def test_a_killed_sweep_resumes_without_recomputing_finished_points(tmp_path):
@@ -42,7 +58,7 @@ def test_a_killed_sweep_resumes_without_recomputing_finished_points(tmp_path):
         from concurrent.futures import ThreadPoolExecutor
         from test_chain_sweep import _scenes
         from wavefamily.chain.sweep import sweep
-        sweep(_scenes(), {str(out)!r}, executor=ThreadPoolExecutor(1))
+        sweep(_scenes(t_max=80.0), {str(out)!r}, executor=ThreadPoolExecutor(1))
     """)
     proc = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
     try:
@@ -54,7 +70,7 @@ def test_a_killed_sweep_resumes_without_recomputing_finished_points(tmp_path):
         proc.wait()
     done_before = {p.name: p.stat().st_mtime_ns for p in out.glob("point-*.json")}
     assert 1 <= len(done_before) < 4, "kill the sweep after its first point and before its last"
-    points = sweep(_scenes(), out, executor=ThreadPoolExecutor(1))
+    points = sweep(_scenes(t_max=80.0), out, executor=ThreadPoolExecutor(1))
     assert sum(p.computed for p in points) == 4 - len(done_before)
     for name, mtime in done_before.items():
         assert (out / name).stat().st_mtime_ns == mtime  # finished points untouched

@@ -96,7 +96,8 @@ def test_report_lists_comparisons_failures_and_errata(tmp_path, monkeypatch):
     res = reproduce.run_figures([good], "quick", tmp_path, stream=None)
     data, record = fw.read_data(tmp_path / "data", "good")
     # give the record a comparison, as a real figure would
-    data = fw.FigureData(tables=data.tables, meta={"level_note": "cut N"},
+    data = fw.FigureData(tables=data.tables, meta={"level_note": "cut N", "report_section": "costs",
+                                                   "report_markdown": "**bead chain** | 1 s |"},
                          comparisons=(fw.Comparison("beta (Eq. R)", "0.05 +- 0.0005", 0.0501, 1e-4, "BVP", True),))
     fw.write_data(data, tmp_path / "data", "good", record)
     res.append({"name": "gone", "status": "failed", "error": "RuntimeError: boom"})
@@ -106,3 +107,4 @@ def test_report_lists_comparisons_failures_and_errata(tmp_path, monkeypatch):
     assert "`gone`: failed: RuntimeError: boom" in text
     assert "*This level:* cut N" in text
     assert "## Errata found in the paper" in text
+    assert "## What accuracy costs" in text and "**bead chain** | 1 s |" in text

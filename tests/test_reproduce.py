@@ -1,7 +1,9 @@
 """`wavefamily reproduce --quick` end to end: every figure, data file and the report are written.
 
 This is the README's main job, run in a subprocess exactly as a user runs it (into a temporary
-folder so that the committed paper_figures/ is left alone).
+folder so that the committed paper_figures/ is left alone).  The full run is slow-marked; the
+default run covers the same files and report sections with two cheap figures (a paper figure
+and an addition), run the same way in parallel, and a rerun that reuses both.
 """
 
 import json
@@ -16,6 +18,55 @@ from wavefamily.figures import FIGURES, short_name
 ROOT = Path(__file__).resolve().parents[1]
 
 
+CHEAP = ["prolate", "wave_shapes"]  # a paper figure and an addition, about 2 s of computing each
+
+
+@pytest.fixture(scope="module")
+def cheap_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cheap")
+    cmd = [sys.executable, "-m", "wavefamily", "reproduce", "--quick", "--jobs", "2", "--out", str(out), "--only"]
+    first = subprocess.run(cmd + CHEAP, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    second = subprocess.run(cmd + CHEAP, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    return out, first, second
+
+
+def test_cheap_reproduce_writes_files_and_report(cheap_run):
+    out, first, second = cheap_run
+    assert first.returncode == 0 and second.returncode == 0, first.stderr[-3000:] + second.stderr[-3000:]
+    for name in CHEAP:
+        _check_figure_files(out, name)
+    text = (out / "REPORT.md").read_text()
+    for heading in ("## The paper's statements against ours", "## The paper's figures", "## What wavefamily adds",
+                    "## Errata found in the paper"):
+        assert heading in text, heading
+    for name in CHEAP:
+        assert f"]({name}.png)" in text
+
+
+def test_cheap_rerun_reuses_and_says_so(cheap_run):
+    out, _, second = cheap_run
+    runs = json.loads((out / "logs" / "last_run.json").read_text())["figures"]
+    assert [r["status"] for r in runs] == ["reused", "reused"]
+    text = (out / "REPORT.md").read_text()
+    # the header and each figure say that nothing was recomputed, and when/where it was
+    assert "**No number here was computed in this run.**" in text and "--force" in text
+    assert text.count("**Reused, not recomputed in this run**") == 2
+    assert "this run |" not in text and "| reused (" in text
+    assert "Every number here was recomputed" not in text
+
+
+def _check_figure_files(out, name):
+    for suffix in (".png", ".pdf"):
+        path = out / f"{name}{suffix}"
+        assert path.exists() and path.stat().st_size > 1000, path  # a real plot is > 1 kB
+    record = json.loads((out / "data" / f"{name}.json").read_text())
+    assert record["level"] == "quick" and record["tables"] and record["fingerprint"] and record["environment"]
+    for table, info in record["tables"].items():
+        csv = out / "data" / f"{name}__{table}.csv"
+        lines = csv.read_text().splitlines()
+        assert lines[0].split(",") == info["columns"] and len(lines) == info["rows"] + 1, csv  # header plus data
+
+
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper_figures")
@@ -24,26 +75,20 @@ def quick_run(tmp_path_factory):
     return out, proc
 
 
+@pytest.mark.slow
 def test_reproduce_exits_zero(quick_run):
     out, proc = quick_run
     assert proc.returncode == 0, proc.stderr[-4000:]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("module", FIGURES)
 def test_every_figure_written(quick_run, module):
     out, _ = quick_run
-    name = short_name(module)
-    for suffix in (".png", ".pdf"):
-        path = out / f"{name}{suffix}"
-        assert path.exists() and path.stat().st_size > 1000, path  # a real plot is > 1 kB
-    record = json.loads((out / "data" / f"{name}.json").read_text())
-    assert record["level"] == "quick" and record["tables"]
-    for table, columns in record["tables"].items():
-        csv = out / "data" / f"{name}__{table}.csv"
-        lines = csv.read_text().splitlines()
-        assert lines[0].split(",") == columns and len(lines) >= 2, csv  # header plus data
+    _check_figure_files(out, short_name(module))
 
 
+@pytest.mark.slow
 def test_report_written(quick_run):
     out, _ = quick_run
     text = (out / "REPORT.md").read_text()
@@ -57,6 +102,7 @@ def test_report_written(quick_run):
         assert f"]({short_name(module)}.png)" in text
 
 
+@pytest.mark.slow
 def test_second_run_reuses_everything(quick_run):
     out, _ = quick_run
     proc = subprocess.run([sys.executable, "-m", "wavefamily", "reproduce", "--quick", "--out", str(out)],
