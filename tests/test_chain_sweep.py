@@ -39,7 +39,7 @@ def test_sweep_with_a_thread_pool_and_with_the_default_process_pool(tmp_path):
 
 
 def test_a_damaged_point_is_recomputed_and_force_recomputes_all(tmp_path):
-    scenes = _scenes(2, t_max=20.0)
+    scenes = _scenes(2, t_max=8.0)
     first = sweep(scenes, tmp_path, executor=ThreadPoolExecutor(1))
     path = point_path(tmp_path, scenes[0])
     path.write_bytes(b"\x00garbage")  # what blocked its figure on every rerun before the store

@@ -81,9 +81,28 @@ def _top_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warnings() -> None:
+    """Warnings of the package (e.g. a damaged store record) as one line each on stderr."""
+    import warnings
+
+    default = warnings.showwarning
+    if getattr(default, "wavefamily", False):
+        return
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if category.__module__.startswith("wavefamily"):
+            print(f"wavefamily: warning: {message}", file=sys.stderr, flush=True)
+        else:
+            default(message, category, filename, lineno, file, line)
+
+    show.wavefamily = True
+    warnings.showwarning = show
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
+    _one_line_warnings()
     argv = [a for a in argv if a != "--debug"]
     if not argv or argv[0].startswith("-"):
         args = _top_parser().parse_args(argv)

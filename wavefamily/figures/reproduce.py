@@ -184,6 +184,8 @@ def _tasks(modules: list[str]) -> list[list[str]]:
 # 2-core machine, 2026-12-16, loaded); used only to start the longest tasks first, never as a
 # limit.  A figure not listed counts as COST_DEFAULT.
 COST_HINT = {}
+#: figures that measure wall times: run alone, after the parallel ones
+EXCLUSIVE = {"work_precision"}
 COST_DEFAULT = 30.0
 
 
@@ -211,8 +213,10 @@ def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = Fal
     """Run figures; failures are caught, logged and returned, never raised.
 
     ``jobs`` > 1 (or an ``executor``, any ``concurrent.futures.Executor``) runs independent
-    figures in parallel worker processes; their progress lines go to stderr, each prefixed by
-    the figure's name.  Results come back in the order of ``modules``.
+    figures in parallel worker processes, longest first; a figure whose source imports another
+    of the list runs after it in the same worker (it reuses its points); figures in
+    :data:`EXCLUSIVE` (they time methods) run alone afterwards.  Progress lines go to stderr,
+    each prefixed by the figure's name.  Results come back in the order of ``modules``.
     """
     level = choice("level", level, LEVELS)
     jobs = integer("jobs", jobs, 1, 256)
@@ -233,9 +237,8 @@ def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = Fal
                  f"{', '.join(res['files'])}{where}")
         by_name[name] = res
 
-    tasks = _tasks(modules)
-    if jobs == 1 and executor is None or len(tasks) == 1 and executor is None:
-        for task in tasks:
+    def serial(task_list):
+        for task in task_list:
             for m in task:
                 name = short_name(m)
                 _say(stream, f"=== figure {count[0] + 1}/{total}: {name}")
@@ -245,16 +248,25 @@ def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = Fal
                     _say(stream, f"[{name}] interrupted: finished points are kept in {out_dir / 'cache'}; "
                          "run the same command again to resume")
                     raise
+
+    tasks = _tasks(modules)
+    # figures that time methods run alone, after the others: a neighbour on the other core
+    # would distort their timings
+    alone = [t for t in tasks if any(short_name(m) in EXCLUSIVE for m in t)]
+    pooled = [t for t in tasks if t not in alone]
+    if executor is None and (jobs == 1 or len(pooled) <= 1):
+        serial(pooled)
     else:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         own = executor is None
-        ex = ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) if own else executor
+        ex = ProcessPoolExecutor(max_workers=min(jobs, len(pooled))) if own else executor
         try:
-            _say(stream, f"=== {total} figures in {len(tasks)} independent tasks, "
-                 f"{min(jobs, len(tasks)) if own else 'executor'} workers")
+            _say(stream, f"=== {sum(map(len, pooled))} figures in {len(pooled)} independent tasks on "
+                 f"{min(jobs, len(pooled)) if own else 'the given executor'} workers"
+                 + (f", then {', '.join(short_name(m) for t in alone for m in t)} alone" if alone else ""))
             futures = {ex.submit(_run_task, t, level, str(out_dir), force, run_id, stream is None): t
-                       for t in _order(tasks, level)}
+                       for t in _order(pooled, level)}
             for fut in as_completed(futures):
                 try:
                     results = fut.result()
@@ -273,6 +285,7 @@ def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = Fal
         finally:
             if own:
                 ex.shutdown()
+    serial(alone)
     return [by_name[short_name(m)] for m in modules]
 
 
