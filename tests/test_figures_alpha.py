@@ -75,9 +75,14 @@ def test_cycloid_gap_is_zero_for_a_cycloid():
     assert gap < 1e-3 and ratio == pytest.approx(d / r, rel=1e-9)
 
 
-def test_figures_alpha_group_writes_everything(tmp_path):
-    # `wavefamily figures alpha`: both figures as PNG + PDF, their tables as CSV, records as JSON
+def test_figures_alpha_group_writes_everything(tmp_path, monkeypatch):
+    # `wavefamily figures alpha`: both figures as PNG + PDF, their tables as CSV, records as JSON.
+    # The BVP overlay is left out here (test_alpha_vs_e_compute_and_plot runs it): the group's
+    # files are the same, at a tenth of the cost
     from wavefamily.figures.reproduce import resolve, run_figures
+
+    quick = alpha_vs_e.params
+    monkeypatch.setattr(alpha_vs_e, "params", lambda level: dict(quick(level), bvp_level=None))
 
     res = run_figures(resolve(["alpha"]), "quick", tmp_path, stream=None)
     assert [r["status"] for r in res] == ["computed", "computed"]
