@@ -26,7 +26,11 @@ def cheap_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("cheap")
     cmd = [sys.executable, "-m", "wavefamily", "reproduce", "--quick", "--jobs", "2", "--out", str(out), "--only"]
     first = subprocess.run(cmd + CHEAP, cwd=ROOT, capture_output=True, text=True, timeout=600)
-    second = subprocess.run(cmd + CHEAP, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    # the rerun in process (the same CLI entry point, without a second interpreter start-up)
+    from wavefamily.cli import main
+
+    second = subprocess.CompletedProcess(cmd, main(["reproduce", "--quick", "--jobs", "1", "--out", str(out),
+                                                    "--only"] + CHEAP), "", "")
     return out, first, second
 
 
