@@ -108,3 +108,20 @@ def test_report_lists_comparisons_failures_and_errata(tmp_path, monkeypatch):
     assert "*This level:* cut N" in text
     assert "## Errata found in the paper" in text
     assert "## What accuracy costs" in text and "**bead chain** | 1 s |" in text
+
+
+def test_parallel_run_isolates_a_failure_and_keeps_the_order(tmp_path, monkeypatch):
+    good, bad, other = _fake_figure("good", False), _fake_figure("bad", True), _fake_figure("other", False)
+    monkeypatch.setattr(reproduce, "short_name", lambda m: m.rsplit("_", 1)[1])
+    res = reproduce.run_figures([bad, good, other], "quick", tmp_path, stream=None, jobs=2)  # a process pool
+    assert [(r["name"], r["status"]) for r in res] == [("bad", "failed"), ("good", "computed"), ("other", "computed")]
+    assert "boom" in (tmp_path / "logs" / "bad.err").read_text()
+
+
+def test_figures_sharing_points_run_in_one_task_and_timers_run_alone():
+    from wavefamily.figures import FIGURES, short_name
+
+    tasks = [[short_name(m) for m in t] for t in reproduce._tasks(FIGURES)]
+    assert ["rad_curv_vs_h", "period_vs_h"] in tasks  # period_vs_h reuses rad_curv_vs_h's points
+    assert sorted(n for t in tasks for n in t) == sorted(short_name(m) for m in FIGURES)
+    assert "work_precision" in reproduce.EXCLUSIVE  # it times methods: no neighbour on the other core

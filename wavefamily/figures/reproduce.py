@@ -181,9 +181,11 @@ def _tasks(modules: list[str]) -> list[list[str]]:
 
 
 # Seconds each figure took from scratch at the quick level (reproduce --quick --jobs 2 on this
-# 2-core machine, 2026-12-16, loaded); used only to start the longest tasks first, never as a
-# limit.  A figure not listed counts as COST_DEFAULT.
-COST_HINT = {}
+# 2-core machine, 2026-12-16, under a load average of ~17: about 10x a quiet machine); used only
+# to start the longest tasks first, never as a limit.  A figure not listed counts as COST_DEFAULT.
+COST_HINT = {"chain_convergence": 844, "wall_period_vs_h": 416, "rad_curv_vs_h": 311, "period_vs_h": 13,
+             "alpha_vs_e": 302, "r_vs_l": 299, "helical_branch": 290, "wave_shapes": 53, "prolate": 24,
+             "onset": 23}
 #: figures that measure wall times: run alone, after the parallel ones
 EXCLUSIVE = {"work_precision"}
 COST_DEFAULT = 30.0
