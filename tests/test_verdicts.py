@@ -64,3 +64,33 @@ def test_the_bvp_overlay_verdict_flips():
 def test_within_refuses_non_finite_and_scales_relative():
     assert fw.within(1.0 + 1e-10, 1.0, 1e-9) and not fw.within(math.inf, 1.0, 1e300)
     assert fw.within(101.0, 100.0, 0.011, rel=True) and not fw.within(102.0, 100.0, 0.011, rel=True)
+
+
+def _literal_verdicts():
+    """(file, line) of every Comparison(...) in the figure modules whose verdict is a literal."""
+    import ast
+    from pathlib import Path
+
+    import wavefamily.figures as figs
+
+    found = []
+    for path in sorted(Path(figs.__file__).parent.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", getattr(node.func, "attr", "")) == "Comparison":
+                args = node.args[5:6] + [k.value for k in node.keywords if k.arg == "agrees"]
+                for a in args:
+                    if isinstance(a, ast.Constant) and isinstance(a.value, bool):
+                        found.append((path.name, a.value))
+    return found
+
+
+# a literal False is allowed only where the run produced no number to compare (a failed chain run,
+# a transition not found on the grid): a verdict "does not agree" that the run's outcome earns
+NO_NUMBER_BRANCHES = [("chain_convergence.py", False), ("wall_period_vs_h.py", False)]
+
+
+def test_no_figure_hard_codes_a_verdict():
+    # every Comparison-producing code path of every figure: `agrees` is computed (or None), never True/False
+    found = _literal_verdicts()
+    assert not [f for f in found if f[1] is True]  # a literal True is never earned
+    assert sorted(f for f in found if f not in NO_NUMBER_BRANCHES) == []
