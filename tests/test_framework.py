@@ -26,7 +26,8 @@ def test_memo_recovers_from_a_truncated_file(tmp_path):
     ctx = fw.Context("t", tmp_path, stream=None)
     path = ctx._memo.path({"p": 2})
     path.write_text('{"key": {"p": 2}, "val')  # what an interrupt mid-write would leave
-    assert ctx.memo({"p": 2}, lambda: {"v": 1}) == {"v": 1}
+    with pytest.warns(UserWarning, match=path.name):  # a StoreWarning naming the file
+        assert ctx.memo({"p": 2}, lambda: {"v": 1}) == {"v": 1}
 
 
 def test_data_round_trip(tmp_path):
