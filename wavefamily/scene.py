@@ -45,12 +45,16 @@ reported in the paper's units rho0, 1/omega0 (``wavefamily.units``).
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
+from wavefamily import _validate as V
+
 __all__ = ["Filament", "WallSpec", "Effects", "Initial", "Steady", "Run", "Observe", "Scene",
-           "paper_scene", "SceneError", "PAPER_DT", "DEFAULT_INTEGRATOR", "DEFAULT_DT"]
+           "paper_scene", "SceneError", "PAPER_DT", "DEFAULT_INTEGRATOR", "DEFAULT_DT",
+           "memory_estimate", "END_DRAGS", "MAX_STEPS"]
 
 # The paper's explicit Runge-Kutta step (Sec. Comparison With Simulation).
 PAPER_DT = 0.001
@@ -61,42 +65,100 @@ DEFAULT_DT = 0.02
 INTEGRATOR_NAMES = ("rk4", "imex_euler", "sbdf2")
 INITIAL_KINDS = ("straight",)
 QUANTITIES = ("Rc_mid", "period", "alpha", "extent", "snapshots")
+# Drag of the free end bead: "half" (it stands for half a link, the trapezoidal lumping; the
+# package's default, with which every committed figure was made) or "full" (nu b like every bead).
+# The paper does not say which it used (docs/chain.md, "Free-end drag").
+END_DRAGS = ("half", "full")
+# A run may ask for at most this many steps (t_max / dt): about a day at 100 us per step.
+MAX_STEPS = 10**9
+# Links are capped so that an integer overflow or a typo is refused before anything is built;
+# the memory estimate below refuses smaller chains that would still not fit.
+MAX_LINKS = 10**6
+_SEED_MAX = 2**63 - 1
 
 
-class SceneError(ValueError):
-    """A scene is malformed: unknown key, wrong type or a value outside its valid range."""
+class SceneError(V.ValidationError):
+    """A scene is malformed: unknown key, wrong type or a value outside its valid range.
+
+    A :class:`wavefamily._validate.ValidationError` (hence a ``ValueError``) whose message names the
+    file (when read from one), the key (``filament.links``), the value and what is valid.
+    """
+
+    def __init__(self, message: str, *, name: str = "", value=None, valid: str = ""):
+        ValueError.__init__(self, message)
+        self.name, self.value, self.valid = name, value, valid
 
 
-def _check(cond: bool, message: str) -> None:
+def _check(cond: bool, message: str, name: str = "", value=None) -> None:
     if not cond:
-        raise SceneError(message)
+        raise SceneError(message, name=name, value=value)
 
 
-def _finite(name: str, x, lo=None, hi=None, lo_open=True, hi_open=True) -> None:
-    _check(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x),
-           f"{name} must be a finite number, got {x!r}")
-    if lo is not None:
-        _check(x > lo if lo_open else x >= lo, f"{name} must be {'>' if lo_open else '>='} {lo}, got {x!r}")
-    if hi is not None:
-        _check(x < hi if hi_open else x <= hi, f"{name} must be {'<' if hi_open else '<='} {hi}, got {x!r}")
+def _v(fn, name, value, *args, **kwargs):
+    """Run one ``wavefamily._validate`` check; its ValidationError becomes a SceneError."""
+    try:
+        return fn(name, value, *args, **kwargs)
+    except V.ValidationError as exc:
+        raise SceneError(str(exc), name=exc.name, value=exc.value, valid=exc.valid) from None
+
+
+def _pos(name, x):
+    return _v(V.real, name, x, 0.0, lo_open=True)
+
+
+def _available_memory() -> int:
+    """Bytes of physical memory (the budget a chain is checked against); 8 GiB if unknown."""
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return 8 * 2**30
+
+
+def memory_estimate(scene: "Scene", links: int | None = None) -> int:
+    """Bytes the simulator allocates for ``scene`` (an upper estimate, checked before building).
+
+    The model and integrators hold O(N) banded arrays (the pentadiagonal stiffness and its
+    factorisations, ~60 N doubles); each window buffers the sampled rows (at most the N beads of d
+    coordinates per sample, ``window / sample_dt`` samples); snapshots keep (N+1) d doubles each.
+    """
+    f, r, o, d = scene.filament, scene.run, scene.observe, scene.effects.dimension
+    N = f.links if links is None else links
+    model = 8 * N * (60 + 20 * d)
+    samples = int(round(r.window / r.sample_dt)) + 1
+    rows = N if ("extent" in o.quantities) else 8
+    buffers = 8 * samples * rows * d * 2
+    snaps = 0
+    if "snapshots" in o.quantities:
+        snaps = 8 * (N + 1) * d * (int(r.t_max / max(o.snapshot_dt, r.sample_dt)) + 2)
+    return model + buffers + snaps
+
+
+def _human(nbytes: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"):
+        if nbytes < 1024 or unit == "EiB":
+            return f"{nbytes:.0f} {unit}" if unit == "B" else f"{nbytes:.3g} {unit}"
+        nbytes /= 1024
 
 
 @dataclass(frozen=True)
 class Filament:
     """The chain: ``links`` N >= 2 of length ``b`` > 0, stiffness C > 0, motor force per
-    length f_k > 0, drag per length nu > 0 (simulation units; paper: 64 or 128, 1, 20, 2, 1)."""
+    length f_k > 0, drag per length nu > 0 (simulation units; paper: 64 or 128, 1, 20, 2, 1),
+    and the drag of the free end bead, ``end_drag`` = "half" (nu b / 2, trapezoidal; default) or
+    "full" (nu b)."""
 
     links: int = 64
     b: float = 1.0
     C: float = 20.0
     f_k: float = 2.0
     nu: float = 1.0
+    end_drag: str = "half"
 
     def __post_init__(self):
-        _check(isinstance(self.links, int) and not isinstance(self.links, bool) and self.links >= 2,
-               f"filament.links must be an integer N >= 2, got {self.links!r}")
+        _v(V.integer, "filament.links", self.links, 2, MAX_LINKS)
         for name in ("b", "C", "f_k", "nu"):
-            _finite(f"filament.{name}", getattr(self, name), lo=0.0)
+            _pos(f"filament.{name}", getattr(self, name))
+        _v(V.choice, "filament.end_drag", self.end_drag, END_DRAGS)
 
 
 @dataclass(frozen=True)
@@ -107,8 +169,8 @@ class WallSpec:
     width: float = 1.0
 
     def __post_init__(self):
-        _finite("effects.wall.strength", self.strength, lo=0.0)
-        _finite("effects.wall.width", self.width, lo=0.0)
+        _pos("effects.wall.strength", self.strength)
+        _pos("effects.wall.width", self.width)
 
 
 @dataclass(frozen=True)
@@ -126,12 +188,11 @@ class Effects:
     wall: WallSpec | None = None
 
     def __post_init__(self):
-        _check(self.dimension in (2, 3) and not isinstance(self.dimension, bool),
-               f"effects.dimension must be 2 or 3, got {self.dimension!r}")
+        _v(V.integer, "effects.dimension", self.dimension, 2, 3)
         if self.h is not None:
-            _finite("effects.flow.h", self.h, lo=-1.0, hi=1.0)
+            _v(V.real, "effects.flow.h", self.h, -1.0, 1.0, lo_open=True, hi_open=True)
         _check(self.wall is None or isinstance(self.wall, WallSpec),
-               f"effects.wall must be a WallSpec or None, got {self.wall!r}")
+               f"effects.wall must be a WallSpec or None, got {self.wall!r}", "effects.wall", self.wall)
 
 
 @dataclass(frozen=True)
@@ -145,9 +206,9 @@ class Initial:
     seed: int = 0
 
     def __post_init__(self):
-        _check(self.kind in INITIAL_KINDS, f"initial.kind must be one of {INITIAL_KINDS}, got {self.kind!r}")
-        _finite("initial.amplitude", self.amplitude, lo=0.0, hi=0.5, lo_open=False)
-        _check(isinstance(self.seed, int) and not isinstance(self.seed, bool), f"initial.seed must be an integer, got {self.seed!r}")
+        _v(V.choice, "initial.kind", self.kind, INITIAL_KINDS)
+        _v(V.real, "initial.amplitude", self.amplitude, 0.0, 0.5, hi_open=True)
+        _v(V.integer, "initial.seed", self.seed, 0, _SEED_MAX)
 
 
 @dataclass(frozen=True)
@@ -158,16 +219,16 @@ class Steady:
     rtol: float = 1e-4
 
     def __post_init__(self):
-        _finite("run.steady.rtol", self.rtol, lo=0.0, hi=1.0)
+        _v(V.real, "run.steady.rtol", self.rtol, 0.0, 1.0, lo_open=True, hi_open=True)
 
 
 @dataclass(frozen=True)
 class Run:
     """How to integrate: ``integrator`` (rk4 | imex_euler | sbdf2), step ``dt``, at most
-    ``t_max`` simulation time, observables sampled every ``sample_dt`` (a multiple of dt) and
-    reduced to statistics over windows of ``window`` time units (each should hold >= 3 periods;
-    the paper's chain has P ~ 18-20), and a steady-state criterion (``steady = false`` in TOML,
-    None here: always run to t_max)."""
+    ``t_max`` simulation time (at most ``MAX_STEPS`` steps), observables sampled every
+    ``sample_dt`` (a multiple of dt) and reduced to statistics over windows of ``window`` time
+    units (each should hold >= 3 periods; the paper's chain has P ~ 18-20), and a steady-state
+    criterion (``steady = false`` in TOML, None here: always run to t_max)."""
 
     integrator: str = DEFAULT_INTEGRATOR
     dt: float = DEFAULT_DT
@@ -177,20 +238,23 @@ class Run:
     steady: Steady | None = field(default_factory=Steady)
 
     def __post_init__(self):
-        _check(self.integrator in INTEGRATOR_NAMES,
-               f"run.integrator must be one of {INTEGRATOR_NAMES}, got {self.integrator!r}")
-        _finite("run.dt", self.dt, lo=0.0)
-        _finite("run.t_max", self.t_max, lo=0.0)
-        _finite("run.sample_dt", self.sample_dt, lo=0.0)
-        _finite("run.window", self.window, lo=0.0)
+        _v(V.choice, "run.integrator", self.integrator, INTEGRATOR_NAMES)
+        for name in ("dt", "t_max", "sample_dt", "window"):
+            _pos(f"run.{name}", getattr(self, name))
         ratio = self.sample_dt / self.dt
         _check(ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) < 1e-6,
-               f"run.sample_dt = {self.sample_dt} must be a positive integer multiple of run.dt = {self.dt}")
+               f"run.sample_dt = {self.sample_dt} must be a positive integer multiple of run.dt = {self.dt}",
+               "run.sample_dt", self.sample_dt)
         _check(self.window >= self.sample_dt * 20,
-               f"run.window ({self.window}) must hold at least 20 samples of sample_dt = {self.sample_dt}")
-        _check(self.t_max >= self.window, f"run.t_max = {self.t_max} must be at least one window ({self.window})")
+               f"run.window ({self.window}) must hold at least 20 samples of sample_dt = {self.sample_dt}",
+               "run.window", self.window)
+        _check(self.t_max >= self.window, f"run.t_max = {self.t_max} must be at least one window ({self.window})",
+               "run.t_max", self.t_max)
+        steps = self.t_max / self.dt
+        _check(steps <= MAX_STEPS, f"run.dt = {self.dt!r} asks for t_max / dt = {steps:.3g} steps, more than "
+               f"the {MAX_STEPS:.0e} a run may take: raise run.dt or lower run.t_max", "run.dt", self.dt)
         _check(self.steady is None or isinstance(self.steady, Steady),
-               f"run.steady must be a Steady or None, got {self.steady!r}")
+               f"run.steady must be a Steady or None, got {self.steady!r}", "run.steady", self.steady)
 
 
 @dataclass(frozen=True)
@@ -202,12 +266,15 @@ class Observe:
     snapshot_dt: float = 10.0
 
     def __post_init__(self):
+        _check(isinstance(self.quantities, (list, tuple)) and all(isinstance(x, str) for x in self.quantities),
+               f"observe.quantities must be a list of names from {list(QUANTITIES)}, got {self.quantities!r}",
+               "observe.quantities", self.quantities)
         q = tuple(self.quantities)
         object.__setattr__(self, "quantities", q)
         bad = [x for x in q if x not in QUANTITIES]
-        _check(not bad, f"observe.quantities: unknown {bad}; valid: {QUANTITIES}")
-        _check(len(set(q)) == len(q), f"observe.quantities has duplicates: {q}")
-        _finite("observe.snapshot_dt", self.snapshot_dt, lo=0.0)
+        _check(not bad, f"observe.quantities: unknown {bad}; valid: {QUANTITIES}", "observe.quantities", q)
+        _check(len(set(q)) == len(q), f"observe.quantities has duplicates: {q}", "observe.quantities", q)
+        _pos("observe.snapshot_dt", self.snapshot_dt)
 
 
 @dataclass(frozen=True)
@@ -222,12 +289,29 @@ class Scene:
     observe: Observe = field(default_factory=Observe)
 
     def __post_init__(self):
-        _check(isinstance(self.name, str) and self.name != "", f"name must be a non-empty string, got {self.name!r}")
+        _check(isinstance(self.name, str) and self.name != "", f"name must be a non-empty string, got {self.name!r}",
+               "name", self.name)
         for f, cls in (("filament", Filament), ("effects", Effects), ("initial", Initial), ("run", Run),
                        ("observe", Observe)):
-            _check(isinstance(getattr(self, f), cls), f"{f} must be a {cls.__name__}")
+            _check(isinstance(getattr(self, f), cls), f"{f} must be a {cls.__name__}, got {getattr(self, f)!r}", f)
         if "Rc_mid" in self.observe.quantities or "period" in self.observe.quantities:
-            _check(self.filament.links >= 4, f"Rc_mid and period need filament.links >= 4, got {self.filament.links}")
+            _check(self.filament.links >= 4, f"Rc_mid and period need filament.links >= 4, got {self.filament.links}",
+                   "filament.links", self.filament.links)
+        need, have = memory_estimate(self), _available_memory()
+        if need > have // 2:
+            # the largest chain that fits, for the message (the estimate is increasing in N)
+            lo, hi = 2, self.filament.links
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if memory_estimate(self, mid) > have // 2:
+                    hi = mid
+                else:
+                    lo = mid
+            raise SceneError(
+                f"filament.links must be an integer in [2, {lo}] for this scene on this machine, got "
+                f"{self.filament.links} (a chain of that size with these observables needs {_human(need)}; "
+                f"half the machine's memory is {_human(have // 2)})", name="filament.links",
+                value=self.filament.links, valid=f"an integer in [2, {lo}]")
 
     # ---- dict / TOML ------------------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -241,34 +325,39 @@ class Scene:
         run["steady"] = False if self.run.steady is None else _fields(self.run.steady)
         obs = _fields(self.observe)
         obs["quantities"] = list(obs["quantities"])
-        return {"name": self.name, "filament": _fields(self.filament), "effects": eff,
+        fil = _fields(self.filament)
+        if fil["end_drag"] == "half":  # the default is left out, so that scenes (and the keys of
+            del fil["end_drag"]         # every stored result) made before the option existed stand
+        return {"name": self.name, "filament": fil, "effects": eff,
                 "initial": _fields(self.initial), "run": run, "observe": obs}
 
     @classmethod
     def from_dict(cls, data: dict) -> "Scene":
-        """Build from the nested dict of :meth:`to_dict` (or a parsed TOML file); strict keys."""
+        """Build from the nested dict of :meth:`to_dict` (or a parsed TOML file); strict keys and types."""
         _keys(data, {"name", "filament", "effects", "initial", "run", "observe"}, "scene")
-        eff = dict(data.get("effects", {}))
+        eff = dict(_table(data, "effects", "effects"))
         _keys(eff, {"dimension", "flow", "wall"}, "effects")
         flow = eff.pop("flow", None)
         if flow is not None:
             _keys(flow, {"h"}, "effects.flow")
-            _check("h" in flow, "effects.flow needs h")
+            _check("h" in flow, "effects.flow needs h (e.g. flow = { h = 0.3 })", "effects.flow", flow)
         wall = eff.pop("wall", None)
         if wall is not None:
             _keys(wall, {f.name for f in fields(WallSpec)}, "effects.wall")
-        run = dict(data.get("run", {}))
+        run = dict(_table(data, "run", "run"))
         _keys(run, {f.name for f in fields(Run)}, "run")
         if "steady" in run:  # a table, or `steady = false` for a fixed-length run
             steady = run["steady"]
             if steady is False:
                 run["steady"] = None
             else:
+                _check(isinstance(steady, dict), f"run.steady must be a table (e.g. {{ rtol = 1e-4 }}) or false, "
+                       f"got {steady!r}", "run.steady", steady)
                 _keys(steady, {f.name for f in fields(Steady)}, "run.steady")
                 run["steady"] = Steady(**steady)
         sections = {}
         for name, sub in (("filament", Filament), ("initial", Initial), ("observe", Observe)):
-            d = data.get(name, {})
+            d = _table(data, name, name)
             _keys(d, {f.name for f in fields(sub)}, name)
             sections[name] = sub(**d)
         return cls(name=data.get("name", "scene"), filament=sections["filament"],
@@ -278,18 +367,28 @@ class Scene:
 
     @classmethod
     def from_toml(cls, path) -> "Scene":
-        """Read a scene file (``tomllib``); raises :class:`SceneError` naming a bad key or value."""
+        """Read a scene file (UTF-8 TOML); raises :class:`SceneError` naming the file and the bad key or value.
+
+        Every failure to read it (missing, unreadable, not UTF-8, not TOML) is a SceneError too.
+        """
         path = Path(path)
         try:
-            data = tomllib.loads(path.read_text())
+            raw = path.read_bytes()
+        except OSError as exc:
+            raise SceneError(f"{path}: cannot read the scene file: {exc.strerror or exc}", name=str(path)) from None
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise SceneError(f"{path}: not a UTF-8 text file (byte {exc.start}: {raw[exc.start:exc.start + 1]!r}); "
+                             "a scene is TOML, which is UTF-8", name=str(path)) from None
+        try:
+            data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
-            raise SceneError(f"{path}: not valid TOML: {exc}") from None
+            raise SceneError(f"{path}: not valid TOML: {exc}", name=str(path)) from None
         try:
             return cls.from_dict(data)
-        except TypeError as exc:  # a wrong-typed table, e.g. effects.flow = 0.3
-            raise SceneError(f"{path}: {exc}") from None
         except SceneError as exc:
-            raise SceneError(f"{path}: {exc}") from None
+            raise SceneError(f"{path}: {exc}", name=exc.name, value=exc.value, valid=exc.valid) from None
 
     def to_toml(self) -> str:
         """The scene as TOML text (written by hand: tables, then inline tables for sub-tables)."""
@@ -324,8 +423,14 @@ def _fields(obj) -> dict:
     return {f.name: getattr(obj, f.name) for f in fields(obj)}
 
 
+def _table(data: dict, key: str, where: str) -> dict:
+    d = data.get(key, {})
+    _check(isinstance(d, dict), f"[{where}] must be a table, got {key} = {d!r}", where, d)
+    return d
+
+
 def _keys(d, allowed: set, where: str) -> None:
-    _check(isinstance(d, dict), f"{where} must be a table, got {d!r}")
+    _check(isinstance(d, dict), f"{where} must be a table, got {d!r}", where, d)
     unknown = sorted(set(d) - allowed)
     _check(not unknown, f"unknown key(s) {unknown} in [{where}]; valid keys: {sorted(allowed)}")
 

@@ -8,7 +8,8 @@ The filament is N links of length b between beads r_0 .. r_N; bead 0 is tethered
 Discretisation of Eq. microtubule, nu r_t = -C r_ssss + (T r_s)_s - f_k r_s + nu v_s k:
 
 * Drag.  Bead j carries the drag of the filament length it represents, w_j = nu b for
-  1 <= j < N and w_N = nu b / 2 (lumped, trapezoidal), so that every force below is a force
+  1 <= j < N and w_N = nu b / 2 (lumped, trapezoidal; ``end_drag="half"``, the default) or
+  w_N = nu b (``end_drag="full"``, every bead alike), so that every force below is a force
   per bead and the velocity is force / w_j.
 * Bending (:class:`Bending`).  The discrete energy
   U = (C / (2 b^3)) sum_{j=1}^{N-1} |r_{j+1} - 2 r_j + r_{j-1}|^2, which is the trapezoidal
@@ -64,9 +65,17 @@ __all__ = [
 RK4_REAL_STABILITY = 2.785293563405282
 
 
-def _drag_weights(N: int, b: float, nu: float) -> np.ndarray:
+END_DRAGS = ("half", "full")
+
+
+def _drag_weights(N: int, b: float, nu: float, end_drag: str = "half") -> np.ndarray:
+    """Drag per bead, shape (N,): nu b, and at the free end nu b / 2 ("half": the bead stands for
+    half a link, the trapezoidal lumping) or nu b ("full").  The paper does not say which."""
+    if end_drag not in END_DRAGS:
+        raise ValueError(f"end_drag must be one of {END_DRAGS}, got {end_drag!r}")
     w = np.full(N, nu * b)
-    w[-1] = 0.5 * nu * b  # the free end bead stands for half a link
+    if end_drag == "half":
+        w[-1] = 0.5 * nu * b
     return w
 
 
@@ -197,13 +206,14 @@ class ChainModel:
     bending: Bending
     terms: tuple
     kappa: float = 1.0
+    end_drag: str = "half"
     w: np.ndarray = field(repr=False, default=None)
     _force_terms: tuple = field(repr=False, default=())
     _velocity_terms: tuple = field(repr=False, default=())
     _inv_w: np.ndarray = field(repr=False, default=None)
 
     def __post_init__(self):
-        object.__setattr__(self, "w", _drag_weights(self.N, self.b, self.nu))
+        object.__setattr__(self, "w", _drag_weights(self.N, self.b, self.nu, self.end_drag))
         object.__setattr__(self, "_inv_w", 1.0 / self.w)
         object.__setattr__(self, "_force_terms", tuple(t for t in self.terms if hasattr(t, "add_force")))
         object.__setattr__(self, "_velocity_terms", tuple(t for t in self.terms if hasattr(t, "add_velocity")))
@@ -404,12 +414,13 @@ def _tridiag_solve(sub, diag, sup, rhs):
 
 def build_model(*, links: int, b: float, C: float, f_k: float, nu: float, dimension: int,
                 v_s: float | None = None, wall: tuple[float, float] | None = None,
-                kappa: float = 1.0) -> ChainModel:
+                kappa: float = 1.0, end_drag: str = "half") -> ChainModel:
     """Compose the chain RHS from the named effects only.
 
     Bending, motor and drag are always present (they define the filament).  The flow term is
     built only if ``v_s`` is not None and non-zero, the wall only if ``wall`` is given as
     (strength, width) -- and a wall needs the x coordinate, which both 2-D (x, z) and 3-D have.
+    ``end_drag`` is the free end bead's drag, "half" (nu b / 2, default) or "full" (nu b).
     """
     if dimension not in (2, 3):
         raise ValueError(f"dimension must be 2 or 3, got {dimension!r}")
@@ -419,7 +430,8 @@ def build_model(*, links: int, b: float, C: float, f_k: float, nu: float, dimens
     if wall is not None:
         terms.append(Wall(strength=wall[0], width=wall[1]))
     return ChainModel(N=links, b=b, C=C, f_k=f_k, nu=nu, dimension=dimension,
-                      bending=Bending.build(links, b, C), terms=tuple(terms), kappa=kappa)
+                      bending=Bending.build(links, b, C), terms=tuple(terms), kappa=kappa,
+                      end_drag=end_drag)
 
 
 def circumradius(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:

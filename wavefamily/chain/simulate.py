@@ -23,7 +23,7 @@ from wavefamily.chain.observables import Alpha, Extent, Period, RcMid, Snapshots
 from wavefamily.errors import SolverError
 from wavefamily.scene import Scene
 
-__all__ = ["simulate", "ChainResult", "ChainStatus", "WindowStats", "model_of", "initial_state"]
+__all__ = ["simulate", "ChainResult", "ChainStatus", "WindowStats", "CheckpointError", "model_of", "initial_state"]
 
 
 class ChainStatus(enum.Enum):
@@ -40,6 +40,8 @@ class ChainStatus(enum.Enum):
     WALL_CONTACT = ("wall_contact", "a bead reached the singular plane of Eq. wallforce: reduce dt")
     STEP_FAILED = ("step_failed", "the constraint projection failed: reduce run.dt")
     DIVERGED = ("diverged", "the state became non-finite: reduce run.dt")
+    BUDGET = ("budget", "stopped by the budget (max_seconds or max_steps) before the run ended; the "
+              "result holds the last whole window; raise the budget, or pass checkpoint= to resume later")
 
     def __init__(self, code: str, message: str):
         self.code = code
@@ -150,7 +152,7 @@ def model_of(scene: Scene, kappa: float = 1.0) -> ChainModel:
     v_s = None if e.h is None else e.h * f.f_k / f.nu  # h = nu v_s / f_k (Eq. rescale)
     wall = None if e.wall is None else (e.wall.strength, e.wall.width)
     return build_model(links=f.links, b=f.b, C=f.C, f_k=f.f_k, nu=f.nu, dimension=e.dimension,
-                       v_s=v_s, wall=wall, kappa=kappa)
+                       v_s=v_s, wall=wall, kappa=kappa, end_drag=f.end_drag)
 
 
 def initial_state(scene: Scene) -> np.ndarray:
@@ -202,12 +204,30 @@ def _stationary(w1: WindowStats, w0: WindowStats, rtol: float) -> bool:
     return _rel_change(w1.Rc_mid, w0.Rc_mid) <= rtol and _rel_change(w1.period, w0.period) <= rtol and da <= rtol
 
 
+class CheckpointError(ValueError):
+    """A checkpoint file is damaged, of another scene, or not a checkpoint; the message names the file."""
+
+
+_CKPT_VERSION = 2
+
+
+def _digest(meta_text: str, arrays: dict) -> str:
+    import hashlib
+
+    h = hashlib.sha256(meta_text.encode())
+    for k in sorted(arrays):
+        a = np.ascontiguousarray(arrays[k], dtype=float)
+        h.update(k.encode() + str(a.shape).encode() + a.tobytes())
+    return h.hexdigest()
+
+
 def _save_checkpoint(path: Path, scene: Scene, t: float, state: dict, windows, counters, link_err):
-    arrays = {f"state_{k}": v for k, v in state.items() if v is not None}
-    meta = {"scene": scene.to_dict(), "t": t, "windows": [w.__dict__ for w in windows],
+    arrays = {f"state_{k}": np.asarray(v, dtype=float) for k, v in state.items() if v is not None}
+    meta = {"version": _CKPT_VERSION, "scene": scene.to_dict(), "t": t, "windows": [w.__dict__ for w in windows],
             "counters": counters, "link_err": link_err}
+    text = json.dumps(meta)
     tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays)
+    np.savez(tmp, meta=np.array(text), sha256=np.array(_digest(text, arrays)), **arrays)
     os.replace(tmp, path)  # atomic: a checkpoint is whole or absent
 
 
@@ -218,19 +238,74 @@ def _resumable_key(scene_dict: dict) -> dict:
     return d
 
 
-def _load_checkpoint(path: Path, scene: Scene):
-    with np.load(path) as z:
-        meta = json.loads(str(z["meta"]))
-        if _resumable_key(meta["scene"]) != _resumable_key(scene.to_dict()):
-            raise ValueError(f"checkpoint {path} belongs to another scene; delete it or choose another path")
-        state = {k[len("state_"):]: z[k] for k in z.files if k.startswith("state_")}
+_WINDOW_FIELDS = {f for f in WindowStats.__dataclass_fields__}
+_STATE_KEYS = {"r", "lam", "r_old", "lam_old", "g_old"}
+
+
+def _load_checkpoint(path: Path, scene: Scene, model: ChainModel):
+    """Read and verify a checkpoint: every failure (not an npz, cut off, a checksum that does not
+    match, wrong JSON types, arrays of the wrong shape or non-finite) raises CheckpointError
+    naming the file; nothing unverified is ever resumed from."""
+    import zipfile
+
+    def bad(why):
+        return CheckpointError(f"checkpoint {path} is unusable: {why}; delete it (the run restarts from t = 0) "
+                               "or pass another checkpoint path")
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            files = set(z.files)
+            if "meta" not in files or "sha256" not in files:
+                raise bad(f"not a wavefamily checkpoint (entries {sorted(files)})")
+            text = str(z["meta"])
+            digest = str(z["sha256"])
+            arrays = {k: np.array(z[k]) for k in files if k.startswith("state_")}
+    except CheckpointError:
+        raise
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        raise bad(f"cannot be read as an npz archive ({type(exc).__name__}: {exc})") from None
+    if _digest(text, arrays) != digest:
+        raise bad("its checksum does not match its contents (edited or damaged)")
+    try:
+        meta = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise bad(f"its metadata is not JSON ({exc})") from None
+    if not isinstance(meta, dict) or meta.get("version") != _CKPT_VERSION:
+        raise bad(f"its metadata is not a version-{_CKPT_VERSION} record")
+    try:
+        ok_scene = _resumable_key(meta["scene"]) == _resumable_key(scene.to_dict())
+    except (KeyError, TypeError, AttributeError):
+        raise bad("its scene record is malformed") from None
+    if not ok_scene:
+        raise CheckpointError(f"checkpoint {path} belongs to another scene; delete it or choose another path")
+    t, windows, counters, link_err = meta.get("t"), meta.get("windows"), meta.get("counters"), meta.get("link_err")
+    num = (int, float)
+    if not (isinstance(t, num) and math.isfinite(t) and t >= 0 and isinstance(link_err, num)
+            and isinstance(windows, list) and all(isinstance(w, dict) and set(w) <= _WINDOW_FIELDS for w in windows)
+            and isinstance(counters, dict)
+            and all(isinstance(counters.get(k), int) and counters[k] >= 0
+                    for k in ("steps", "rhs_evaluations", "newton_iterations"))):
+        raise bad("its metadata has wrong types or values (t, windows, counters, link_err)")
+    state = {k[len("state_"):]: v for k, v in arrays.items()}
+    shape = (model.N, model.dimension)
+    if "r" not in state or not set(state) <= _STATE_KEYS:
+        raise bad(f"its state holds {sorted(state)}, not the integrator's")
+    for k, v in state.items():
+        want = (model.N,) if k.startswith("lam") else shape
+        if v.shape != want or not np.all(np.isfinite(v)):
+            raise bad(f"state {k} has shape {v.shape} (want {want}) or non-finite entries")
     if "r_old" not in state and "lam" in state and "lam_old" not in state:
         state["r_old"] = None
-    return meta, state
+    try:
+        windows = [WindowStats(**w) for w in windows]
+    except TypeError:
+        raise bad("its window records miss fields") from None
+    return meta, state, windows
 
 
 def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str | os.PathLike | None = None,
-             progress=None, raise_on_failure: bool = True) -> ChainResult:
+             progress=None, max_seconds: float | None = None, max_steps: int | None = None,
+             raise_on_failure: bool = True) -> ChainResult:
     """Run a scene until its observables are steady (or t_max).
 
     Parameters
@@ -240,11 +315,20 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
         Start from this state (e.g. the previous point's ``final_state`` in a hysteresis sweep)
         instead of the scene's initial condition; it must have |d_i| = b (it is projected).
     checkpoint : path, optional
-        Save the full integrator state there (atomically) after every window, and resume from
-        it if it exists and belongs to the same scene (``run.t_max`` may differ: a run can be
-        extended).  Snapshots taken before the checkpoint are not kept.
-    progress : callable(str) or None
-        Called after every window with a one-line report (simulated time, values, time left).
+        Save the full integrator state there (atomically, with a checksum) after every window,
+        and resume from it if it exists and belongs to the same scene (``run.t_max`` may differ: a
+        run can be extended).  A damaged checkpoint (not an npz, cut off, edited, wrong types or
+        shapes) raises :class:`CheckpointError` naming the file; it is never resumed from.
+        Snapshots taken before the checkpoint are not kept.
+    progress : callable(str), "stderr" or None
+        Called after every window with a one-line report (simulated time, values, time left), and
+        every 10 s of wall time within a long window.
+    max_seconds : float, optional
+        Wall-time budget; when spent the run stops with status ``budget`` (the last whole window's
+        values are reported; with ``checkpoint`` it can be resumed).
+    max_steps : int, optional
+        Step budget (steps of the integrator, rescue substeps not counted); default: the scene's
+        own t_max / dt, which validation caps at ``wavefamily.scene.MAX_STEPS``.
     raise_on_failure : bool
         Raise :class:`SolverError` (result attached) unless ``result.ok``.
 
@@ -252,6 +336,21 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
     -------
     ChainResult
     """
+    from wavefamily import _validate as V
+
+    if not isinstance(scene, Scene):
+        raise V.ValidationError("scene", scene, "a wavefamily.Scene (e.g. wf.paper_scene() or Scene.from_toml(path))")
+    if max_seconds is not None:
+        max_seconds = V.real("max_seconds", max_seconds, 0.0, lo_open=True)
+    if max_steps is not None:
+        max_steps = V.integer("max_steps", max_steps, 1)
+    V.boolean("raise_on_failure", raise_on_failure)
+    if progress == "stderr":
+        import sys
+
+        progress = (lambda line: print(line, file=sys.stderr, flush=True))
+    elif progress is not None and not callable(progress):
+        raise V.ValidationError("progress", progress, 'a callable taking one string, "stderr" or None')
     model = model_of(scene)
     run = scene.run
     integrator = INTEGRATORS[run.integrator](model, run.dt)  # RK4 checks its stability limit here
@@ -268,21 +367,22 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
     t = 0.0
     ckpt = Path(checkpoint) if checkpoint is not None else None
     if ckpt is not None and ckpt.exists():
-        meta, state = _load_checkpoint(ckpt, scene)
+        meta, state, windows = _load_checkpoint(ckpt, scene, model)
         t = meta["t"]
-        windows = [WindowStats(**w) for w in meta["windows"]]
         integrator.n_steps, integrator.n_rhs, integrator.n_newton = (
             meta["counters"]["steps"], meta["counters"]["rhs_evaluations"], meta["counters"]["newton_iterations"])
         link_err = meta["link_err"]
     else:
         if initial is not None:
-            r0 = np.array(initial, dtype=float)
-            if r0.shape != (model.N, model.dimension):
-                raise ValueError(f"initial state must have shape {(model.N, model.dimension)}, got {r0.shape}")
+            r0 = V.array_real("initial", initial, shape=(model.N, model.dimension))
             r0, _, _ = model.project(r0, model.links(r0), 1.0)
         else:
             r0 = initial_state(scene)
         state = None
+    steps_at_start = integrator.n_steps
+    budget = V.Budget(max_units=max_steps, max_seconds=max_seconds, unit="steps",
+                      progress=None if progress is None else (lambda m: progress(f"{scene.name}: {m.strip()}")),
+                      progress_every=10.0).start()
 
     status = None
     if run.steady is not None and len(windows) >= 2 and _stationary(windows[-1], windows[-2], run.steady.rtol):
@@ -318,6 +418,7 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
             for _ in range(samples_per_window):
                 for _ in range(per_sample):
                     state = advance(integrator, state)
+                budget.tick(per_sample, note=f"t = {(sample_index + 1) * run.sample_dt:.6g}/{run.t_max:g}")
                 sample_index += 1
                 t = sample_index * run.sample_dt
                 r = state["r"]
@@ -346,6 +447,8 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
                          f"alpha = {w.alpha} ({elapsed:.1f} s, at most {left:.0f} s left)")
             if run.steady is not None and len(windows) >= 2 and _stationary(w, windows[-2], run.steady.rtol):
                 status = ChainStatus.STEADY
+    except V.BudgetExceeded:
+        status = ChainStatus.BUDGET
     except WallContact:
         status = ChainStatus.WALL_CONTACT
     except ProjectionFailed:

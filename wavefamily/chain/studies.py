@@ -30,6 +30,7 @@ class StudySettings:
     rtol : steady-state tolerance (:class:`wavefamily.scene.Steady`)
     seed : seed of the straight start's noise
     dimension : 2 or 3
+    end_drag : the free end bead's drag, "half" (default, the committed figures) or "full"
     """
 
     integrator: str = "sbdf2"
@@ -39,6 +40,7 @@ class StudySettings:
     rtol: float = 1e-4
     seed: int = 0
     dimension: int = 3
+    end_drag: str = "half"
 
 
 def no_memo(key, fn):
@@ -51,7 +53,7 @@ def chain_scene(*, links: int, h: float = 0.0, wall: bool = False, b: float = 1.
     """A scene with the paper's filament (C = 20, f_k = 2, nu = 1) and the given run settings."""
     st = settings
     return Scene(name=f"N{links}_b{b:g}_h{h:g}{'_wall' if wall else ''}_{st.dimension}d",
-                 filament=Filament(links=links, b=b),
+                 filament=Filament(links=links, b=b, end_drag=st.end_drag),
                  effects=Effects(dimension=st.dimension, h=None if h == 0 else float(h),
                                  wall=WallSpec() if wall else None),
                  initial=Initial(seed=st.seed),
