@@ -12,6 +12,10 @@ term and a third coordinate (Flow with v_s = 0, a Wall of zero strength and its 
 
     python scripts/bench_chain.py                  # ~10 minutes on one core
     python scripts/bench_chain.py --part 1 --Ns 128  # add N = 128 to the table
+    python scripts/bench_chain.py --part 3           # per-step cost, before/after side by side
+
+Part 3 (issue 14): per-step CPU and wall time of simulate() at N = 64, 128 and dt = 0.005 .. 0.1,
+the branch-start commit against this tree, alternating subprocesses, min of 3.
 """
 
 from __future__ import annotations
@@ -123,12 +127,74 @@ def part2(N=64, steps=3000):
               f"(same trajectory to {same:.1e})")
 
 
+# Part 3: per-step cost, before (the branch-start commit, exported by `git archive` into a temporary
+# folder) and after (this tree), side by side in alternating subprocesses; each measures simulate()
+# over a fixed simulated time from a converged state (no start transient, no rescued steps), at the
+# scene's sampling (sample_dt = max(0.1, dt)), and reports CPU and wall microseconds per step.
+BEFORE = "dfb63d2"
+_MEASURE = r"""
+import json, sys, time
+import numpy as np
+import wavefamily as wf
+from wavefamily.scene import Run
+N, dt, t_span, warm = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), np.load(sys.argv[4])
+sc = wf.paper_scene(links=N).with_(run=Run(dt=dt, t_max=t_span, sample_dt=max(0.1, dt), window=t_span / 2, steady=None))
+c0, w0 = time.process_time(), time.perf_counter()
+res = wf.simulate(sc, initial=warm, raise_on_failure=False)
+c1, w1 = time.process_time(), time.perf_counter()
+print(json.dumps({"cpu_us": 1e6 * (c1 - c0) / res.steps, "wall_us": 1e6 * (w1 - w0) / res.steps, "steps": res.steps,
+                  "status": res.status.code, "rescued": res.rescued_steps}))
+"""
+
+
+def part3(Ns=(64, 128), dts=(0.005, 0.02, 0.05, 0.1), repeats=3, t_span=20.0):
+    import json
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run(f"git -C {ROOT} archive {BEFORE} | tar -x -C {tmp}", shell=True, check=True)
+        trees = {"before": tmp, "after": str(ROOT)}
+        warm = {}
+        for N in Ns:  # a converged state to start from (this tree; both trees start from it)
+            base = Scene(name="warm", filament=Filament(links=N), effects=Effects(dimension=3),
+                         run=Run(dt=0.02, t_max=200.0, window=100.0, steady=None))
+            warm[N] = str(Path(tmp) / f"warm{N}.npy")
+            np.save(warm[N], simulate(base, raise_on_failure=False).final_state)
+        print(f"per-step cost of simulate() (us per step, min of {repeats}; CPU and wall; simulated span {t_span}); "
+              f"before = {BEFORE}")
+        print("| N | dt | before CPU | before wall | after CPU | after wall | CPU ratio before/after |")
+        print("|---|---|---|---|---|---|---|")
+        rows = []
+        for N in Ns:
+            for dt in dts:
+                best = {k: None for k in trees}
+                for _ in range(repeats):
+                    for label, tree in trees.items():
+                        env = dict(os.environ, PYTHONPATH=tree)
+                        out = subprocess.run([sys.executable, "-c", _MEASURE, str(N), str(dt), str(t_span), warm[N]],
+                                             env=env, capture_output=True, text=True, check=True, cwd=tree)
+                        m = json.loads(out.stdout.strip().splitlines()[-1])
+                        if best[label] is None or m["cpu_us"] < best[label]["cpu_us"]:
+                            best[label] = m
+                b, a = best["before"], best["after"]
+                rows.append((N, dt, b, a))
+                print(f"| {N} | {dt:g} | {b['cpu_us']:.1f} | {b['wall_us']:.1f} | {a['cpu_us']:.1f} | {a['wall_us']:.1f} | "
+                      f"{b['cpu_us'] / a['cpu_us']:.2f}x |", flush=True)
+    return rows
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--Ns", type=int, nargs="+", default=[64, 32],
                     help="chain sizes for part 1 (rows of other sizes already in the CSV are kept)")
-    ap.add_argument("--part", choices=("1", "2", "both"), default="both")
+    ap.add_argument("--part", choices=("1", "2", "3", "both"), default="both")
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
+    if args.part == "3":
+        part3(repeats=args.repeats)
     if args.part in ("2", "both"):
         part2()
     if args.part in ("1", "both"):

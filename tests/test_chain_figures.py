@@ -30,6 +30,20 @@ def test_period_vs_h_applies_eq_PvsRc_and_judges_it(monkeypatch, tmp_path):
     assert eq.ours == pytest.approx(0.0, abs=1e-14) and eq.agrees  # the highest two h are omitted
 
 
+def test_period_vs_h_gives_eq_PvsRc_with_alpha_equal_h_as_well(monkeypatch, tmp_path):
+    # points whose measured alpha is h + 0.1 and whose P' obeys Eq. PvsRc with alpha = h exactly:
+    # the alpha = h prediction matches to rounding, the measured-alpha one does not
+    hs = [0.0, 0.2, 0.4, 0.6]
+    pts = [_pt(64, h, 2.7, 2 * math.pi * 2.7 * math.sqrt(1 - h**2), h + 0.1) for h in hs]
+    monkeypatch.setattr(rad_curv_vs_h, "sweep_points", lambda p, ctx: pts)
+    data = period_vs_h.compute(dict(rad_curv_vs_h.params("quick"), links=[64], h=hs), Context("t", tmp_path, stream=None))
+    t = data.tables["points"]
+    np.testing.assert_allclose(t["P_pred_h"], t["period"], rtol=1e-14)
+    assert np.all(np.abs(t["P_pred"] / t["period"] - 1) > 1e-3)
+    eq_h = next(c for c in data.comparisons if "alpha = h" in c.statement)
+    assert eq_h.ours == pytest.approx(0.0, abs=1e-14) and eq_h.agrees
+
+
 def test_rad_curv_vs_h_beta_and_alpha_verdicts(monkeypatch, tmp_path):
     Rc = 0.05 ** (-1 / 3)  # beta = 0.05 exactly
     pts = [_pt(N, h, Rc, 17.0, h + (0.05 if N == 64 else 0.0)) for N in (64, 128) for h in (0.0, 0.3)]

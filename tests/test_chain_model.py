@@ -197,5 +197,5 @@ def test_a_non_finite_state_is_reported_as_diverged_never_returned_as_nan(monkey
 
 
 def test_an_initial_state_of_the_wrong_shape_is_rejected():
-    with pytest.raises(ValueError, match=r"initial state must have shape \(8, 2\)"):
+    with pytest.raises(ValueError, match=r"initial must be an array of shape \(8, 2\), got '<array of shape \(8, 3\)>'"):
         simulate(paper_scene(links=8, dimension=2), initial=np.zeros((8, 3)))

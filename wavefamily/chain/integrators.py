@@ -16,18 +16,17 @@ between the implicit bending solve and the projection at O(dt^2 * mu) = O(dt^4) 
 declared order holds (tests/test_chain_integrators.py measures the slopes).
 
 The implicit operators (I + dt W^{-1}K)^{-1} and (3 I + 2 dt W^{-1}K)^{-1} are constant: they
-are factorised once.  For N <= 512 a precomputed dense inverse applied by one matmul is faster in
-numpy than a banded solve per step; above that a banded LU (scipy.linalg.solve_banded) is used.
+are Cholesky-factorised once in band storage (O(N) memory at any N) and applied by LAPACK's
+banded triangular solves.  No step calls a BLAS-3 routine, so numpy's BLAS threads are never
+used by a step (at N = 64-128 a thread pool only adds overhead); nothing is set globally.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solve_banded
+from scipy.linalg import lapack
 
 __all__ = ["RK4", "IMEXEuler", "SBDF2", "INTEGRATORS", "StepTooLarge"]
-
-DENSE_MAX_N = 512
 
 
 class StepTooLarge(ValueError):
@@ -35,28 +34,27 @@ class StepTooLarge(ValueError):
 
 
 class _LinearSolve:
-    """x = (a I + c W^{-1} K)^{-1} y for y of shape (N, d), factorised once."""
+    """x = (a I + c W^{-1} K)^{-1} y for y of shape (N, d), factorised once.
+
+    Solved as (a W + c K) x = W y: a symmetric positive definite pentadiagonal system, Cholesky-
+    factorised once in band storage (LAPACK dpbtrf) and solved per step by dpbtrs (banded
+    triangular solves, BLAS level 2 at most): O(N) memory and work, and no BLAS-3 call that
+    numpy's BLAS would spread over threads.  ``solve_w(z)`` takes z = W y directly.
+    """
 
     def __init__(self, model, a: float, c: float):
-        N = model.N
-        Mtx = a * np.eye(N) + c * model.bending.K / model.w[:, None]
-        if N <= DENSE_MAX_N:
-            self._inv = np.linalg.inv(Mtx)
-            self._ab = None
-        else:
-            self._inv = None
-            self._ab = np.zeros((5, N))  # pentadiagonal in LAPACK banded storage (2, 2)
-            for k in range(-2, 3):
-                diag = np.diagonal(Mtx, k)
-                if k >= 0:
-                    self._ab[2 - k, k:] = diag
-                else:
-                    self._ab[2 - k, :k] = diag
+        self._w = model.w[:, None]
+        ab = model.bending.upper_banded(a * model.w, c)
+        self._chol, info = lapack.dpbtrf(ab)
+        if info != 0:
+            raise ValueError(f"implicit operator not positive definite (LAPACK dpbtrf info={info})")
+
+    def solve_w(self, z: np.ndarray) -> np.ndarray:
+        x, info = lapack.dpbtrs(self._chol, z)
+        return x
 
     def __call__(self, y: np.ndarray) -> np.ndarray:
-        if self._inv is not None:
-            return self._inv @ y
-        return solve_banded((2, 2), self._ab, y)
+        return self.solve_w(self._w * y)
 
 
 class _Base:
@@ -153,6 +151,9 @@ class SBDF2(_Base):
         super().__init__(model, dt)
         self._solve = _LinearSolve(model, 3.0, 2.0 * self.dt)
         self._euler = IMEXEuler(model, dt)
+        w = model.w[:, None]
+        self._w4, self._w1, self._two_dt, self._c = 4.0 * w, w.copy(), 2.0 * self.dt, 2.0 * self.dt / 3.0
+        self._flow = (2.0 * self.dt * model._v_s) * model.w if model._v_s != 0.0 else None
 
     def start(self, r0: np.ndarray, lam: np.ndarray | None = None) -> dict:
         """Initial state (the first step will be IMEX Euler); ``lam`` as in IMEXEuler.start."""
@@ -167,19 +168,53 @@ class SBDF2(_Base):
             self.n_rhs += 1
             self.n_newton += self._euler.n_newton
             self._euler.n_newton = 0
-            return {"r": new["r"], "lam": new["lam"], "r_old": state["r"], "lam_old": state["lam"],
-                    "g_old": m.nonstiff_velocity(state["r"])}
-        r, r_old = state["r"], state["r_old"]
-        lam_hat = 2.0 * state["lam"] - state["lam_old"]
-        e_hat = 2.0 * m.links(r) - m.links(r_old)
-        g = m.nonstiff_velocity(r)
-        rhs = 4.0 * r - r_old + (2.0 * dt) * (2.0 * g - state["g_old"]
-                                              + m._apply_tension(lam_hat, e_hat) / m.w[:, None])
-        r_new, mu, it = m.project(self._solve(rhs), e_hat, 2.0 * dt / 3.0)
+            r = state["r"]
+            d_old = m.links(r)
+            return {"r": new["r"], "lam": new["lam"], "r_old": r, "lam_old": state["lam"],
+                    "u_old": m.motor_wall_force(r, d_old), "d": m.links(new["r"]), "d_old": d_old}
+        if not m._fast_ok:
+            return self._step_general(state)
+        # W rhs = W (4 r_n - r_{n-1}) + 2 dt (2 u_n - u_{n-1} + G(e_hat)^T lam_hat) + 2 dt W v_s k,
+        # u = motor + wall force; then (3 W + 2 dt K) r* = W rhs; then the projection
+        r, d = state["r"], state["d"]
+        lam, lam_old = state["lam"], state["lam_old"]
+        lam_hat = lam + lam
+        lam_hat -= lam_old
+        e_hat = d + d
+        e_hat -= state["d_old"]
+        u = m.motor_wall_force(r, d)
+        f = lam_hat[:, None] * e_hat
+        z = u + u
+        z -= state["u_old"]
+        z -= f
+        z[:-1] += f[1:]
+        z *= self._two_dt
+        z += self._w4 * r
+        z -= self._w1 * state["r_old"]
+        if self._flow is not None:
+            z[:, -1] += self._flow
+        r_new, mu, it, d_new = m._project(self._solve.solve_w(z), e_hat, self._c)
         self.n_steps += 1
         self.n_rhs += 1
         self.n_newton += it
-        return {"r": r_new, "lam": lam_hat + mu, "r_old": r, "lam_old": state["lam"], "g_old": g}
+        mu += lam_hat
+        return {"r": r_new, "lam": mu, "r_old": r, "lam_old": lam, "u_old": u, "d": d_new, "d_old": d}
+
+    def _step_general(self, state: dict) -> dict:
+        """The same step for a model with terms the fast path does not know (reference form)."""
+        m, dt = self.model, self.dt
+        r, r_old = state["r"], state["r_old"]
+        lam_hat = 2.0 * state["lam"] - state["lam_old"]
+        e_hat = 2.0 * state["d"] - state["d_old"]
+        g = m.nonstiff_velocity(r)
+        g_old = m.nonstiff_velocity(r_old)
+        rhs = 4.0 * r - r_old + (2.0 * dt) * (2.0 * g - g_old + m._apply_tension(lam_hat, e_hat) / m.w[:, None])
+        r_new, mu, it, d_new = m._project(self._solve(rhs), e_hat, 2.0 * dt / 3.0)
+        self.n_steps += 1
+        self.n_rhs += 2
+        self.n_newton += it
+        return {"r": r_new, "lam": lam_hat + mu, "r_old": r, "lam_old": state["lam"],
+                "u_old": state["u_old"], "d": d_new, "d_old": state["d"]}
 
 
 INTEGRATORS = {cls.name: cls for cls in (RK4, IMEXEuler, SBDF2)}

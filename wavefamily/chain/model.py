@@ -83,39 +83,76 @@ def _drag_weights(N: int, b: float, nu: float, end_drag: str = "half") -> np.nda
 class Bending:
     """Bending force -K r from the discrete energy (C / (2 b^3)) sum |r_{j+1} - 2 r_j + r_{j-1}|^2.
 
+    K is symmetric positive semi-definite pentadiagonal (beads 1..N, bead 0 fixed) and is stored
+    by its three distinct diagonals only (O(N) memory, whatever N): ``bands[k]`` is diagonal k,
+    k = 0, 1, 2, of length N - k.  :attr:`K` builds the dense matrix on demand (tests, small N).
+
     Attributes
     ----------
-    K : ndarray, shape (N, N)
-        Symmetric positive semi-definite pentadiagonal stiffness (beads 1..N, bead 0 fixed).
+    bands : tuple of three ndarrays, shapes (N,), (N-1,), (N-2,)
     """
 
-    K: np.ndarray
+    bands: tuple
     C: float
     b: float
     linear = True
 
     @staticmethod
     def build(N: int, b: float, C: float) -> "Bending":
-        # second differences r_{j+1} - 2 r_j + r_{j-1}, j = 1..N-1, as rows over beads 0..N
-        D = np.zeros((N - 1, N + 1))
-        idx = np.arange(N - 1)
-        D[idx, idx] = 1.0
-        D[idx, idx + 1] = -2.0
-        D[idx, idx + 2] = 1.0
-        D = D[:, 1:]  # bead 0 sits at the origin: its column multiplies zero
-        K = (C / b**3) * (D.T @ D)
-        K.setflags(write=False)
-        return Bending(K=K, C=C, b=b)
+        # K = (C/b^3) D^T D with D the second differences r_{j+1} - 2 r_j + r_{j-1}, j = 1..N-1,
+        # over beads 0..N with bead 0's column dropped.  Row j of D touches beads j-1, j, j+1 with
+        # weights (1, -2, 1); it adds w_p w_q to K[p-1, q-1] for the beads p, q >= 1 it touches.
+        k = [np.zeros(N), np.zeros(max(N - 1, 0)), np.zeros(max(N - 2, 0))]
+        wts = (1.0, -2.0, 1.0)
+        for j in range(1, N):  # O(N) setup, once per model
+            beads = (j - 1, j, j + 1)
+            for a in range(3):
+                p = beads[a]
+                if p == 0:
+                    continue
+                for c in range(a, 3):
+                    q = beads[c]
+                    k[c - a][p - 1] += wts[a] * wts[c]
+        scale = C / b**3
+        bands = tuple(x * scale for x in k)
+        for x in bands:
+            x.setflags(write=False)
+        return Bending(bands=bands, C=C, b=b)
+
+    @property
+    def K(self) -> np.ndarray:
+        """The dense (N, N) stiffness (built on each access; for tests and small N)."""
+        k0, k1, k2 = self.bands
+        return np.diag(k0) + np.diag(k1, 1) + np.diag(k1, -1) + np.diag(k2, 2) + np.diag(k2, -2)
+
+    def matvec(self, r: np.ndarray) -> np.ndarray:
+        """K r for r of shape (N, d) (banded: five shifted products)."""
+        k0, k1, k2 = self.bands
+        y = k0[:, None] * r
+        y[:-1] += k1[:, None] * r[1:]
+        y[1:] += k1[:, None] * r[:-1]
+        y[:-2] += k2[:, None] * r[2:]
+        y[2:] += k2[:, None] * r[:-2]
+        return y
+
+    def upper_banded(self, a_diag: np.ndarray, c: float) -> np.ndarray:
+        """diag(a_diag) + c K in LAPACK upper band storage (shape (3, N)), for dpbtrf."""
+        k0, k1, k2 = self.bands
+        ab = np.zeros((3, k0.size))
+        ab[2] = a_diag + c * k0
+        ab[1, 1:] = c * k1
+        ab[0, 2:] = c * k2
+        return ab
 
     def energy(self, r: np.ndarray) -> float:
         """U(r) = r^T K r / 2 summed over coordinates (the discrete bending energy)."""
-        return 0.5 * float(np.sum(r * (self.K @ r)))
+        return 0.5 * float(np.sum(r * self.matvec(r)))
 
     def force(self, r: np.ndarray) -> np.ndarray:
-        return -(self.K @ r)
+        return -self.matvec(r)
 
     def add_force(self, r, out):
-        out -= self.K @ r
+        out -= self.matvec(r)
 
 
 @dataclass(frozen=True)
@@ -211,12 +248,24 @@ class ChainModel:
     _force_terms: tuple = field(repr=False, default=())
     _velocity_terms: tuple = field(repr=False, default=())
     _inv_w: np.ndarray = field(repr=False, default=None)
+    _neg_half_fk: float = field(repr=False, default=0.0)
+    _wall: object = field(repr=False, default=None)
+    _v_s: float = field(repr=False, default=0.0)
+    _fast_ok: bool = field(repr=False, default=False)
 
     def __post_init__(self):
         object.__setattr__(self, "w", _drag_weights(self.N, self.b, self.nu, self.end_drag))
         object.__setattr__(self, "_inv_w", 1.0 / self.w)
         object.__setattr__(self, "_force_terms", tuple(t for t in self.terms if hasattr(t, "add_force")))
         object.__setattr__(self, "_velocity_terms", tuple(t for t in self.terms if hasattr(t, "add_velocity")))
+        motor = [t for t in self.terms if isinstance(t, Motor)]
+        object.__setattr__(self, "_neg_half_fk", -0.5 * motor[0].f_k if motor else 0.0)
+        object.__setattr__(self, "_wall", next((t for t in self.terms if isinstance(t, Wall)), None))
+        flow = [t for t in self.terms if isinstance(t, Flow)]
+        object.__setattr__(self, "_v_s", flow[0].v_s if flow else 0.0)
+        unknown = [t for t in self.terms if not isinstance(t, (Motor, Flow, Wall))]
+        object.__setattr__(self, "_fast_ok", len(motor) == 1 and not unknown
+                           and sum(isinstance(t, Wall) for t in self.terms) <= 1 and len(flow) <= 1)
 
     # ---- units -------------------------------------------------------------------------
     @property
@@ -236,9 +285,20 @@ class ChainModel:
 
     # ---- stiffness -----------------------------------------------------------------------
     def bending_rate_max(self) -> float:
-        """Largest eigenvalue of W^{-1} K (1/time): the stiffest bending relaxation rate."""
+        """Largest eigenvalue of W^{-1} K (1/time): the stiffest bending relaxation rate.
+
+        Computed from the banded symmetric form W^{-1/2} K W^{-1/2} (LAPACK dsbevx via
+        scipy.linalg.eigvals_banded, the largest eigenvalue only): O(N) memory.
+        """
+        from scipy.linalg import eigvals_banded
+
         s = 1.0 / np.sqrt(self.w)
-        return float(np.linalg.eigvalsh(s[:, None] * self.bending.K * s[None, :])[-1])
+        k0, k1, k2 = self.bending.bands
+        ab = np.zeros((3, self.N))
+        ab[0] = k0 * s * s
+        ab[1, :-1] = k1 * s[:-1] * s[1:]
+        ab[2, :-2] = k2 * s[:-2] * s[2:]
+        return float(eigvals_banded(ab, lower=True, select="i", select_range=(self.N - 1, self.N - 1))[-1])
 
     def explicit_dt_max(self, real_stability: float = RK4_REAL_STABILITY) -> float:
         """Stability limit dt < real_stability / max eig(W^{-1} K) of an explicit scheme.
@@ -272,7 +332,7 @@ class ChainModel:
 
     def explicit_force(self, r: np.ndarray, include_bending: bool) -> np.ndarray:
         """Sum of the named force terms (per bead, shape (N, d)), bending optional."""
-        F = -(self.bending.K @ r) if include_bending else np.zeros_like(r)
+        F = -self.bending.matvec(r) if include_bending else np.zeros_like(r)
         for t in self._force_terms:
             t.add_force(r, F)
         return F
@@ -312,7 +372,7 @@ class ChainModel:
         (directions = current links), so LAPACK's dptsv (no pivoting) solves it.
         """
         inv_w = self._inv_w
-        F = -(self.bending.K @ r)
+        F = -self.bending.matvec(r)
         for t in self._force_terms:
             t.add_force(r, F)
         U = F * inv_w[:, None]
@@ -377,25 +437,71 @@ class ChainModel:
             The multipliers found.
         iterations : int
         """
+        r, lam, it, _ = self._project(r_star, e, c, tol, max_iter)
+        return r, lam, it
+
+    def _scaled_inv_w(self, c: float):
+        """(2c (1/w_i + 1/w_{i-1}), 2c / w_i (i < N-1), c / w (as a column)), cached per c."""
+        cache = self.__dict__.setdefault("_c_cache", {})
+        got = cache.get(c)
+        if got is None:
+            iw = self._inv_w
+            both = iw.copy()
+            both[1:] += iw[:-1]
+            got = cache[c] = (-2.0 * c * both, 2.0 * c * iw[:-1], (c * iw)[:, None])
+        return got
+
+    def _project(self, r_star, e, c, tol=1e-12, max_iter=20):
+        """:meth:`project`, also returning the links of the result (reused by the next step).
+
+        Few numpy calls per Newton iteration (the per-call overhead, not the arithmetic, is the
+        cost at N <= 1000): the tridiagonal G(r) W^{-1} G(e)^T is assembled from three row dots.
+        """
+        neg_diag_w, off_w, c_w = self._scaled_inv_w(c)
+        b2 = self.b * self.b
+        lim = tol * b2
         lam = np.zeros(self.N)
-        b2 = self.b**2
         r = r_star
-        for it in range(1, max_iter + 1):
-            d = self.links(r)
-            g = np.einsum("ij,ij->i", d, d) - b2
-            if np.max(np.abs(g)) <= tol * b2 and it > 1:
-                return r, lam, it - 1
-            sub, diag, sup = self._tension_matrix(d, e)
-            dlam = _tridiag_solve(2 * c * sub, 2 * c * diag, 2 * c * sup, -g)
-            lam = lam + dlam
-            r = r_star + c * self._apply_tension(lam, e) / self.w[:, None]
-        d = self.links(r)
-        g = np.einsum("ij,ij->i", d, d) - b2
-        if np.max(np.abs(g)) <= tol * b2:
-            return r, lam, max_iter
+        d = np.empty_like(r)
+        for it in range(1, max_iter + 2):
+            d[0] = r[0]
+            np.subtract(r[1:], r[:-1], out=d[1:])
+            g = np.einsum("ij,ij->i", d, d)
+            g -= b2
+            if it > 1 and np.abs(g).max() <= lim:
+                return r, lam, it - 1, d
+            if it > max_iter:
+                break
+            diag = np.einsum("ij,ij->i", d, e) * neg_diag_w
+            sup = np.einsum("ij,ij->i", d[:-1], e[1:]) * off_w
+            sub = np.einsum("ij,ij->i", d[1:], e[:-1]) * off_w
+            np.negative(g, out=g)
+            _, _, _, dlam, info = lapack.dgtsv(sub, diag, sup, g, overwrite_dl=1, overwrite_d=1,
+                                               overwrite_du=1, overwrite_b=1)
+            if info != 0 or not math.isfinite(dlam.sum()):
+                raise ProjectionFailed(f"tension system singular (LAPACK dgtsv info={info}); the chain "
+                                       "has folded onto itself or the step is too large: reduce dt")
+            lam += dlam
+            f = lam[:, None] * e
+            t = -f
+            t[:-1] += f[1:]
+            t *= c_w
+            r = r_star + t
         raise ProjectionFailed(f"constraint projection did not converge in {max_iter} Newton "
-                               f"iterations (max | |d|^2/b^2 - 1 | = {np.max(np.abs(g)) / b2:.3g}); "
+                               f"iterations (max | |d|^2/b^2 - 1 | = {np.abs(g).max() / b2:.3g}); "
                                "reduce dt")
+
+    def motor_wall_force(self, r: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Motor (+ wall) force per bead from r and its links d = :meth:`links` (r), shape (N, d).
+
+        The motor's -(f_k/2)(r_{j+1} - r_{j-1}) is -(f_k/2)(d_j + d_{j-1}) (and -(f_k/2) d_{N-1} at
+        the free end): two calls on the links the step already has.  Flow is a velocity, not here.
+        """
+        F = d * self._neg_half_fk
+        F[:-1] += F[1:]
+        if self._wall is not None:
+            self._wall.add_force(r, F)
+        return F
 
 
 class ProjectionFailed(FloatingPointError):

@@ -49,11 +49,21 @@ class RcMid:
         self.b = b
         self._samples, self._t = [], []
 
+    @property
+    def rows(self) -> tuple:
+        """Rows of the state (beads 1..N) this observable reads (the simulator buffers only these)."""
+        return (self.j - 2, self.j - 1, self.j)
+
     def sample(self, r, t):
         j = self.j
         p0 = r[j - 2] if j >= 2 else np.zeros_like(r[0])
         self._samples.append(float(circumradius(p0, r[j - 1], r[j])))
         self._t.append(t)
+
+    def take(self, times, X):
+        """Many samples at once: X[k] = r[rows] at times[k], shape (M, 3, d)."""
+        self._samples.extend(circumradius(X[:, 0], X[:, 1], X[:, 2]).tolist())
+        self._t.extend(times.tolist())
 
     def window(self, span=None) -> dict:
         x = _in_span(self._samples, self._t, span)
@@ -73,12 +83,24 @@ class Alpha:
         self.lo, self.hi, self.b = N // 4, max(3 * N // 4, N // 4 + 1), b
         self._samples, self._t = [], []
 
+    @property
+    def rows(self) -> tuple:
+        # the mean of the link z-increments over links lo..hi-1 telescopes to
+        # (z_{bead hi} - z_{bead lo}) / (hi - lo): rows hi - 1 and lo - 1 (bead 0 is the origin)
+        return (self.hi - 1,) + ((self.lo - 1,) if self.lo >= 1 else ())
+
     def sample(self, r, t):
         # t_z of links lo..hi-1: (r_{i+1} - r_i)_z / b, with r_0 = 0
         z = r[:, -1]
         zp = np.concatenate(([0.0], z))
         self._samples.append(float(np.mean(zp[self.lo + 1:self.hi + 1] - zp[self.lo:self.hi]) / self.b))
         self._t.append(t)
+
+    def take(self, times, X):
+        z_hi = X[:, 0, -1]
+        z_lo = X[:, 1, -1] if self.lo >= 1 else 0.0
+        self._samples.extend(((z_hi - z_lo) / ((self.hi - self.lo) * self.b)).tolist())
+        self._t.extend(times.tolist())
 
     def window(self, span=None) -> dict:
         x = _in_span(self._samples, self._t, span)
@@ -139,10 +161,18 @@ class Period:
         self.b = b
         self._t, self._v = [], []
 
+    @property
+    def rows(self) -> tuple:
+        return (self.i - 1, self.i)
+
     def sample(self, r, t):
         i = self.i
         self._v.append((r[i] - r[i - 1]) / self.b)
         self._t.append(t)
+
+    def take(self, times, X):
+        self._v.extend((X[:, 1] - X[:, 0]) / self.b)
+        self._t.extend(times.tolist())
 
     def window(self, span=None) -> dict:
         times, v = np.array(self._t), np.array(self._v)
@@ -165,9 +195,17 @@ class Extent:
         self.lo, self.hi = N // 4, max(3 * N // 4, N // 4 + 1)
         self._samples, self._t = [], []
 
+    @property
+    def rows(self) -> tuple:
+        return tuple(range(self.lo, self.hi))
+
     def sample(self, r, t):
         self._samples.append(r[self.lo:self.hi].std(axis=0))
         self._t.append(t)
+
+    def take(self, times, X):
+        self._samples.extend(X.std(axis=1))
+        self._t.extend(times.tolist())
 
     def window(self, span=None) -> dict:
         x = _in_span(self._samples, self._t, span)

@@ -239,7 +239,7 @@ def _resumable_key(scene_dict: dict) -> dict:
 
 
 _WINDOW_FIELDS = {f for f in WindowStats.__dataclass_fields__}
-_STATE_KEYS = {"r", "lam", "r_old", "lam_old", "g_old"}
+_STATE_KEYS = {"r", "lam", "r_old", "lam_old", "u_old", "d", "d_old"}
 
 
 def _load_checkpoint(path: Path, scene: Scene, model: ChainModel):
@@ -380,6 +380,13 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
             r0 = initial_state(scene)
         state = None
     steps_at_start = integrator.n_steps
+    # the rows of the state the observables read, buffered per sample without Python work per
+    # observable; each observable reduces its rows once per window (observables.take)
+    rows = np.array(sorted({i for o in measured for i in o.rows}), dtype=np.intp)
+    where = {int(i): n for n, i in enumerate(rows)}
+    positions = [np.array([where[i] for i in o.rows], dtype=np.intp) for o in measured]
+    buf = np.empty((samples_per_window, rows.size, model.dimension))
+    times = np.empty(samples_per_window)
     budget = V.Budget(max_units=max_steps, max_seconds=max_seconds, unit="steps",
                       progress=None if progress is None else (lambda m: progress(f"{scene.name}: {m.strip()}")),
                       progress_every=10.0).start()
@@ -415,20 +422,25 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
             state = {"r": r0}  # what the result shows if the start itself fails
             state = integrator.start(r0)
         while len(windows) < n_windows_max and status is None:
-            for _ in range(samples_per_window):
+            k = 0
+            for k in range(samples_per_window):
                 for _ in range(per_sample):
                     state = advance(integrator, state)
-                budget.tick(per_sample, note=f"t = {(sample_index + 1) * run.sample_dt:.6g}/{run.t_max:g}")
+                budget.tick(per_sample)
                 sample_index += 1
                 t = sample_index * run.sample_dt
                 r = state["r"]
-                if not np.all(np.isfinite(r)):
+                if not math.isfinite(float(r.sum())):
                     status = ChainStatus.DIVERGED
                     break
-                for o in obs:
-                    o.sample(r, t)
+                np.take(r, rows, axis=0, out=buf[k])  # one copy per sample; reduced per window
+                times[k] = t
+                if snaps is not None:
+                    snaps.sample(r, t)
             if status is not None:
                 break
+            for o, pos in zip(measured, positions):
+                o.take(times[:k + 1], buf[:k + 1, pos])
             link_err = max(link_err, model.link_error(state["r"]))  # drift, checked once per window
             # the period first: its whole-period span is where the other means are taken
             stats = {}

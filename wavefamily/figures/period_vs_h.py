@@ -1,6 +1,7 @@
 """Fig. PeriodVSh: (a) P' = omega0 P against h for 64 and 128 links; (b) P' predicted by
-Eq. PvsRc, P' = 2 pi R_c' sqrt(1 - alpha^2), from the measured R_c' and alpha, against the
-measured P'.  Uses the same simulation points as Fig. RadCurvVSh (shared cache).
+Eq. PvsRc, P' = 2 pi R_c' sqrt(1 - alpha^2), from the measured R_c' with the measured alpha and
+with the paper's alpha = h, against the measured P'.  Uses the same simulation points as
+Fig. RadCurvVSh (shared cache).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "period_vs_h"
 PAPER_LABEL = "fig:PeriodVSh"
 TITLE = "P' vs h (a) for 64 and 128 links and (b) against Eq. PvsRc from the measured Rc' and alpha"
-VERSION = 1
+VERSION = 2  # 2: panel (b) and the table also give Eq. PvsRc with alpha = h (P_pred_h)
 
 
 def params(level: str) -> dict:
@@ -29,6 +30,7 @@ def compute(p: dict, ctx) -> FigureData:
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = cols["Rc_mid_err"] / cols["Rc_mid"] + np.abs(alpha) * cols["alpha_err"] / (1 - alpha**2)
     cols["P_pred_err"] = np.where(np.isfinite(rel), cols["P_pred"] * rel, np.inf)
+    cols["P_pred_h"] = 2 * np.pi * cols["Rc_mid"] * np.sqrt(1 - cols["h"] ** 2)  # Eq. PvsRc with the paper's alpha = h
     ok = cols["ok"] == 1
     comps = []
     N0 = 64 if 64 in p["links"] else p["links"][0]  # the paper's panel (b) uses 64 links
@@ -42,6 +44,12 @@ def compute(p: dict, ctx) -> FigureData:
             paper="excellent agreement within finite-size effects", ours=float(dev.max()),
             uncertainty=float(np.max(cols["P_pred_err"][sel] / cols["period"][sel])),
             method="measured Rc_mid, alpha and P' of the same runs", agrees=bool(dev.max() < 0.03)))
+        dev_h = np.abs(cols["P_pred_h"][sel] / cols["period"][sel] - 1)
+        comps.append(Comparison(
+            statement=f"Eq. PvsRc with the paper's alpha = h ({N0} links, h in {keep}): max relative deviation",
+            paper="excellent agreement within finite-size effects", ours=float(dev_h.max()),
+            uncertainty=float(np.max(cols["Rc_mid_err"][sel] / cols["Rc_mid"][sel])),
+            method="measured Rc_mid and P', alpha set to h", agrees=bool(dev_h.max() < 0.03)))
     if len(p["links"]) == 2:
         both = [h for h in p["h"] if np.count_nonzero(ok & (cols["h"] == h)) == 2]
         rel = [abs(cols["period"][(cols["h"] == h) & (cols["links"] == p["links"][0])][0] /
@@ -70,7 +78,9 @@ def plot(data: FigureData, stem) -> None:
                    mfc="none", label=f"{int(N)} links")
     N0 = 64 if 64 in Ns else Ns[0]
     sel = (t["links"] == N0) & (t["ok"] == 1)
-    b.plot(t["h"][sel], t["P_pred"][sel], "^", color="green", label="Eq. PvsRc from measured Rc', alpha")
+    b.plot(t["h"][sel], t["P_pred"][sel], "^", color="green", label="Eq. PvsRc, measured Rc' and alpha")
+    if "P_pred_h" in t:
+        b.plot(t["h"][sel], t["P_pred_h"][sel], "x", color="purple", ms=7, label="Eq. PvsRc, measured Rc', alpha = h")
     b.plot(t["h"][sel], t["period"][sel], "o", color="blue", mfc="none", label="measured P'")
     for ax, lab in ((a, "(a)"), (b, f"(b) {int(N0)} links")):
         ax.set_xlabel("h = alpha")
