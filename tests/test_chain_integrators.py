@@ -53,10 +53,13 @@ def test_registry_declares_order_and_explicitness():
         "rk4": (4, True), "imex_euler": (1, False), "sbdf2": (2, False)}
 
 
-# Reference steady state of the planar 16-link chain (C = 20, f_k = 2, nu = 1, b = 1, seed 0),
-# from scripts/chain_reference.py (output kept in scripts/chain_reference.out): RK4 at dt = 0.002,
-# last window [400, 500]; its windows agree to 1e-15 (Rc, h = 0), 7e-5 (Rc, h = 0.3: the planar
-# wave's Rc varies along the period), 2e-7 (P').  SBDF2 at dt = 0.0025 (independent) agrees to 1e-7.
+# CONVERGENCE CHECK, not an independent reference: the steady state of the planar 16-link chain
+# (C = 20, f_k = 2, nu = 1, b = 1, seed 0) by another integrator (RK4 at dt = 0.002) on the *same*
+# ChainModel, from scripts/chain_reference.py (output kept in scripts/chain_reference.out), last
+# window [400, 500]; its windows agree to 1e-15 (Rc, h = 0), 7e-5 (Rc, h = 0.3: the planar wave's
+# Rc varies along the period), 2e-7 (P'); SBDF2 at dt = 0.0025 agrees to 1e-7.  It checks SBDF2's
+# time discretisation at dt = 0.02, nothing about the model.  The model is checked against the
+# continuum in tests/test_chain_references.py.
 REFERENCE = {
     0.0: {"Rc_mid": 1.6244742435231312, "period": 16.89911852456612, "tol_Rc": 1e-4},
     0.3: {"Rc_mid": 1.8862087306397224, "period": 19.329876659367695, "alpha": 0.3531690856968276,
@@ -72,7 +75,7 @@ def _short_scene(h, integrator="sbdf2", dt=0.02):
 
 
 @pytest.mark.parametrize("h", [0.0, 0.3])
-def test_steady_state_of_a_short_chain_matches_the_reference(h):
+def test_steady_state_of_a_short_chain_converges_to_the_rk4_value_of_the_same_model(h):
     res = simulate(_short_scene(h))
     ref = REFERENCE[h]
     assert res.status.code == "steady"
@@ -99,8 +102,9 @@ def test_checkpoint_resume_reproduces_an_uninterrupted_run(tmp_path):
     np.testing.assert_array_equal(resumed.final_state, straight.final_state)  # bitwise: same arithmetic
 
 
-# The paper's 64-link chain at h = 0, 3-D: RK4 at dt = 0.001 (the paper's scheme), from
-# scripts/bench_chain.py (docs/chain_work_precision.csv): Rc' = 2.70958728, P' = 17.06870418.
+# CONVERGENCE CHECK (same ChainModel, another integrator): the paper's 64-link chain at h = 0,
+# 3-D, RK4 at dt = 0.001 (the paper's scheme), from scripts/bench_chain.py
+# (docs/chain_work_precision.csv): Rc' = 2.70958728, P' = 17.06870418.
 PAPER64 = {"Rc_mid": 2.70958728, "period": 17.06870418}
 
 

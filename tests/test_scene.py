@@ -162,3 +162,23 @@ def test_the_documented_examples_are_valid_scenes(tmp_path):
     for text in toml_blocks:
         path.write_text(text)
         Scene.from_toml(path)
+
+
+def test_cli_refuses_an_unwritable_output_folder_before_computing(tmp_path, capsys, monkeypatch):
+    import argparse
+    import importlib
+
+    from wavefamily.chain import cli
+
+    sim = importlib.import_module("wavefamily.chain.simulate")  # the module (the package re-exports the function)
+
+    def no_compute(*a, **k):
+        raise AssertionError("simulate ran although the output could not be written")
+
+    monkeypatch.setattr(sim, "simulate", no_compute)
+    (tmp_path / "s.toml").write_text(Scene().to_toml())
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    args = argparse.Namespace(scene=tmp_path / "s.toml", out=blocker / "sub" / "res", checkpoint=False, quiet=True)
+    assert cli.run(args) == 2
+    assert "--out must be a folder that can be created and written" in capsys.readouterr().err

@@ -34,8 +34,14 @@ def run(args) -> int:
     except (OSError, SceneError) as exc:
         print(f"wavefamily simulate: {exc}", file=sys.stderr)
         return 2
+    from wavefamily._validate import ValidationError, path_writable
+
     out = args.out if args.out is not None else args.scene.with_suffix("")
-    out.parent.mkdir(parents=True, exist_ok=True)
+    try:  # checked (and created) before computing: a result is never lost to an unwritable folder
+        path_writable("--out", out.parent if str(out.parent) else Path("."))
+    except ValidationError as exc:
+        print(f"wavefamily simulate: {exc}", file=sys.stderr)
+        return 2
     progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     code = 0
     try:

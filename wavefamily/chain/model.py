@@ -104,15 +104,12 @@ class Bending:
         # weights (1, -2, 1); it adds w_p w_q to K[p-1, q-1] for the beads p, q >= 1 it touches.
         k = [np.zeros(N), np.zeros(max(N - 1, 0)), np.zeros(max(N - 2, 0))]
         wts = (1.0, -2.0, 1.0)
-        for j in range(1, N):  # O(N) setup, once per model
-            beads = (j - 1, j, j + 1)
-            for a in range(3):
-                p = beads[a]
-                if p == 0:
-                    continue
-                for c in range(a, 3):
-                    q = beads[c]
-                    k[c - a][p - 1] += wts[a] * wts[c]
+        j = np.arange(1, N)
+        for a in range(3):  # vectorised over the rows j of D: O(N) setup, once per model
+            p = j - 1 + a  # bead index of the a-th entry of row j
+            keep = p >= 1  # bead 0 (the tether) is not a state variable
+            for c in range(a, 3):
+                np.add.at(k[c - a], p[keep] - 1, wts[a] * wts[c])
         scale = C / b**3
         bands = tuple(x * scale for x in k)
         for x in bands:
