@@ -129,25 +129,30 @@ def part2(N=64, steps=3000):
 
 # Part 3: per-step cost, before (the branch-start commit, exported by `git archive` into a temporary
 # folder) and after (this tree), side by side in alternating subprocesses; each measures simulate()
-# over a fixed simulated time from a converged state (no start transient, no rescued steps), at the
-# scene's sampling (sample_dt = max(0.1, dt)), and reports CPU and wall microseconds per step.
+# over 2000 steps from a converged state (no start transient, no rescued steps; imports and a first
+# call outside the timing), at the scene's sampling (sample_dt = max(0.1, dt)), and reports CPU
+# (process time: all threads) and wall microseconds per step.
 BEFORE = "dfb63d2"
 _MEASURE = r"""
 import json, sys, time
 import numpy as np
 import wavefamily as wf
 from wavefamily.scene import Run
-N, dt, t_span, warm = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), np.load(sys.argv[4])
+N, dt, steps, warm = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), np.load(sys.argv[4])
+from wavefamily.chain import simulate  # imported (and a first call made) outside the timing
+t_span = steps * dt
 sc = wf.paper_scene(links=N).with_(run=Run(dt=dt, t_max=t_span, sample_dt=max(0.1, dt), window=t_span / 2, steady=None))
+simulate(sc.with_(run=Run(dt=dt, t_max=40 * max(0.1, dt), sample_dt=max(0.1, dt), window=20 * max(0.1, dt), steady=None)),
+         initial=warm, raise_on_failure=False)
 c0, w0 = time.process_time(), time.perf_counter()
-res = wf.simulate(sc, initial=warm, raise_on_failure=False)
+res = simulate(sc, initial=warm, raise_on_failure=False)
 c1, w1 = time.process_time(), time.perf_counter()
 print(json.dumps({"cpu_us": 1e6 * (c1 - c0) / res.steps, "wall_us": 1e6 * (w1 - w0) / res.steps, "steps": res.steps,
                   "status": res.status.code, "rescued": res.rescued_steps}))
 """
 
 
-def part3(Ns=(64, 128), dts=(0.005, 0.02, 0.05, 0.1), repeats=3, t_span=20.0):
+def part3(Ns=(64, 128), dts=(0.005, 0.02, 0.05, 0.1), repeats=3, steps=2000):
     import json
     import os
     import subprocess
@@ -163,7 +168,7 @@ def part3(Ns=(64, 128), dts=(0.005, 0.02, 0.05, 0.1), repeats=3, t_span=20.0):
                          run=Run(dt=0.02, t_max=200.0, window=100.0, steady=None))
             warm[N] = str(Path(tmp) / f"warm{N}.npy")
             np.save(warm[N], simulate(base, raise_on_failure=False).final_state)
-        print(f"per-step cost of simulate() (us per step, min of {repeats}; CPU and wall; simulated span {t_span}); "
+        print(f"per-step cost of simulate() (us per step, min of {repeats}; CPU and wall; {steps} steps per run); "
               f"before = {BEFORE}")
         print("| N | dt | before CPU | before wall | after CPU | after wall | CPU ratio before/after |")
         print("|---|---|---|---|---|---|---|")
@@ -174,7 +179,7 @@ def part3(Ns=(64, 128), dts=(0.005, 0.02, 0.05, 0.1), repeats=3, t_span=20.0):
                 for _ in range(repeats):
                     for label, tree in trees.items():
                         env = dict(os.environ, PYTHONPATH=tree)
-                        out = subprocess.run([sys.executable, "-c", _MEASURE, str(N), str(dt), str(t_span), warm[N]],
+                        out = subprocess.run([sys.executable, "-c", _MEASURE, str(N), str(dt), str(steps), warm[N]],
                                              env=env, capture_output=True, text=True, check=True, cwd=tree)
                         m = json.loads(out.stdout.strip().splitlines()[-1])
                         if best[label] is None or m["cpu_us"] < best[label]["cpu_us"]:

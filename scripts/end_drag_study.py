@@ -6,7 +6,7 @@ the package's default (and every committed figure) is "half".
     PYTHONPATH=$PWD python3 scripts/end_drag_study.py --part free
 
 Part "free": 64 and 128 links, h = 0 and 0.3 (3-D, no wall), SBDF2 dt = 0.02, steady to rtol 1e-4.
-Part "wall": 64 links with the wall, h swept up then down (each run from the previous state),
+Part "wall": 64 links with the wall, h swept up then down over WALL_UP (each run from the previous state),
 SBDF2 dt = 0.05, rtol 1e-3, t_max 1500 (the quick figure's resolution); a transition is where the
 flatness x_rms / y_rms crosses 0.3 (as in Fig. WallPeriodVSh).  Output: scripts/end_drag_study.out.
 """
@@ -46,11 +46,14 @@ def _crossings(hs, flat, level=0.3):
     return out
 
 
-def wall(links=64):
-    up = [round(x, 3) for x in np.arange(0.30, 0.4601, 0.01)]
+WALL_UP = [0.30, 0.34, 0.36, 0.37, 0.38, 0.39, 0.40, 0.42, 0.44]
+
+
+def wall(links=64, drags=("half", "full")):
+    up = WALL_UP
     hs = up + up[-2::-1]
     lines = []
-    for drag in ("half", "full"):
+    for drag in drags:
         st = StudySettings(dt=0.05, t_max=1500.0, rtol=1e-3, end_drag=drag)
         t0 = time.perf_counter()
         pts = h_sweep(hs, links=links, wall=True, continuation=True, settings=st)
@@ -74,11 +77,12 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--part", choices=("free", "wall", "all"), default="all")
     ap.add_argument("--out", default="scripts/end_drag_study.out")
+    ap.add_argument("--drag", choices=("half", "full", "both"), default="both", help="wall part: which drag(s)")
     a = ap.parse_args()
     out = []
     if a.part in ("free", "all"):
         out += free()
     if a.part in ("wall", "all"):
-        out += wall()
+        out += wall(drags=("half", "full") if a.drag == "both" else (a.drag,))
     with open(a.out, "w") as fh:
         fh.write("\n".join(out) + "\n")

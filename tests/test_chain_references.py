@@ -62,3 +62,51 @@ def test_continuum_reference_recomputed_and_the_chain_against_it():
     assert r.Rc_mid == pytest.approx(CONTINUUM["Rc_mid"], rel=1e-7)
     assert r.period == pytest.approx(CONTINUUM["period"], rel=1e-7)
     _check_against_continuum(_chain(32), _chain(64), {"Rc_mid": r.Rc_mid, "period": r.period})
+
+
+@pytest.mark.slow
+def test_64_and_128_links_converge_to_the_continuum_at_second_order():
+    # the asymptotic pair b = 1, 0.5: measured ratios 1.02 (Rc') and 1.07 (P'); the Richardson limit
+    # (4 X_128 - X_64) / 3 meets the continuum to 3.7e-5 (Rc') and 4.5e-5 (P') relative
+    fine, finer = _chain(64), _chain(128)
+    for q in ("Rc_mid", "period"):
+        x1, x2, xc = getattr(fine, q), getattr(finer, q), CONTINUUM[q]
+        assert 0.8 <= (xc - x2) / ((x2 - x1) / 3.0) <= 1.25
+        assert (4 * x2 - x1) / 3 == pytest.approx(xc, rel=2e-4)  # step + stopping errors ~ 2e-5 each
+
+
+# The paper's wall scene at 64 links and h = 0.3 (Eq. wallforce, strength 1, width 1; 3-D,
+# straight start, seed 0; the first transition is at h ~ 0.38), integrated by the paper's RK4 at
+# dt = 0.004 to the steady state (rtol 1e-4, windows of 100): `scripts/make_chain_references.py wall`,
+# 2026-12-16.  RK4 shares the model but not the integrator (explicit, Baumgarte-stabilised tensions
+# instead of SBDF2's implicit bending and exact projection).
+WALL_RK4 = WALL_RK4_PLACEHOLDER
+
+
+def _wall_scene(**run):
+    sc = wf.paper_scene(links=64, h=0.3, wall=True)
+    return sc.with_(run=Run(**run), observe=Observe(quantities=("Rc_mid", "period", "alpha", "extent", "snapshots"),
+                                                    snapshot_dt=1.0))
+
+
+def _check_wall(res, ref):
+    assert res.status.code == "steady"  # in particular not wall_contact: the wall force raises
+    # WallContact at any force evaluation with a bead at x <= -width, i.e. at every step
+    x_min = float(res.snapshots[:, :, 0].min())  # every bead, every time unit of the run
+    assert -1.0 < x_min < 0.0  # the chain presses into the wall's range but never reaches x = -1
+    assert res.extent[0] / res.extent[1] < 0.3  # flat against the wall, below the first transition
+    # SBDF2 dt = 0.02 against RK4: the time error of P' at dt = 0.02 is 4.6e-5 (docs/chain.md) and
+    # the stopping rule (rtol 1e-4 between windows) adds up to 1e-4 on each side
+    assert res.period == pytest.approx(ref["period"], rel=3e-4)
+    assert res.Rc_mid == pytest.approx(ref["Rc_mid"], rel=1e-3)  # Rc' of a flat wave varies along the period
+
+
+def test_wall_run_keeps_every_bead_off_the_singular_plane_and_matches_rk4():
+    _check_wall(wf.simulate(_wall_scene()), WALL_RK4)
+
+
+@pytest.mark.slow
+def test_wall_rk4_reference_recomputed():
+    ref = wf.simulate(_wall_scene(integrator="rk4", dt=0.004))
+    assert ref.period == pytest.approx(WALL_RK4["period"], rel=1e-9)
+    _check_wall(wf.simulate(_wall_scene()), {"period": ref.period, "Rc_mid": ref.Rc_mid})
