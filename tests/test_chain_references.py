@@ -80,7 +80,8 @@ def test_64_and_128_links_converge_to_the_continuum_at_second_order():
 # dt = 0.004 to the steady state (rtol 1e-4, windows of 100): `scripts/make_chain_references.py wall`,
 # 2026-12-16.  RK4 shares the model but not the integrator (explicit, Baumgarte-stabilised tensions
 # instead of SBDF2's implicit bending and exact projection).
-WALL_RK4 = WALL_RK4_PLACEHOLDER
+WALL_RK4 = {"period": 19.281779485650397, "Rc_mid": 3.7293607753650457}  # steady at t = 300, flatness 0.0152
+# (SBDF2 at dt = 0.02 gives P' = 19.2808044, 5.1e-5 below; Rc' = 3.7292573, 2.8e-5 below)
 
 
 def _wall_scene(**run):
