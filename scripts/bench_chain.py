@@ -13,6 +13,7 @@ term and a third coordinate (Flow with v_s = 0, a Wall of zero strength and its 
     python scripts/bench_chain.py                  # ~10 minutes on one core
     python scripts/bench_chain.py --part 1 --Ns 128  # add N = 128 to the table
     python scripts/bench_chain.py --part 3           # per-step cost, before/after side by side
+    python scripts/bench_chain.py --part 4           # accuracy-driven step vs fixed dt
 
 Part 3 (issue 14): per-step CPU and wall time of simulate() at N = 64, 128 and dt = 0.005 .. 0.1,
 the branch-start commit against this tree, alternating subprocesses, min of 3.
@@ -191,15 +192,51 @@ def part3(Ns=(64, 128), dts=(0.005, 0.02, 0.05, 0.1), repeats=3, steps=2000):
     return rows
 
 
+# Part 4: CPU to reach the 64-link steady state (h = 0, 3-D) within 0.5%, 0.05%, 0.005% of the
+# converged value (the paper's RK4 at dt = 0.001 on the same model: Rc' = 2.70958728,
+# P' = 17.06870418, docs/chain_work_precision.csv), fixed-step SBDF2 (today's path: the user picks
+# dt) against simulate_to_accuracy (the user picks the accuracy), side by side in this process.
+REF64 = {"Rc_mid": 2.70958728, "period": 17.06870418}
+
+
+def part4(N=64):
+    from wavefamily.chain.simulate import simulate_to_accuracy
+
+    def err(res):
+        return max(abs(res.Rc_mid / REF64["Rc_mid"] - 1), abs(res.period / REF64["period"] - 1))
+
+    print(f"N = {N}, h = 0, 3-D, straight start; error = max relative error of Rc', P' against RK4 dt = 0.001")
+    print("| run | dt | steps | CPU s | error |")
+    print("|---|---|---|---|---|")
+    fixed = []
+    for dt in (0.1, 0.05, 0.02, 0.01, 0.005):
+        c0 = time.process_time()
+        res = simulate(scene(N, "sbdf2", dt))
+        c = time.process_time() - c0
+        fixed.append((dt, c, err(res)))
+        print(f"| fixed sbdf2 | {dt:g} | {res.steps} | {c:.2f} | {err(res):.1e} |", flush=True)
+    for tol in (5e-3, 5e-4, 5e-5):
+        c0 = time.process_time()
+        a = simulate_to_accuracy(scene(N, "sbdf2", 0.1), tol)
+        c = time.process_time() - c0
+        # the cheapest fixed step that met the same accuracy (what a user who knew the answer would pick)
+        best = min((x for x in fixed if x[2] <= tol), key=lambda x: x[1], default=None)
+        note = f"cheapest fixed step meeting it: dt = {best[0]:g}, {best[1]:.2f} s" if best else "no fixed step met it"
+        print(f"| accuracy {tol:g} (est. {a.error:.1e}, ok={a.ok}) | {' -> '.join(f'{d:.3g}' for d in a.dts)} | "
+              f"{a.steps} | {c:.2f} | {err(a.result):.1e} | {note}", flush=True)
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--Ns", type=int, nargs="+", default=[64, 32],
                     help="chain sizes for part 1 (rows of other sizes already in the CSV are kept)")
-    ap.add_argument("--part", choices=("1", "2", "3", "both"), default="both")
+    ap.add_argument("--part", choices=("1", "2", "3", "4", "both"), default="both")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     if args.part == "3":
         part3(repeats=args.repeats)
+    if args.part == "4":
+        part4()
     if args.part in ("2", "both"):
         part2()
     if args.part in ("1", "both"):

@@ -38,6 +38,10 @@ def free():
     return lines
 
 
+def _f(x):
+    return "None" if x is None else f"{x:.5f}"
+
+
 def _crossings(hs, flat, level=0.3):
     out = []
     for i in range(len(hs) - 1):
@@ -57,15 +61,15 @@ def wall(links=64, drags=("half", "full")):
         st = StudySettings(dt=0.05, t_max=1500.0, rtol=1e-3, end_drag=drag)
         t0 = time.perf_counter()
         pts = h_sweep(hs, links=links, wall=True, continuation=True, settings=st)
-        flat = [p["extent"][0] / p["extent"][1] if p["extent"] else float("nan") for p in pts]
+        flat = [p["extent"][0] / p["extent"][1] if p["extent"] is not None else float("nan") for p in pts]
         n = len(up)
         lines.append(f"end_drag = {drag} ({links} links, {time.perf_counter() - t0:.0f} s):")
         lines.append("  h      up: flat   P'        status    | down: flat   P'        status")
         down = {p["h"]: (f, p) for f, p in zip(flat[n:], pts[n:])}
         for f, p in zip(flat[:n], pts[:n]):
             d = down.get(p["h"])
-            ds = f"{d[0]:.3f}  {d[1]['period']:.5f}  {d[1]['status']}" if d else "(top)"
-            lines.append(f"  {p['h']:.2f}  {f:.3f}  {p['period']:.5f}  {p['status']:9s} | {ds}")
+            ds = f"{d[0]:.3f}  {_f(d[1]['period'])}  {d[1]['status']}" if d else "(top)"
+            lines.append(f"  {p['h']:.2f}  {f:.3f}  {_f(p['period'])}  {p['status']:9s} | {ds}")
         lines.append(f"  up-sweep crossings of flatness 0.3: {_crossings(up, flat[:n])}")
         dn_h = list(reversed(up[:-1]))
         lines.append(f"  down-sweep crossings: {_crossings(dn_h, flat[n:])}")

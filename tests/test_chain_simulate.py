@@ -132,3 +132,20 @@ def test_a_run_killed_mid_write_leaves_the_previous_checkpoint_whole(tmp_path, m
     monkeypatch.undo()
     res = simulate(_scene(6.0), checkpoint=ck, raise_on_failure=False)
     assert res.t_end == pytest.approx(6.0)
+
+
+def test_simulate_to_accuracy_meets_the_accuracy_asked_for_and_estimates_its_error():
+    from wavefamily.chain.simulate import simulate_to_accuracy
+
+    # the planar 16-link chain at h = 0; its converged values (RK4 dt = 0.002 on the same model, a
+    # convergence check: tests/test_chain_integrators.py REFERENCE) are Rc' = 1.62447424, P' = 16.8991185
+    ref = {"Rc_mid": 1.6244742435231312, "period": 16.89911852456612}
+    s = Scene(name="acc", filament=Filament(links=16), effects=Effects(dimension=2),
+              run=Run(t_max=2000.0, window=100.0))
+    a = simulate_to_accuracy(s, 1e-3)
+    assert a.ok and a.error <= 1e-3 and a.dts[:2] == (0.1, 0.05)
+    actual = max(abs(a.result.Rc_mid / ref["Rc_mid"] - 1), abs(a.result.period / ref["period"] - 1))
+    # measured: estimate 2.73e-4, actual 2.78e-4 (P'); the O(dt^2) fit is good to a factor 1.5 here
+    assert actual <= 1e-3 and 0.67 <= a.error / actual <= 1.5
+    with pytest.raises(ValidationError, match="^rtol must be"):
+        simulate_to_accuracy(s, 0.0)

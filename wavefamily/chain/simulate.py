@@ -12,7 +12,7 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -21,9 +21,9 @@ from wavefamily.chain.integrators import INTEGRATORS
 from wavefamily.chain.model import ChainModel, ProjectionFailed, WallContact, build_model
 from wavefamily.chain.observables import Alpha, Extent, Period, RcMid, Snapshots
 from wavefamily.errors import SolverError
-from wavefamily.scene import Scene
+from wavefamily.scene import Scene, Steady
 
-__all__ = ["simulate", "ChainResult", "ChainStatus", "WindowStats", "CheckpointError", "model_of", "initial_state"]
+__all__ = ["simulate", "simulate_to_accuracy", "AccuracyResult", "ChainResult", "ChainStatus", "WindowStats", "CheckpointError", "model_of", "initial_state"]
 
 
 class ChainStatus(enum.Enum):
@@ -504,3 +504,134 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
     if raise_on_failure and not result.ok:
         raise SolverError(f"simulate({scene.name!r}): {status.code}: {status.message}", result)
     return result
+
+
+@dataclass(frozen=True)
+class AccuracyResult:
+    """Result of :func:`simulate_to_accuracy`.
+
+    Attributes
+    ----------
+    result : ChainResult
+        The run at the finest step (its values are the ones to use).
+    error : float
+        Estimated step error of that run: max over Rc_mid and period of the relative error, and of
+        alpha's absolute error, from the O(dt^2) model fitted to the last two runs.
+    rtol : float
+        The accuracy asked for.
+    dts : tuple of float
+        The steps tried, in order.
+    values : tuple of dict
+        Rc_mid, period, alpha of each run.
+    steps : int
+        Steps of all runs together (the cost).
+    ok : bool
+        error <= rtol and the last run steady.
+    """
+
+    result: ChainResult
+    error: float
+    rtol: float
+    dts: tuple
+    values: tuple
+    steps: int
+    ok: bool
+
+
+def _obs(res):
+    return {"Rc_mid": res.Rc_mid, "period": res.period, "alpha": res.alpha}
+
+
+def _err_model(v1, v2, dt1, dt2):
+    """c of err = c dt^2 for each observable from two runs (relative for Rc, P; absolute for alpha)."""
+    out = {}
+    for q in ("Rc_mid", "period", "alpha"):
+        if v1[q] is None or v2[q] is None or not (math.isfinite(v1[q]) and math.isfinite(v2[q])):
+            continue
+        diff = abs(v1[q] - v2[q]) / (1.0 if q == "alpha" else abs(v2[q]))
+        out[q] = diff / abs(dt1**2 - dt2**2)
+    return out
+
+
+def simulate_to_accuracy(scene: Scene, rtol: float, *, dt_max: float = 0.1, max_runs: int = 6,
+                         steady_rtol: float | None = None, max_seconds: float | None = None,
+                         progress=None) -> AccuracyResult:
+    """Run ``scene`` to its steady state with the step chosen for an accuracy, not given as a dt.
+
+    The step error of the steady observables (Rc_mid, P' relative; alpha absolute) of SBDF2 (or
+    IMEX Euler) is controlled a posteriori by step halving on the observables: the scene runs to
+    its steady state at ``dt_max``, then from that state at dt_max / 2; the two values fit the
+    error model err(dt) = c dt^p (p = the integrator's order), which gives the step that meets
+    ``0.7 rtol``; each further run starts from the previous steady state, and the fit is redone
+    from the last two runs until the estimated error of the last run is <= ``rtol``.
+
+    Parameters
+    ----------
+    scene : Scene
+        Its run.dt and run.steady are ignored: each run stops when two windows agree to
+        ``steady_rtol`` (default rtol / 4, so that the stopping rule does not mask the step error;
+        a wave whose windows scatter more than that, e.g. a planar wave's Rc at h > 0, ends
+        not steady and ``ok`` is False).
+    rtol : float
+        Accuracy asked for, in (0, 0.1].
+    dt_max : float
+        First (largest) step.
+    max_runs, max_seconds : budget (runs, total wall time).
+
+    Returns
+    -------
+    AccuracyResult (``ok`` says whether the estimate met rtol within the budget; no exception).
+    """
+    from wavefamily import _validate as V
+
+    rtol = V.real("rtol", rtol, 0.0, 0.1, lo_open=True)
+    dt_max = V.real("dt_max", dt_max, 0.0, lo_open=True)
+    max_runs = V.integer("max_runs", max_runs, 2, 50)
+    steady_rtol = rtol / 4.0 if steady_rtol is None else V.real("steady_rtol", steady_rtol, 0.0, 0.1, lo_open=True)
+    if scene.run.integrator == "rk4":
+        raise V.ValidationError("scene.run.integrator", "rk4", "an implicit integrator (sbdf2 or imex_euler): "
+                                "RK4's step is bounded by stability, not accuracy")
+    order = INTEGRATORS[scene.run.integrator].order
+    t0 = time.perf_counter()
+
+    def run_at(dt, initial):
+        sample = scene.run.sample_dt if scene.run.sample_dt >= dt else dt
+        sample = dt * max(1, round(sample / dt))
+        window = max(scene.run.window, 20 * sample)
+        sc = scene.with_(run=replace(scene.run, dt=dt, sample_dt=sample, window=window,
+                                     steady=Steady(rtol=steady_rtol)))
+        left = None if max_seconds is None else max(1e-3, max_seconds - (time.perf_counter() - t0))
+        return simulate(sc, initial=initial, max_seconds=left, raise_on_failure=False)
+
+    dts, vals, results = [], [], []
+    dt, initial, error = dt_max, None, math.inf
+    if dt < scene.run.sample_dt:
+        dt = scene.run.sample_dt / math.ceil(scene.run.sample_dt / dt - 1e-9)
+    for k in range(max_runs):
+        res = run_at(dt, initial)
+        results.append(res)
+        dts.append(dt)
+        vals.append(_obs(res))
+        if progress is not None:
+            progress(f"{scene.name}: dt = {dt:.4g}: {res.status.code} Rc' = {res.Rc_mid} P' = {res.period}")
+        if not res.ok or res.status is not ChainStatus.STEADY:
+            break
+        initial = res.final_state
+        if k == 0:
+            dt = dt / 2.0
+            continue
+        c = _err_model(vals[-2], vals[-1], dts[-2] ** (order / 2), dts[-1] ** (order / 2))
+        if not c:
+            break
+        error = max(cq * dts[-1] ** order for cq in c.values())
+        if error <= rtol:
+            break
+        cmax = max(c.values())
+        dt = min(dts[-1] / 1.5, (0.7 * rtol / cmax) ** (1.0 / order))  # at least a 1.5x smaller step
+        dt = max(dt, dts[-1] / 8.0)
+        if dt < scene.run.sample_dt:  # a whole fraction of the sampling step: samples stay where they were
+            dt = scene.run.sample_dt / math.ceil(scene.run.sample_dt / dt - 1e-9)
+    last = results[-1]
+    ok = bool(error <= rtol and last.status is ChainStatus.STEADY)
+    return AccuracyResult(result=last, error=error, rtol=rtol, dts=tuple(dts), values=tuple(vals),
+                          steps=sum(r.steps for r in results), ok=ok)
