@@ -199,3 +199,18 @@ def test_a_non_finite_state_is_reported_as_diverged_never_returned_as_nan(monkey
 def test_an_initial_state_of_the_wrong_shape_is_rejected():
     with pytest.raises(ValueError, match=r"initial must be an array of shape \(8, 2\), got '<array of shape \(8, 3\)>'"):
         simulate(paper_scene(links=8, dimension=2), initial=np.zeros((8, 3)))
+
+
+@pytest.mark.parametrize("N", [2, 3, 5, 17])
+def test_banded_stiffness_equals_the_dense_second_difference_form(N):
+    # K = (C / b^3) D^T D with D the (N-1) x (N+1) second-difference matrix over beads 0..N and the
+    # tether's column dropped, built densely here (the model stores three diagonals only)
+    b, C = 0.7, 20.0
+    D = np.zeros((N - 1, N + 1))
+    for j in range(N - 1):
+        D[j, j:j + 3] = (1.0, -2.0, 1.0)
+    K = (C / b**3) * (D[:, 1:].T @ D[:, 1:])
+    B = cm.Bending.build(N, b, C)
+    np.testing.assert_allclose(B.K, K, rtol=1e-15, atol=1e-12)  # same sums of small integers times C/b^3
+    r = np.random.default_rng(1).standard_normal((N, 3))
+    np.testing.assert_allclose(B.matvec(r), K @ r, rtol=1e-13, atol=1e-11)
