@@ -241,7 +241,8 @@ def test_failure_max_nodes_raises_with_result():
 
 def test_failure_singular_jacobian():
     # a guess of the straight filament (w = -k, v = 0: the equilibrium) for the librating
-    # family: the phase and E/g conditions are degenerate there
+    # family in the 9-state sphere form: the phase and E/g conditions are degenerate there (the
+    # 4-state pendulum form converges from it: its E/g condition pushes theta(0) off 0)
     from wavefamily.bvp.guesses import Guess
 
     x = np.linspace(0, 1, 30)
@@ -249,11 +250,15 @@ def test_failure_singular_jacobian():
     y[2] = -1.0
     y[8] = -x
     g = Guess(x=x, y=y, g=39.0, alpha=-1.0, energy_ratio=-1.0)
-    res = solve_wave("librating", energy_ratio=0.2, guess=g, options=WaveOptions(raise_on_failure=False))
+    res = solve_wave("librating", energy_ratio=0.2, guess=g,
+                     options=WaveOptions(raise_on_failure=False, formulation="sphere"))
     assert res.status is WaveStatus.SINGULAR_JACOBIAN
     assert "singular Jacobian" in res.message
     with pytest.raises(SolverError, match="SINGULAR_JACOBIAN"):
-        solve_wave("librating", energy_ratio=0.2, guess=g)
+        solve_wave("librating", energy_ratio=0.2, guess=g, options=WaveOptions(formulation="sphere"))
+    # the pendulum form converges from it to the trivial g = 0 "orbit": refused as DEGENERATE
+    r4 = solve_wave("librating", energy_ratio=0.2, guess=g, options=WaveOptions(raise_on_failure=False))
+    assert r4.status is WaveStatus.DEGENERATE and r4.g == 0.0
 
 
 def test_failure_nonfinite_guess():
@@ -273,7 +278,7 @@ def test_failure_nonfinite_guess():
 def test_post_checks_fire():
     # the unfolding and |w| = 1 checks are real: with absurdly tight bounds they fail
     r = solve_wave("rotating", energy_ratio=3.0,
-                   options=WaveOptions(tol=1e-6, unfold_tol=1e-30, raise_on_failure=False))
+                   options=WaveOptions(tol=1e-6, unfold_tol=1e-30, raise_on_failure=False, formulation="sphere"))
     assert r.status is WaveStatus.UNFOLDING_NONZERO
     r = solve_wave("rotating", energy_ratio=3.0,
                    options=WaveOptions(tol=1e-6, constraint_tol=1e-30, raise_on_failure=False))
@@ -281,19 +286,30 @@ def test_post_checks_fire():
 
 
 @pytest.mark.parametrize("kw,match", [
-    (dict(family="librating", energy_ratio=1.5), "-1 < E/g < 1"),
-    (dict(family="rotating", energy_ratio=0.5), "E/g > 1"),
-    (dict(family="librating", alpha=1.0), r"\(-1, 1\)"),
-    (dict(family="rotating", alpha=-0.2), "0 < alpha < 1"),
+    (dict(family="librating", energy_ratio=1.5), r"energy_ratio must be .* in \(-1, 1\)"),
+    (dict(family="rotating", energy_ratio=0.5), r"energy_ratio must be .* in \(1, 1e\+300\]"),
+    (dict(family="rotating", energy_ratio=float("inf")), "energy_ratio must be a finite"),
+    (dict(family="rotating", energy_ratio="2"), "energy_ratio must be a finite real"),
+    (dict(family="librating", alpha=1.0), r"alpha must be .* in \(-1, 1\)"),
+    (dict(family="librating", alpha=float("nan")), "alpha must be a finite"),
+    (dict(family="rotating", alpha=-0.2), r"alpha must be in \(2.5e-301, 0.898758\) on the rotating branch"),
+    (dict(family="rotating", alpha=0.95), "beyond the branch maximum"),
+    (dict(family="librating", alpha=0.95), r"in \(-1, 0.900504\) on the librating branch"),
     (dict(family="helix", alpha=0.0), "degenerate"),
     (dict(family="librating"), "exactly one"),
     (dict(family="librating", alpha=0.1, energy_ratio=0.1), "exactly one"),
     (dict(family="wobbly", alpha=0.1), "family must be one of"),
+    (dict(family=3, alpha=0.1), "family must be"),
     (dict(family="2/3", alpha=0.1), "need a starting guess"),
+    (dict(family="helix", alpha=0.5, options=WaveOptions(formulation="pendulum")), "the pendulum form is planar"),
 ])
 def test_bad_input(kw, match):
+    # every refusal is a ValidationError (a ValueError) naming the parameter and what is valid,
+    # raised before any solving
+    from wavefamily._validate import ValidationError
+
     fam = kw.pop("family")
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValidationError, match=match):
         solve_wave(fam, **kw)
 
 
@@ -304,8 +320,10 @@ def test_bad_pq(bad, match):
         parse_family(bad)
 
 
-@pytest.mark.parametrize("field,value", [("tol", 0.0), ("tol", float("nan")), ("nodes", 2),
-                                         ("max_nodes", 5), ("unfold_tol", -1.0), ("bc_tol", 0.0)])
+@pytest.mark.parametrize("field,value", [("tol", 0.0), ("tol", float("nan")), ("nodes", 2), ("nodes", 200.0),
+                                         ("max_nodes", 5), ("unfold_tol", -1.0), ("bc_tol", 0.0),
+                                         ("max_seconds", 0.0), ("progress", 3), ("formulation", "cubic"),
+                                         ("raise_on_failure", 1)])
 def test_options_validated(field, value):
     with pytest.raises(ValueError, match=field):
         WaveOptions(**{field: value})
@@ -334,3 +352,129 @@ def test_wave_family_dataclass():
     f = WaveFamily("pq", 3, 4)
     assert f.name == "3/4" and f.unfold_Lz and f.nparams == 4
     assert parse_family("helix").nparams == 3
+
+
+# ---------------------------------------------------------------- issue 9: nothing hangs
+
+def test_rotating_by_alpha_uses_the_closed_form_inverse():
+    # these three never returned (a brentq over IVP guesses); now E/g comes from
+    # wavefamily.pendulum.energy_ratio and the BVP is solved at the given alpha.  The check is
+    # independent of both: the mpmath quadrature of alpha at the E/g the BVP solution measures.
+    # Its E/g is resolved to ~1e-10 (energy conservation at tol 1e-8), which moves alpha by
+    # |d alpha / d(E/g)| * 1e-10 < 1e-9 here.
+    for a in (0.385, 0.05, 0.3):
+        s = solve_wave("rotating", alpha=a, options=WaveOptions(max_seconds=20.0))
+        assert s.status is WaveStatus.SUCCESS and s.parameter == "alpha"
+        assert abs(s.alpha - a) < 1e-10  # the alpha condition itself, to bc_tol
+        assert abs(alpha_planar_ref(s.energy_ratio) - a) < 1e-8 * a
+
+
+def test_rotating_large_energy_ratio():
+    # E/g = 2e4 failed with a negative time limit in the IVP guess; the closed-form guess holds
+    s = solve_wave("rotating", energy_ratio=2e4, options=WaveOptions(max_seconds=20.0))
+    ref = alpha_planar_ref(2e4)
+    # alpha ~ 1.25e-5; tol 1e-8 gives ~1e-10 relative (docs/bvp.md); 1e-8 is the requirement
+    assert abs(s.alpha - ref) < 1e-8 * ref
+
+
+def test_rotating_energy_ratio_1e300_refused_with_orbit_attached():
+    # alpha = 2.5e-301 is far below the absolute rounding floor (~1e-17) of q_z(1): refused with
+    # ALPHA_UNRESOLVED within the budget, the converged orbit attached.  Its g (period^2 in
+    # natural units) is resolved: the far-field limit of the closed form, g E/g -> 2 pi^2
+    # (period 2 K(m) / sqrt((1 + e)/2), K -> pi/2), to 1e-8 (the tol).
+    with pytest.raises(SolverError, match="ALPHA_UNRESOLVED") as exc:
+        solve_wave("rotating", energy_ratio=1e300, options=WaveOptions(max_seconds=20.0))
+    r = exc.value.result
+    assert r.status is WaveStatus.ALPHA_UNRESOLVED
+    assert abs(r.g * 1e300 / (2 * math.pi**2) - 1) < 1e-8
+
+
+@pytest.mark.parametrize("fam,e", [("rotating", 1 + 1e-12),
+                                   pytest.param("librating", 1 - 1e-12, marks=pytest.mark.slow)])
+def test_within_1e12_of_separatrix(fam, e):
+    # E/g = 1 +- 1e-12 hung (rotating) or failed; now solved at the closed-form alpha of that E/g
+    # (the E/g condition is ill-conditioned there).  Independent check: the period in natural
+    # units against mpmath's complete elliptic integral K(m) at 30 digits (librating
+    # 4 K((1+e)/2), rotating 2 K(2/(1+e)) / sqrt((1+e)/2)), to 1e-6 relative (the BVP fixes g
+    # to ~tol; the period is a well-conditioned function of alpha near the separatrix).
+    import mpmath as mp
+
+    s = solve_wave(fam, energy_ratio=e, options=WaveOptions(max_seconds=60.0))
+    assert s.status is WaveStatus.SUCCESS and s.parameter == "alpha"
+    with mp.workdps(30):
+        E = mp.mpf(e)
+        P = 4 * mp.ellipk((1 + E) / 2) if fam == "librating" else 2 * mp.ellipk(2 / (1 + E)) / mp.sqrt((1 + E) / 2)
+    assert abs(s.period_natural / float(P) - 1) < 1e-6
+    # the measured E/g is within the energy resolution (~1e-10 at tol 1e-8) of the separatrix
+    assert abs(s.energy_ratio - 1) < 1e-8
+
+
+@pytest.mark.slow
+def test_librating_alpha_0_9():
+    # ended in a bare brentq message; 0.9 is inside the librating range (-1, 0.900504) (E/g =
+    # 1 - 1.1e-16, the last double): solved at that alpha; beyond the range a ValidationError
+    # names the reachable interval (test_bad_input)
+    s = solve_wave("librating", alpha=0.9, options=WaveOptions(max_seconds=60.0))
+    assert abs(s.alpha - 0.9) < 1e-10 and s.energy_ratio > 1 - 1e-8
+
+
+def test_budget_stops_a_solve():
+    # a wall-time budget far below the cost: BUDGET_EXCEEDED, result attached, no hang; progress
+    # lines go to the callable given
+    lines = []
+    opts = WaveOptions(tol=1e-10, max_seconds=0.05, progress=lines.append, raise_on_failure=False)
+    import wavefamily._validate as V
+
+    r = solve_wave("librating", energy_ratio=1 - 1e-9, options=opts)
+    assert r.status is WaveStatus.BUDGET_EXCEEDED and "wall-time" in r.message
+    with pytest.raises(SolverError, match="BUDGET_EXCEEDED"):
+        solve_wave("librating", energy_ratio=1 - 1e-9, max_seconds=0.05)
+    del V
+
+
+@pytest.mark.parametrize("key", [("librating", 0.3), ("rotating", 3.0)])
+def test_sphere_and_pendulum_forms_agree(planar, key):
+    # the planar families are solved in the 4-state pendulum form by default; the 9-state sphere
+    # form (Eq. sphericalmotion with the unfolding) is a different discretised problem: alpha and
+    # g agree to the accuracy of either (~1e-10 at tol 1e-8; bound 1e-8 relative)
+    s4 = planar[key]
+    s9 = solve_wave(key[0], energy_ratio=key[1], options=WaveOptions(tol=TOL, formulation="sphere"))
+    assert abs(s9.alpha - s4.alpha) < 1e-8 * abs(s4.alpha)
+    assert abs(s9.g - s4.g) < 1e-8 * s4.g
+    assert abs(s9.beta) < 1e-9 and s4.beta == 0.0
+
+
+def test_planar_jacobians_against_finite_differences():
+    # analytic fun_jac / bc_jac of the pendulum form against central differences (step 1e-6:
+    # truncation ~1e-12, rounding ~1e-10 on O(10) entries)
+    from wavefamily.bvp.problem import planar_bc, planar_jac, planar_rhs
+
+    rng = np.random.default_rng(3)
+    x = np.linspace(0, 1, 7)
+    y = rng.normal(size=(4, 7))
+    p = np.array([12.3, 0.4])
+    J, Jp = planar_jac(x, y, p)
+    h = 1e-6
+    for i in range(4):
+        d = np.zeros((4, 1))
+        d[i] = h
+        fd = (planar_rhs(x, y + d, p) - planar_rhs(x, y - d, p)) / (2 * h)
+        assert np.max(np.abs(fd - J[:, i])) < 1e-8
+    for j in range(2):
+        d = np.zeros(2)
+        d[j] = h
+        fd = (planar_rhs(x, y, p + d) - planar_rhs(x, y, p - d)) / (2 * h)
+        assert np.max(np.abs(fd - Jp[:, j])) < 1e-8
+    for kind in ("librating", "rotating"):
+        for par in ("alpha", "energy_ratio"):
+            bc, bcj = planar_bc(kind, par)
+            ya, yb = rng.normal(size=4), rng.normal(size=4)
+            A, B, P = bcj(ya, yb, p)
+            for M, which in ((A, 0), (B, 1), (P, 2)):
+                for i in range(M.shape[1]):
+                    args = [ya.copy(), yb.copy(), p.copy()]
+                    args[which][i] += h
+                    up = bc(*args)
+                    args[which][i] -= 2 * h
+                    dn = bc(*args)
+                    assert np.max(np.abs((up - dn) / (2 * h) - M[:, i])) < 1e-8

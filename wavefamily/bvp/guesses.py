@@ -18,7 +18,8 @@ from scipy.optimize import brentq
 
 from wavefamily.bvp.problem import WaveFamily
 
-__all__ = ["Guess", "pendulum_rhs", "planar_guess", "helix_guess", "pq_guess", "rotation_number"]
+__all__ = ["Guess", "pendulum_rhs", "planar_guess", "planar_closed_form_guess", "helix_guess", "pq_guess",
+           "rotation_number"]
 
 _K = np.array([0.0, 0.0, 1.0])
 _IVP_RTOL = 1e-11  # guesses and the shooting reference: far below any BVP tolerance used
@@ -129,7 +130,9 @@ def planar_guess(kind: str, energy_ratio: float, nodes: int = 200) -> Guess:
         if not e > 1.0:
             raise ValueError(f"rotating orbits need E/g > 1, got {e}")
         y0 = np.array([0.0, 0.0, -1.0, math.sqrt(2.0 * (e + 1.0)), 0.0, 0.0])
-        tmax = 8.0 * (2 * math.pi + math.log(32.0 / (e - 1.0)))
+        # one turn takes at most ~2 pi + log(32 / (e - 1)) (g = 1); for large e it is ~2 pi / sqrt(2 e),
+        # so the log term is clipped at 0 (it went negative above e ~ 1.7e4, a negative time limit)
+        tmax = 8.0 * (2 * math.pi + max(0.0, math.log(32.0 / (e - 1.0))))
 
         def ev(t, y):
             return y[0]  # w_x = sin theta: back through the bottom with theta = 2 pi
@@ -166,6 +169,59 @@ def planar_guess(kind: str, energy_ratio: float, nodes: int = 200) -> Guess:
             out = sol.sol(np.where(second, P - t, t))
             return np.where(second[None, :], rev * out, out)
     return _rescale(yfun, P, nodes)
+
+
+def planar_closed_form_guess(kind: str, energy_ratio: float, nodes: int = 200) -> Guess:
+    """Planar orbit at E/g = ``energy_ratio`` from the closed form (Eq. pendulum), period 1.
+
+    The same orbit, phase and mesh as :func:`planar_guess` (librating: from the turning point,
+    theta decreasing; rotating: from the bottom, theta' > 0), but evaluated from the Jacobi
+    elliptic functions of :class:`wavefamily.pendulum.PlanarOrbit` (AGM from m and 1 - m)
+    instead of an IVP.  It costs ~1 ms and holds where the IVP cannot: within 1e-12 of the
+    separatrix (the IVP error is amplified ~1/|1 - E/g| through the top) and for E/g up to
+    1e300 (the IVP would integrate theta' ~ 1e150).  Only a starting guess: the BVP does not
+    use it beyond its first Newton iterate, so the solution stays independent of the closed
+    form (the tests compare the two).
+
+    Parameters
+    ----------
+    kind : {"librating", "rotating"}
+    energy_ratio : float
+        -1 < E/g < 1 (librating) or 1 < E/g < inf (rotating).
+    nodes : int
+        Mesh size, equidistributing the arclength of (w, w'/max|w'|) plus a uniform floor.
+    """
+    from wavefamily.pendulum import planar_orbit
+
+    e = float(energy_ratio)
+    if kind == "librating":
+        if not -1.0 < e < 1.0:
+            raise ValueError(f"librating orbits need -1 < E/g < 1, got {e}")
+        shift = 0.25  # the closed form starts at the bottom; the BVP phase is the turning point
+    elif kind == "rotating":
+        if not (e > 1.0 and math.isfinite(e)):
+            raise ValueError(f"rotating orbits need 1 < E/g < inf, got {e}")
+        shift = 0.0
+    else:
+        raise ValueError(f"planar kind must be 'librating' or 'rotating', got {kind!r}")
+    # period 1: the period scales like 1/sqrt(g) (Sec. Scale Invariant Family)
+    g = planar_orbit(e, 1.0).period ** 2
+    orb = planar_orbit(e, g)
+    P = orb.period  # 1 to rounding
+
+    def yfun(t):
+        s = np.asarray(t, dtype=float) / P + shift
+        w = orb.w(s)
+        td = orb.theta_dot(s)
+        v = np.stack([-td * w[2], np.zeros_like(td), td * w[0]])  # theta' (cos theta, 0, sin theta)
+        return np.vstack([w, v])
+
+    x = _adapted_mesh(yfun, 1.0, nodes)
+    Y = yfun(x)
+    s = x + shift
+    q = orb.u_d(s) - orb.u_d(np.array([shift]))
+    q[2] += orb.alpha * x
+    return Guess(x=x, y=np.vstack([Y, q]), g=float(g), alpha=float(orb.alpha), energy_ratio=e)
 
 
 def helix_guess(alpha: float, nodes: int = 100) -> Guess:

@@ -191,3 +191,125 @@ def wave_bc(family: WaveFamily, parameter: str):
         return np.concatenate([per, ya[6:9], extra, [fix]])
 
     return bc
+
+
+# ---------------------------------------------------------------------------------------------
+# the planar (pendulum) form of the same BVP
+# ---------------------------------------------------------------------------------------------
+#
+# A planar wave lies in the x-z plane (w_y = w_y' = 0 is invariant), and on |w| = 1 it is
+# w = (sin theta, 0, -cos theta) with theta from -k (Eq. pendulum: theta'' = -g sin theta).  The
+# 9-state problem restricted to that plane is therefore the 4-state problem
+#
+#     y = (theta, theta', q_x, q_z),   theta'' = -g sin theta,   q_x' = sin theta,   q_z' = -cos theta,
+#
+# with parameters p = (g, lam) and conditions (n + k - 1 = 5):
+#
+#     librating: theta(1) = theta(0), theta'(0) = 0 (turning point: the phase), q(0) = 0, fix;
+#     rotating:  theta(0) = 0 (bottom: the phase), theta(1) = theta(0) + 2 pi, q(0) = 0, fix;
+#
+# fix = q_z(1) - alpha or E - (E/g) g at xi = 0 with E = theta'^2 / 2 - g cos theta.  No
+# unfolding is needed: with one degree of freedom the energy makes theta'(1) = +-theta'(0)
+# automatic, so the periodicity of theta' is the one redundant row and is left out.  |w| = 1
+# holds exactly.  It has 4 states instead of 9 and needs about half the nodes at the same tol
+# (869 against 1869 at E/g = 3, tol 1e-8), so a solve is ~5-10x cheaper; it is the default for the
+# planar families (WaveOptions.formulation, trace_alpha_branch) and the 9-state form stays
+# available ("sphere") and tested against it.
+
+PLANAR_N = 4
+
+
+def planar_rhs(x, y, p):
+    """Right-hand side of the planar form, y shape (4, m), p = (g, lam) -> shape (4, m)."""
+    th = y[0]
+    s, c = np.sin(th), np.cos(th)
+    return np.vstack([y[1], -p[0] * s, s, -c])
+
+
+def planar_jac(x, y, p):
+    """Analytic ``fun_jac`` of :func:`planar_rhs`: (df/dy shape (4, 4, m), df/dp shape (4, 2, m))."""
+    th = y[0]
+    m = th.size
+    s, c = np.sin(th), np.cos(th)
+    J = np.zeros((4, 4, m))
+    J[0, 1] = 1.0
+    J[1, 0] = -p[0] * c
+    J[2, 0] = c
+    J[3, 0] = s
+    Jp = np.zeros((4, 2, m))
+    Jp[1, 0] = -s
+    return J, Jp
+
+
+def planar_bc(kind: str, parameter: str):
+    """``(bc(ya, yb, p) -> shape (5,), bc_jac(ya, yb, p) -> (dya (5, 4), dyb (5, 4), dp (5, 2)))``
+    of the planar form (see the comment above) with lam = p[1] being ``parameter``."""
+    if kind not in ("librating", "rotating"):
+        raise ValueError(f"the planar form has kinds 'librating' and 'rotating', got {kind!r}")
+    if parameter not in PARAMETERS:
+        raise ValueError(f"parameter must be one of {PARAMETERS}, got {parameter!r}")
+    lib = kind == "librating"
+    by_alpha = parameter == "alpha"
+    two_pi = 2.0 * np.pi
+
+    def bc(ya, yb, p):
+        g, lam = p[0], p[1]
+        if by_alpha:
+            fix = yb[3] - lam
+        else:
+            fix = 0.5 * ya[1] ** 2 - g * (np.cos(ya[0]) + lam)
+        if lib:
+            return np.array([yb[0] - ya[0], ya[1], ya[2], ya[3], fix])
+        return np.array([ya[0], yb[0] - ya[0] - two_pi, ya[2], ya[3], fix])
+
+    def bc_jac(ya, yb, p):
+        g, lam = p[0], p[1]
+        A = np.zeros((5, 4))
+        B = np.zeros((5, 4))
+        P = np.zeros((5, 2))
+        if lib:
+            A[0, 0], B[0, 0] = -1.0, 1.0
+            A[1, 1] = 1.0
+        else:
+            A[0, 0] = 1.0
+            A[1, 0], B[1, 0] = -1.0, 1.0
+        A[2, 2] = 1.0
+        A[3, 3] = 1.0
+        if by_alpha:
+            B[4, 3] = 1.0
+            P[4, 1] = -1.0
+        else:
+            A[4, 0] = g * np.sin(ya[0])
+            A[4, 1] = ya[1]
+            P[4, 0] = -(np.cos(ya[0]) + lam)
+            P[4, 1] = -g
+        return A, B, P
+
+    return bc, bc_jac
+
+
+def planar_embed(y):
+    """Planar states (4, m) -> the 9 states (w, w', q) of :func:`wave_rhs`, shape (9, m)."""
+    th, td = y[0], y[1]
+    s, c = np.sin(th), np.cos(th)
+    z = np.zeros_like(th)
+    return np.vstack([s, z, -c, td * c, z, td * s, y[2], z, y[3]])
+
+
+class PlanarSolution:
+    """A planar-form interpolant seen as the 9-state one: ``sol(xi, nu=0)`` -> shape (9, len(xi))."""
+
+    def __init__(self, sol):
+        self._sol = sol
+
+    def __call__(self, xi, nu=0):
+        y = self._sol(xi)
+        if nu == 0:
+            return planar_embed(y)
+        if nu != 1:
+            raise ValueError("PlanarSolution gives nu = 0 or 1")
+        dy = self._sol(xi, 1)
+        th, td, tdd = y[0], y[1], dy[1]
+        s, c = np.sin(th), np.cos(th)
+        z = np.zeros_like(th)
+        return np.vstack([td * c, z, td * s, tdd * c - td * td * s, z, tdd * s + td * td * c, s, z, -c])

@@ -9,31 +9,41 @@ from typing import Callable
 
 import numpy as np
 from scipy.integrate import simpson, solve_bvp, solve_ivp
-from scipy.optimize import brentq
 
-from wavefamily.bvp.guesses import Guess, helix_guess, planar_guess, pq_guess
-from wavefamily.bvp.problem import WaveFamily, parse_family, wave_bc, wave_rhs
+from wavefamily import _validate as V
+from wavefamily.bvp.guesses import Guess, helix_guess, planar_closed_form_guess, pq_guess
+from wavefamily.bvp.problem import (PlanarSolution, WaveFamily, parse_family, planar_bc, planar_embed, planar_jac,
+                                    planar_rhs, wave_bc, wave_rhs)
 from wavefamily.errors import SolverError
 
 __all__ = ["WaveOptions", "WaveStatus", "WaveSolution", "solve_wave", "wave_diagnostics",
-           "wave_continuation_problem", "shooting_jacobian", "planar_energy_ratio_for_alpha"]
+           "wave_continuation_problem", "shooting_jacobian", "planar_energy_ratio_for_alpha", "planar_alpha_range",
+           "SEPARATRIX_SWITCH"]
+
+# Within this distance of the separatrix (|E/g - 1| < SEPARATRIX_SWITCH) a planar wave given by
+# E/g is solved at the alpha the closed form gives for that E/g (wavefamily.pendulum.alpha):
+# there d alpha / d(E/g) ~ 1 / (|1 - E/g| log^2 |1 - E/g|) makes the E/g condition
+# ill-conditioned (a bc residual of 1e-8 moves alpha by ~1e-2 at 1e-12), while the alpha
+# condition is well conditioned.  Measured at E/g = 1 + 1e-6, tol 1e-8: 15231 nodes by E/g,
+# 3753 by alpha (scripts/bench_bvp.py --hard).
+SEPARATRIX_SWITCH = 1e-4
 
 
 @dataclass(frozen=True)
 class WaveOptions:
-    """Options of :func:`solve_wave` (validated).
+    """Options of :func:`solve_wave` (validated through :mod:`wavefamily._validate`).
 
     Attributes
     ----------
     tol : float
         solve_bvp ``tol``: on each mesh interval the rms of the relative collocation
-        residual ``r / (1 + |f|)`` is below it (period of xi = 1).
+        residual ``r / (1 + |f|)`` is below it (period of xi = 1).  In (0, 0.1].
     bc_tol : float or None
         solve_bvp ``bc_tol`` (max-norm of the boundary residuals); None: equal to ``tol``.
     max_nodes : int
-        Node limit of solve_bvp; exceeding it is status MAX_NODES.
+        Node limit of solve_bvp (10 ... 10^6); exceeding it is status MAX_NODES.
     nodes : int
-        Nodes of the starting guess mesh (uniform in xi).
+        Nodes of the starting guess mesh (5 ... max_nodes).
     unfold_tol : float
         The unfolding parameters beta, gamma (units 1/xi at period 1) must come out with
         |beta|, |gamma| <= unfold_tol, else status UNFOLDING_NONZERO.
@@ -41,6 +51,18 @@ class WaveOptions:
         max over the mesh (and midpoints) of ||w| - 1| must be <= constraint_tol, else status
         CONSTRAINT_VIOLATED.  None (default): ``100 * tol`` (measured ||w| - 1| is 1e-3 to
         1e-1 of tol: |w| = 1 is held by the collocation, see wavefamily.bvp.problem).
+    max_seconds : float or None
+        Wall-time budget of the solve (default 120 s; None: no limit).  Checked at every
+        right-hand-side evaluation of solve_bvp; when spent the solve stops with status
+        BUDGET_EXCEEDED.
+    progress : callable, "stderr" or None
+        Progress lines (``progress(message)``, at most every 10 s) while a solve runs long;
+        None (default): silent.
+    formulation : {"auto", "sphere", "pendulum"}
+        "sphere": the 9-state problem of :mod:`wavefamily.bvp.problem` for every family.
+        "pendulum": the planar form (theta, theta', q_x, q_z) with analytic Jacobians, planar
+        families only.  "auto" (default): "pendulum" for librating/rotating, "sphere" otherwise.
+        Both give the same WaveSolution (9 states on the mesh; the planar one embedded).
     raise_on_failure : bool
         Raise :class:`SolverError` with the WaveSolution attached (default) or return it.
     """
@@ -51,21 +73,26 @@ class WaveOptions:
     nodes: int = 200
     unfold_tol: float = 1e-5
     constraint_tol: float | None = None
+    max_seconds: float | None = 120.0
+    progress: Callable | str | None = None
+    formulation: str = "auto"
     raise_on_failure: bool = True
 
     def __post_init__(self):
-        for name in ("tol", "unfold_tol", "constraint_tol"):
-            v = getattr(self, name)
-            if name == "constraint_tol" and v is None:
-                continue
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"WaveOptions.{name} must be finite and > 0, got {v!r}")
-        if self.bc_tol is not None and not (math.isfinite(self.bc_tol) and self.bc_tol > 0):
-            raise ValueError(f"WaveOptions.bc_tol must be None or finite > 0, got {self.bc_tol!r}")
-        if not (isinstance(self.nodes, int) and 5 <= self.nodes <= self.max_nodes):
-            raise ValueError(f"WaveOptions.nodes must be an int in [5, max_nodes], got {self.nodes!r}")
-        if not (isinstance(self.max_nodes, int) and self.max_nodes >= 10):
-            raise ValueError(f"WaveOptions.max_nodes must be an int >= 10, got {self.max_nodes!r}")
+        V.real("WaveOptions.tol", self.tol, 0.0, 0.1, lo_open=True)
+        V.real("WaveOptions.unfold_tol", self.unfold_tol, 0.0, lo_open=True)
+        if self.constraint_tol is not None:
+            V.real("WaveOptions.constraint_tol", self.constraint_tol, 0.0, lo_open=True)
+        if self.bc_tol is not None:
+            V.real("WaveOptions.bc_tol", self.bc_tol, 0.0, lo_open=True)
+        V.integer("WaveOptions.max_nodes", self.max_nodes, 10, 10**6)
+        V.integer("WaveOptions.nodes", self.nodes, 5, self.max_nodes)
+        if self.max_seconds is not None:
+            V.real("WaveOptions.max_seconds", self.max_seconds, 0.0, lo_open=True)
+        if not (self.progress is None or self.progress == "stderr" or callable(self.progress)):
+            raise V.ValidationError("WaveOptions.progress", self.progress, 'None, "stderr" or a callable')
+        V.choice("WaveOptions.formulation", self.formulation, ("auto", "sphere", "pendulum"))
+        V.boolean("WaveOptions.raise_on_failure", self.raise_on_failure)
 
 
 class WaveStatus(enum.Enum):
@@ -80,6 +107,12 @@ class WaveStatus(enum.Enum):
     UNFOLDING_NONZERO = ("converged to an orbit of the unfolded (non-conservative) system: beta or gamma "
                          "is not ~0, so this is not a solution of Eq. sphericalmotion; give a better guess")
     CONSTRAINT_VIOLATED = "|w| = 1 is violated beyond constraint_tol: tighten tol or raise max_nodes"
+    DEGENERATE = ("converged to a degenerate orbit (g <= 0 or a non-finite E/g on a planar branch, e.g. the "
+                  "straight filament with g = 0): give a better guess")
+    BUDGET_EXCEEDED = "the wall-time budget (WaveOptions.max_seconds) was used up before solve_bvp finished"
+    ALPHA_UNRESOLVED = ("the orbit converged but |alpha| is below the rounding floor of its quadrature "
+                        "(~1e-16 absolute) divided by tol, so alpha is not resolved to tol relative: on the "
+                        "rotating branch alpha ~ 1/(4 E/g); use wavefamily.pendulum.alpha there")
 
     @property
     def message(self) -> str:
@@ -278,45 +311,81 @@ def wave_continuation_problem(family, parameter: str = "alpha", unfold_tol: floa
                                name=f"{fam.name} in {parameter}")
 
 
-def planar_energy_ratio_for_alpha(kind: str, alpha: float) -> float:
-    """E/g of the planar orbit with <w_z> = alpha, from IVP guesses (a starting value only).
+def planar_alpha_range(kind: str) -> tuple:
+    """The alpha a planar branch reaches with E/g a double: ``(lo, hi)``, open at both ends.
 
-    Librating: alpha in (-1, 1), increasing in E/g on (-1, 1).  Rotating: alpha in (0, 1),
-    decreasing in E/g on (1, inf).
+    From the closed form (:func:`wavefamily.pendulum.alpha`): librating alpha rises from -1 (the
+    bottom, E/g -> -1) to alpha(1 - 2^-53) = 0.89955 at the double next to the separatrix;
+    rotating alpha falls from alpha(1 + 2^-52) = 0.89940 to alpha(1e300) = 2.5e-301.  The exact
+    branches approach 1 only logarithmically (1 - alpha ~ 4 / ln(16 / |1 - E/g|)), so alpha
+    above these values needs E/g closer to 1 than any double.
     """
-    def f(e):
-        return planar_guess(kind, e, nodes=400).alpha - alpha
+    from wavefamily.pendulum import alpha as alpha_cf
 
     if kind == "librating":
-        if not -1.0 < alpha < 1.0:
-            raise ValueError(f"librating waves have -1 < alpha < 1, got {alpha}")
-        return brentq(f, -1.0 + 1e-12, 1.0 - 1e-12, xtol=1e-12)
+        return -1.0, float(alpha_cf(float(np.nextafter(1.0, 0.0))))
     if kind == "rotating":
-        if not 0.0 < alpha < 1.0:
-            raise ValueError(f"rotating waves have 0 < alpha < 1, got {alpha}")
-        hi = 2.0
-        while f(hi) > 0:
-            hi *= 4.0
-            if hi > 1e12:
-                raise ValueError(f"alpha = {alpha} is too close to 0 for the rotating branch")
-        return brentq(f, 1.0 + 1e-12, hi, xtol=1e-12)
-    raise ValueError(f"kind must be 'librating' or 'rotating', got {kind!r}")
+        return float(alpha_cf(1e300)), float(alpha_cf(float(np.nextafter(1.0, 2.0))))
+    raise V.ValidationError("kind", kind, "'librating' or 'rotating'")
+
+
+def planar_energy_ratio_for_alpha(kind: str, alpha: float) -> float:
+    """E/g of the planar orbit with <w_z> = alpha: the closed form inverted
+    (:func:`wavefamily.pendulum.energy_ratio`, a bracketed root solve of ~40 evaluations, ~1 ms).
+
+    Raises ValidationError if alpha is outside :func:`planar_alpha_range` (naming the range).
+    """
+    from wavefamily.pendulum import energy_ratio
+
+    lo, hi = planar_alpha_range(kind)
+    a = V.real("alpha", alpha)
+    if not lo < a < hi:
+        reason = ("alpha beyond the branch maximum: it needs E/g closer to the separatrix than a double"
+                  if a >= hi else "below the branch minimum")
+        raise V.ValidationError("alpha", alpha, f"in ({lo:.6g}, {hi:.6g}) on the {kind} branch", reason)
+    return float(energy_ratio(a, kind))
 
 
 def _default_guess(fam: WaveFamily, parameter: str, value: float, nodes: int) -> Guess:
     if fam.kind in ("librating", "rotating"):
         e = value if parameter == "energy_ratio" else planar_energy_ratio_for_alpha(fam.kind, value)
-        return planar_guess(fam.kind, e, nodes)
+        return planar_closed_form_guess(fam.kind, e, nodes)
     if fam.kind == "helix":
         if parameter != "alpha":
-            raise ValueError("the helix family is solved at given alpha (pass alpha=...)")
+            raise V.ValidationError("energy_ratio", value, "not given for the helix family (pass alpha=...)")
         return helix_guess(value, nodes)
-    raise ValueError(f"(p, q) waves at a given {parameter} need a starting guess: use "
-                     "trace_family or pass guess= (e.g. wavefamily.bvp.guesses.pq_guess)")
+    raise V.ValidationError("guess", None, f"a starting guess for (p, q) waves at a given {parameter}: use "
+                            "trace_family or pass guess= (e.g. wavefamily.bvp.guesses.pq_guess)",
+                            "(p, q) waves need a starting guess")
+
+
+def _check_request(fam: WaveFamily, alpha, energy_ratio):
+    """Validate the prescribed value; returns (parameter, value)."""
+    if (alpha is None) == (energy_ratio is None):
+        raise V.ValidationError("alpha/energy_ratio", (alpha, energy_ratio), "exactly one of alpha= or energy_ratio=")
+    parameter = "alpha" if alpha is not None else "energy_ratio"
+    if parameter == "alpha":
+        value = V.real("alpha", alpha, -1.0, 1.0, lo_open=True, hi_open=True)
+        if fam.kind in ("librating", "rotating"):
+            planar_energy_ratio_for_alpha(fam.kind, value)  # raises with the reachable range
+        if fam.kind == "rotating" and not value > 0.0:
+            raise V.ValidationError("alpha", alpha, "0 < alpha < 1 on the rotating branch")
+        if fam.kind == "helix" and value == 0.0:
+            raise V.ValidationError("alpha", alpha, "alpha != 0 for the helix",
+                                    "degenerate: g = 0, every great circle")
+    else:
+        if fam.kind == "librating":
+            value = V.real("energy_ratio", energy_ratio, -1.0, 1.0, lo_open=True, hi_open=True)
+        elif fam.kind == "rotating":
+            value = V.real("energy_ratio", energy_ratio, 1.0, 1e300, lo_open=True)
+        else:
+            value = V.real("energy_ratio", energy_ratio)
+    return parameter, value
 
 
 def solve_wave(family, *, alpha: float | None = None, energy_ratio: float | None = None,
-               options: WaveOptions = WaveOptions(), guess=None) -> WaveSolution:
+               options: WaveOptions = WaveOptions(), guess=None, max_seconds: float | None = None,
+               progress=None) -> WaveSolution:
     """Solve for one travelling wave of a family at prescribed alpha or E/g.
 
     Parameters
@@ -324,62 +393,138 @@ def solve_wave(family, *, alpha: float | None = None, energy_ratio: float | None
     family : str or WaveFamily
         "librating", "rotating", "helix" or "p/q" (e.g. "2/3").
     alpha, energy_ratio : float
-        Exactly one: <w_z> (Eq. alpha_constraint) or E/g.  Librating: -1 < E/g < 1
-        (-1 < alpha < 1); rotating: E/g > 1 (0 < alpha < 1); helix: alpha only, -1 < alpha < 1,
-        alpha != 0 (degenerate: all great circles); (p, q): needs ``guess``.
+        Exactly one: <w_z> (Eq. alpha_constraint) or E/g.  Librating: -1 < E/g < 1, alpha in
+        ``planar_alpha_range("librating")`` = (-1, 0.89955); rotating: 1 < E/g <= 1e300, alpha in
+        (2.5e-301, 0.89940) (the alpha range is what E/g reaches as a double, see
+        :func:`planar_alpha_range`); helix: alpha only, -1 < alpha < 1, alpha != 0 (degenerate:
+        all great circles); (p, q): needs ``guess``.
+        A planar wave given by alpha is started from the closed-form orbit at the E/g of
+        :func:`wavefamily.pendulum.energy_ratio` (not searched for) and solved at that alpha.
+        A planar wave given by E/g within ``SEPARATRIX_SWITCH`` = 1e-4 of the separatrix is
+        solved at the closed-form alpha of that E/g (``parameter`` is then "alpha"): there the
+        E/g condition is ill-conditioned (module constant's comment); the solution's measured
+        ``energy_ratio`` is resolved to ~1e-10 only at tol 1e-8.
     options : WaveOptions
     guess : Guess or WaveSolution, optional
-        Starting guess (mesh, states, g).  Default: an IVP orbit of the family.
+        Starting guess (mesh, states, g).  Default: the closed-form orbit (planar,
+        :func:`wavefamily.bvp.guesses.planar_closed_form_guess`) or the exact circle (helix).
+    max_seconds : float, optional
+        Overrides ``options.max_seconds`` (the wall-time budget, default 120 s).
+    progress : callable or "stderr", optional
+        Overrides ``options.progress``.
+
+    Limits and times (measured on the shared 2-core machine, tol 1e-8, docs/bvp.md):
+    every call returns or raises within ``max_seconds``.  Rotating E/g up to 1e300 converges in
+    ~1 s; above E/g ~ 1e7 alpha ~ 1/(4 E/g) is below 2.2e-16 / tol and the status is
+    ALPHA_UNRESOLVED (orbit attached).  E/g within 1e-12 of the separatrix: rotating solves
+    (alpha condition, ~5000 nodes, a few s); librating needs more than the default 20000 nodes
+    (MAX_NODES, within ~30 s): use ``WaveOptions(max_nodes=...)`` or a looser tol.
 
     Returns
     -------
     WaveSolution
         Raises SolverError (solution attached) on any non-SUCCESS status unless
-        ``options.raise_on_failure`` is False.
+        ``options.raise_on_failure`` is False; bad arguments raise ValidationError (a
+        ValueError naming the parameter, the value and what is valid).
     """
-    fam = parse_family(family)
-    if (alpha is None) == (energy_ratio is None):
-        raise ValueError("give exactly one of alpha= or energy_ratio=")
-    parameter = "alpha" if alpha is not None else "energy_ratio"
-    value = float(alpha if alpha is not None else energy_ratio)
-    if not math.isfinite(value):
-        raise ValueError(f"{parameter} must be finite, got {value}")
-    if parameter == "alpha" and not -1.0 < value < 1.0:
-        raise ValueError(f"alpha must be in (-1, 1) (|<w>| < 1 on the unit sphere), got {value}")
-    if fam.kind == "librating" and parameter == "energy_ratio" and not -1.0 < value < 1.0:
-        raise ValueError(f"librating waves need -1 < E/g < 1, got {value}")
-    if fam.kind == "rotating" and parameter == "energy_ratio" and not value > 1.0:
-        raise ValueError(f"rotating waves need E/g > 1, got {value}")
-    if fam.kind == "rotating" and parameter == "alpha" and not 0.0 < value < 1.0:
-        raise ValueError(f"rotating waves have 0 < alpha < 1, got {value}")
-    if fam.kind == "helix" and value == 0.0:
-        raise ValueError("the helix at alpha = 0 is degenerate (g = 0: every great circle); use alpha != 0")
+    try:
+        fam = parse_family(family)
+    except (TypeError, ValueError) as exc:
+        raise V.ValidationError("family", family, "'librating', 'rotating', 'helix' or 'p/q' with coprime "
+                                "1/2 < p/q < 1", str(exc)) from None
+    if not isinstance(options, WaveOptions):
+        raise V.ValidationError("options", options, "a WaveOptions")
+    parameter, value = _check_request(fam, alpha, energy_ratio)
+    budget = V.Budget(max_units=None, unit="right-hand-side evaluations",
+                      max_seconds=options.max_seconds if max_seconds is None else max_seconds,
+                      progress=options.progress if progress is None else progress)
+    if fam.kind in ("librating", "rotating") and parameter == "energy_ratio" and abs(value - 1.0) < SEPARATRIX_SWITCH:
+        from wavefamily.pendulum import alpha as alpha_cf
+
+        if guess is None:
+            guess = planar_closed_form_guess(fam.kind, value, options.nodes)
+        parameter, value = "alpha", float(alpha_cf(value))
     if guess is None:
         guess = _default_guess(fam, parameter, value, options.nodes)
+    return _solve(fam, parameter, value, guess, options, budget)
+
+
+def _planar_states(y9):
+    """9 states (w, w', q) -> the planar form (theta, theta', q_x, q_z), shape (4, m)."""
+    th = np.unwrap(np.arctan2(y9[0], -y9[2]))
+    th = th - 2 * np.pi * np.round(th[0] / (2 * np.pi))
+    td = y9[3] * np.cos(th) + y9[5] * np.sin(th)
+    return np.vstack([th, td, y9[6], y9[8]])
+
+
+def _solve(fam, parameter, value, guess, options, budget) -> WaveSolution:
     x0, y0, g0 = np.asarray(guess.x, dtype=float), np.asarray(guess.y, dtype=float), float(guess.g)
-    pfree0 = np.array([g0, 0.0, 0.0] if fam.unfold_Lz else [g0, 0.0])
-    bc_full = wave_bc(fam, parameter)
+    planar = fam.kind in ("librating", "rotating")
+    form = options.formulation
+    if form == "pendulum" and not planar:
+        raise V.ValidationError("WaveOptions.formulation", form, "'auto' or 'sphere' for the "
+                                f"{fam.name} family", "the pendulum form is planar")
+    pendulum = planar and form != "sphere"
     counter = {"nfev": 0}
+    budget.start()
+    note = f"solve_wave({fam.name}, {parameter}={value:.10g})"
 
-    def full(pf):
-        return np.concatenate([pf, [value]])
+    if pendulum:
+        bc4, bcj4 = planar_bc(fam.kind, parameter)
+        pfree0 = np.array([g0])
 
-    def fun(x, y, pf):
-        counter["nfev"] += 1
-        return wave_rhs(x, y, full(pf), fam.unfold_Lz)
+        def full(pf):
+            return np.array([pf[0], 0.0, value])
 
-    def bc(ya, yb, pf):
-        return bc_full(ya, yb, full(pf))
+        def fun(x, y, pf):
+            counter["nfev"] += 1
+            budget.tick(note=f"{note}: mesh of {x.size} nodes")
+            return planar_rhs(x, y, (pf[0], value))
 
+        def fun_jac(x, y, pf):
+            J, Jp = planar_jac(x, y, (pf[0], value))
+            return J, Jp[:, :1]
+
+        def bc(ya, yb, pf):
+            return bc4(ya, yb, (pf[0], value))
+
+        def bc_jac(ya, yb, pf):
+            A, B, P = bcj4(ya, yb, (pf[0], value))
+            return A, B, P[:, :1]
+
+        jac = dict(fun_jac=fun_jac, bc_jac=bc_jac)
+        x0s, y0s = x0, (_planar_states(y0) if y0.shape[0] == 9 else y0)
+    else:
+        bc_full = wave_bc(fam, parameter)
+        pfree0 = np.array([g0, 0.0, 0.0] if fam.unfold_Lz else [g0, 0.0])
+
+        def full(pf):
+            return np.concatenate([pf, [value]])
+
+        def fun(x, y, pf):
+            counter["nfev"] += 1
+            budget.tick(note=f"{note}: mesh of {x.size} nodes")
+            return wave_rhs(x, y, full(pf), fam.unfold_Lz)
+
+        def bc(ya, yb, pf):
+            return bc_full(ya, yb, full(pf))
+
+        jac = {}
+        x0s, y0s = x0, y0
+
+    err = ""
+    over_budget = None
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         try:
-            res = solve_bvp(fun, bc, x0, y0, p=pfree0, tol=options.tol, bc_tol=options.bc_tol,
-                            max_nodes=options.max_nodes)
+            res = solve_bvp(fun, bc, x0s, y0s, p=pfree0, tol=options.tol, bc_tol=options.bc_tol,
+                            max_nodes=options.max_nodes, **jac)
+        except V.BudgetExceeded as exc:
+            res, over_budget, err = None, exc, str(exc)
         except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError) as exc:
             res = None
             err = str(exc)
     if res is None or not (np.all(np.isfinite(res.y)) and np.all(np.isfinite(res.p))):
-        status = WaveStatus.NONFINITE
+        status = WaveStatus.BUDGET_EXCEEDED if over_budget is not None else WaveStatus.NONFINITE
         msg = err if res is None else res.message
         x, y = x0, y0
         p = full(pfree0)
@@ -389,7 +534,13 @@ def solve_wave(family, *, alpha: float | None = None, energy_ratio: float | None
     else:
         status = _SCIPY_STATUS.get(res.status, WaveStatus.NONFINITE)
         msg = res.message
-        x, y, p, sol, niter = res.x, res.y, full(res.p), res.sol, int(res.niter)
+        x, p, niter = res.x, full(res.p), int(res.niter)
+        if pendulum:
+            y, sol = planar_embed(res.y), PlanarSolution(res.sol)
+            bc_res = float(np.max(np.abs(bc(res.y[:, 0], res.y[:, -1], res.p))))
+        else:
+            y, sol = res.y, res.sol
+            bc_res = float(np.max(np.abs(bc_full(y[:, 0], y[:, -1], p))))
         rms = float(np.max(res.rms_residuals)) if res.rms_residuals is not None else math.inf
     if sol is _nan_sol:
         d = {k: math.nan for k in ("alpha", "energy_ratio", "energy", "Lz", "Lz_natural", "period_natural",
@@ -399,12 +550,18 @@ def solve_wave(family, *, alpha: float | None = None, energy_ratio: float | None
         bc_res = math.inf
     else:
         d = wave_diagnostics(fam, sol, p, x)
-        bc_res = float(np.max(np.abs(bc_full(y[:, 0], y[:, -1], p))))
     if status.ok:
-        if max(abs(d["beta"]), abs(d["gamma"])) > options.unfold_tol:
+        if planar and not (d["g"] > 0 and math.isfinite(d["energy_ratio"])):
+            status = WaveStatus.DEGENERATE
+        elif max(abs(d["beta"]), abs(d["gamma"])) > options.unfold_tol:
             status = WaveStatus.UNFOLDING_NONZERO
         elif d["norm_w_error"] > (100 * options.tol if options.constraint_tol is None else options.constraint_tol):
             status = WaveStatus.CONSTRAINT_VIOLATED
+        elif parameter == "energy_ratio" and abs(d["alpha"]) * options.tol < np.finfo(float).eps:
+            # alpha = q_z(1) is the mean of an O(1) oscillation: its absolute rounding floor is
+            # ~eps (measured 2e-17 on 1145 nodes at E/g = 1e12), so it is resolved to tol only
+            # while |alpha| >= eps / tol
+            status = WaveStatus.ALPHA_UNRESOLVED
     out = WaveSolution(
         family=fam.name, parameter=parameter, status=status, x=x, y=y, sol=sol, p=p,
         g=d["g"], beta=d["beta"], gamma=d["gamma"], alpha=d["alpha"], energy_ratio=d["energy_ratio"],
@@ -413,7 +570,7 @@ def solve_wave(family, *, alpha: float | None = None, energy_ratio: float | None
         norm_w_error=d["norm_w_error"], energy_drift=d["energy_drift"], Lz_drift=d["Lz_drift"],
         constraint_error=d["constraint_error"], closure_error=d["closure_error"], rms_residual=rms,
         bc_residual=bc_res, niter=niter, nfev=counter["nfev"], nodes=int(np.size(x)), options=options,
-        message=f"{status.message} (solve_bvp: {msg})")
+        message=f"{status.message} (solve_bvp: {msg}; {budget.elapsed:.1f} s)")
     if options.raise_on_failure and not status.ok:
         raise SolverError(f"solve_wave({fam.name}, {parameter}={value}): {status.name}: {out.message}", out)
     return out
