@@ -257,7 +257,8 @@ def test_failure_singular_jacobian():
     with pytest.raises(SolverError, match="SINGULAR_JACOBIAN"):
         solve_wave("librating", energy_ratio=0.2, guess=g, options=WaveOptions(formulation="sphere"))
     # the pendulum form converges from it to the trivial g = 0 "orbit": refused as DEGENERATE
-    r4 = solve_wave("librating", energy_ratio=0.2, guess=g, options=WaveOptions(raise_on_failure=False))
+    r4 = solve_wave("librating", energy_ratio=0.2, guess=g,
+                    options=WaveOptions(raise_on_failure=False, formulation="pendulum"))
     assert r4.status is WaveStatus.DEGENERATE and r4.g == 0.0
 
 
@@ -434,11 +435,11 @@ def test_budget_stops_a_solve():
 
 @pytest.mark.parametrize("key", [("librating", 0.3), ("rotating", 3.0)])
 def test_sphere_and_pendulum_forms_agree(planar, key):
-    # the planar families are solved in the 4-state pendulum form by default; the 9-state sphere
-    # form (Eq. sphericalmotion with the unfolding) is a different discretised problem: alpha and
-    # g agree to the accuracy of either (~1e-10 at tol 1e-8; bound 1e-8 relative)
-    s4 = planar[key]
-    s9 = solve_wave(key[0], energy_ratio=key[1], options=WaveOptions(tol=TOL, formulation="sphere"))
+    # the 4-state pendulum form (used near the separatrix) and the 9-state sphere form (Eq.
+    # sphericalmotion with the unfolding, the default elsewhere) are different discretised
+    # problems: alpha and g agree to the accuracy of either (1e-9 / 1e-10 at tol 1e-8; bound 1e-8)
+    s9 = planar[key]
+    s4 = solve_wave(key[0], energy_ratio=key[1], options=WaveOptions(tol=TOL, formulation="pendulum"))
     assert abs(s9.alpha - s4.alpha) < 1e-8 * abs(s4.alpha)
     assert abs(s9.g - s4.g) < 1e-8 * s4.g
     assert abs(s9.beta) < 1e-9 and s4.beta == 0.0

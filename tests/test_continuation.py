@@ -179,3 +179,57 @@ def test_check_branch_catches_problems(bratu_branch):
     bad = dataclasses.replace(br, special_points=(moved,))
     assert any("outside its bracket" in m for m in check_branch(bad))
     assert any("u_half" in m for m in check_branch(br, bounds={"u_half": 1.0}))
+
+
+def _bratu_jac():
+    # Bratu with analytic Jacobians (the driver drops / appends their lam column and arclength row)
+    def fun_jac(x, y, p):
+        m = x.size
+        J = np.zeros((2, 2, m))
+        J[0, 1] = 1.0
+        J[1, 0] = -p[0] * np.exp(y[0])
+        Jp = np.zeros((2, 1, m))
+        Jp[1, 0] = -np.exp(y[0])
+        return J, Jp
+
+    def bc_jac(ya, yb, p):
+        return np.array([[1.0, 0.0], [0.0, 0.0]]), np.array([[0.0, 0.0], [1.0, 0.0]]), np.zeros((2, 1))
+
+    return _bratu(fun_jac=fun_jac, bc_jac=bc_jac)
+
+
+def test_analytic_jacobians_give_the_same_fold():
+    # the same branch with fun_jac / bc_jac: the fold agrees with the exact one to the same 1e-9
+    # (located to fold_tol^2 in lam) as the finite-difference branch
+    opts = ContinuationOptions(ds=0.1, ds_max=0.5, bvp_tol=1e-8)
+    br = continuation(_bratu_jac(), X0, Y0, np.array([0.5]), 0.5, 3.6, opts)
+    lam_c, _ = bratu_fold()
+    assert br.status is ContinuationStatus.COMPLETED and len(br.folds) == 1
+    assert abs(br.folds[0].lam - lam_c) < 1e-9
+    assert check_branch(br) == ()
+
+
+def test_budget_stops_the_branch_with_points_attached():
+    # a wall-time budget far below the cost: BUDGET_EXCEEDED, the branch so far attached to the
+    # SolverError; with raise_on_failure=False it is returned.  Progress goes to the callable.
+    lines = []
+    opts = ContinuationOptions(ds=0.01, ds_max=0.02, bvp_tol=1e-8, max_seconds=0.2, progress=lines.append,
+                               progress_every=0.05)
+    with pytest.raises(SolverError, match="BUDGET_EXCEEDED") as exc:
+        continuation(_bratu(), X0, Y0, np.array([0.5]), 0.5, 3.6, opts)
+    br = exc.value.result
+    assert br.status is ContinuationStatus.BUDGET_EXCEEDED and isinstance(br, Branch)
+    assert any("BUDGET_EXCEEDED" in ln for ln in lines)
+    br2 = continuation(_bratu(), X0, Y0, np.array([0.5]), 0.5, 3.6,
+                       dataclasses.replace(opts, raise_on_failure=False, progress=None))
+    assert br2.status is ContinuationStatus.BUDGET_EXCEEDED
+
+
+@pytest.mark.parametrize("kw,match", [(dict(max_seconds=0.0), "max_seconds"), (dict(progress=5), "progress"),
+                                      (dict(progress_every=-1.0), "progress_every"),
+                                      (dict(raise_on_failure="yes"), "raise_on_failure")])
+def test_budget_options_validated(kw, match):
+    from wavefamily._validate import ValidationError
+
+    with pytest.raises(ValidationError, match=match):
+        ContinuationOptions(**kw)

@@ -106,10 +106,48 @@ def test_alpha_vs_e_points_quick(quick_branches):
     (dict(family="helix"), "librating' or 'rotating"),
     (dict(family="librating", e_min=0.5, e_max=0.2), "-1 < e_min < e_max < 1"),
     (dict(family="rotating", e_min=0.5, e_max=2.0), "1 < e_min < e_max"),
+    (dict(family="rotating", e_min="2"), "e_min must be a finite real"),
+    (dict(family="rotating", e_max=float("nan")), "e_max must be a finite real"),
+    (dict(family="rotating", tol=0.0), "tol must be"),
+    (dict(family="rotating", formulation="cartesian"), "formulation must be one of"),
+    (dict(family="rotating", options=3), "options must be a ContinuationOptions"),
 ])
 def test_trace_alpha_branch_bad_input(kw, match):
-    with pytest.raises(ValueError, match=match):
+    from wavefamily._validate import ValidationError
+
+    with pytest.raises(ValidationError, match=match):
         trace_alpha_branch(**kw)
+
+
+@pytest.mark.parametrize("args,match", [
+    (("helix", -0.5, 0.5), "not containing 0"),
+    (("helix", -1.5, -0.5), "alpha range of the helix"),
+    (("librating", 0.2, 0.95), r"inside \(-1, 0.900504\)"),
+    (("wobbly", 0.1, 0.2), "family must be"),
+    (("helix", -0.2, -0.5), "lam_min < lam_max"),
+])
+def test_trace_family_bad_input(args, match):
+    from wavefamily._validate import ValidationError
+
+    with pytest.raises(ValidationError, match=match):
+        trace_family(*args)
+
+
+def test_rotating_branch_start_is_cheap():
+    # the first step is a tiny natural-parameter step (one secant), not ds / sqrt(weight) = 0.45
+    # in E/g, which failed ten times at 1.001 (10-20 s each).  Short piece near the start.
+    br = trace_alpha_branch("rotating", 1.001, 1.05, tol=1e-6)
+    assert br.rejected_steps == 0
+    assert np.max(_rel_err(br)) < 1e-6  # tol 1e-6 gives ~1e-7 (work-precision table)
+
+
+def test_pendulum_form_branch():
+    # the 4-state form with analytic Jacobians on a short piece, against the mpmath quadrature;
+    # its corrector admits alpha errors of up to ~50 tol (docs/bvp.md), bound 1e-4 at tol 1e-6
+    br = trace_alpha_branch("librating", -0.5, 0.5, tol=1e-6, formulation="pendulum")
+    assert check_branch(br, bounds=_bounds(1e-6)) == ()
+    assert br.energy_ratio[0] == -0.5 and br.energy_ratio[-1] == 0.5
+    assert np.max(_rel_err(br)) < 1e-4
 
 
 # ---------------------------------------------------------------- hard cases

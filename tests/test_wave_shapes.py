@@ -116,3 +116,37 @@ def test_cli_branch_rotating_short(tmp_path):
     meta = json.loads((tmp_path / "branch_rotating.json").read_text())
     assert meta["parameter"] == "energy_ratio" and meta["special_points"] == []
     assert not (tmp_path / "branch_rotating.png").exists()
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["branch", "wobbly"], "invalid family"),
+    (["branch", "1/3"], "invalid family"),
+    (["branch", "helix", "--tol", "0"], "--tol must be in"),
+    (["branch", "helix", "--tol", "abc"], "not a number"),
+    (["branch", "helix", "--min", "nan"], "not a finite number"),
+    (["branch", "helix", "--max-steps", "1"], "must be an integer >= 2"),
+    (["branch", "helix", "--max-seconds", "-1"], "--max-seconds must be > 0"),
+])
+def test_cli_branch_bad_arguments(argv, match, capsys):
+    # bad arguments are argparse usage errors (exit 2, one line on stderr), never a traceback
+    from wavefamily.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert match in err and "Traceback" not in err
+
+
+def test_cli_branch_bad_range_and_out(tmp_path):
+    # values argparse cannot judge (a range, an unwritable folder) raise ValidationError before
+    # any computing; the CLI boundary (wavefamily/cli.py) turns it into a one-line message
+    from wavefamily._validate import ValidationError
+    from wavefamily.cli import main
+
+    with pytest.raises(ValidationError, match="e_min < e_max"):
+        main(["branch", "librating", "--min", "0.5", "--max", "0.2", "--out", str(tmp_path)])
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(ValidationError, match="--out"):
+        main(["branch", "helix", "--out", str(blocker / "sub")])

@@ -18,7 +18,7 @@ from wavefamily.errors import SolverError
 
 __all__ = ["WaveOptions", "WaveStatus", "WaveSolution", "solve_wave", "wave_diagnostics",
            "wave_continuation_problem", "shooting_jacobian", "planar_energy_ratio_for_alpha", "planar_alpha_range",
-           "SEPARATRIX_SWITCH"]
+           "planar_continuation_problem", "SEPARATRIX_SWITCH"]
 
 # Within this distance of the separatrix (|E/g - 1| < SEPARATRIX_SWITCH) a planar wave given by
 # E/g is solved at the alpha the closed form gives for that E/g (wavefamily.pendulum.alpha):
@@ -61,7 +61,8 @@ class WaveOptions:
     formulation : {"auto", "sphere", "pendulum"}
         "sphere": the 9-state problem of :mod:`wavefamily.bvp.problem` for every family.
         "pendulum": the planar form (theta, theta', q_x, q_z) with analytic Jacobians, planar
-        families only.  "auto" (default): "pendulum" for librating/rotating, "sphere" otherwise.
+        families only.  "auto" (default): "pendulum" for planar waves within SEPARATRIX_SWITCH
+        of the separatrix, "sphere" otherwise (see the comment in ``_solve``).
         Both give the same WaveSolution (9 states on the mesh; the planar one embedded).
     raise_on_failure : bool
         Raise :class:`SolverError` with the WaveSolution attached (default) or return it.
@@ -311,6 +312,33 @@ def wave_continuation_problem(family, parameter: str = "alpha", unfold_tol: floa
                                name=f"{fam.name} in {parameter}")
 
 
+def planar_continuation_problem(kind: str, parameter: str = "energy_ratio", e_weight: float = 1.0):
+    """The :class:`~wavefamily.continuation.ContinuationProblem` of a planar branch in the
+    4-state pendulum form (:func:`wavefamily.bvp.problem.planar_rhs`), lam = p[1], with the
+    analytic ``fun_jac`` / ``bc_jac``.
+
+    Arclength weights: theta (the shape; at xi = 0 it is the amplitude theta_max of a libration
+    and 0 for a rotation, fixed by the phase) and lam with weight ``e_weight``; theta', q and g
+    are left out (g = P_nat^2 diverges at the separatrix).  ``observe`` gives the same
+    observables as the 9-state problem (the solution embedded: :class:`PlanarSolution`), so
+    Branch.data has the same keys (beta = gamma = 0: no unfolding is needed).
+    """
+    from wavefamily.continuation.driver import ContinuationProblem
+
+    V.choice("kind", kind, ("librating", "rotating"))
+    V.choice("parameter", parameter, ("alpha", "energy_ratio"))
+    V.real("e_weight", e_weight, 0.0, lo_open=True)
+    fam = parse_family(kind)
+    bc, bc_jac = planar_bc(kind, parameter)
+
+    def observe(sol, p, x):
+        return wave_diagnostics(fam, PlanarSolution(sol), np.array([p[0], 0.0, p[1]]), x)
+
+    return ContinuationProblem(fun=planar_rhs, bc=bc, n=4, k=2, index=1, state_weights=(1.0, 0.0, 0.0, 0.0),
+                               param_weights=(0.0, e_weight), observe=observe, fun_jac=planar_jac, bc_jac=bc_jac,
+                               name=f"{kind} branch in {parameter} (pendulum form)")
+
+
 def planar_alpha_range(kind: str) -> tuple:
     """The alpha a planar branch reaches with E/g a double: ``(lo, hi)``, open at both ends.
 
@@ -464,7 +492,13 @@ def _solve(fam, parameter, value, guess, options, budget) -> WaveSolution:
     if form == "pendulum" and not planar:
         raise V.ValidationError("WaveOptions.formulation", form, "'auto' or 'sphere' for the "
                                 f"{fam.name} family", "the pendulum form is planar")
-    pendulum = planar and form != "sphere"
+    # "auto": the 4-state pendulum form only within SEPARATRIX_SWITCH of the separatrix (where it
+    # needs 2-4x fewer nodes and the sphere form exceeds 20000 nodes on the librating side);
+    # elsewhere the 9-state sphere form, whose alpha is ~10x more accurate at the same tol
+    # (measured: 7e-11 against 1.5e-9 at E/g = 0.3, tol 1e-8) and which converges from coarse
+    # guesses where the pendulum form's mesh refinement runs away (E/g = 0.999: MAX_NODES)
+    near = planar and abs(guess.energy_ratio - 1.0) < SEPARATRIX_SWITCH
+    pendulum = planar and (form == "pendulum" or (form == "auto" and near))
     counter = {"nfev": 0}
     budget.start()
     note = f"solve_wave({fam.name}, {parameter}={value:.10g})"

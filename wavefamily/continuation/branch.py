@@ -20,6 +20,8 @@ class ContinuationStatus(enum.Enum):
                       "ds_min or another continuation parameter")
     START_FAILED = ("the first point did not converge: give a better starting guess or mesh, or "
                     "a looser bvp_tol")
+    BUDGET_EXCEEDED = ("the wall-time budget (ContinuationOptions.max_seconds) was used up: the points so far "
+                       "are in the Branch; raise max_seconds or loosen bvp_tol")
     LAND_FAILED = ("the last step crossed the end of the interval but the solve exactly on it failed: "
                    "try a smaller ds_max or a larger max_nodes")
 

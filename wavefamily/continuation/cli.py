@@ -8,6 +8,7 @@ E/g and the parameter along the arclength).
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
 import math
@@ -21,17 +22,64 @@ from wavefamily.bvp.guesses import pq_bifurcation_alpha
 from wavefamily.bvp.problem import parse_family
 
 
+def _family(text: str) -> str:
+    """argparse type of FAMILY: a usage error (exit 2, one line) for anything parse_family refuses."""
+    try:
+        parse_family(text)
+    except (TypeError, ValueError) as exc:
+        raise argparse.ArgumentTypeError(f"invalid family {text!r}: {exc} (librating | rotating | helix | p/q)")
+    return text
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
+
+
+def _tol(text: str) -> float:
+    v = _finite(text)
+    if not 0 < v <= 0.1:
+        raise argparse.ArgumentTypeError(f"--tol must be in (0, 0.1], got {text}")
+    return v
+
+
+def _positive_int(lo: int):
+    def conv(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {lo}, got {text}")
+        return v
+    return conv
+
+
+def _seconds(text: str) -> float:
+    v = _finite(text)
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"--max-seconds must be > 0, got {text}")
+    return v
+
+
 def add_arguments(parser) -> None:
-    parser.add_argument("family", help="librating | rotating | helix | p/q (e.g. 2/3)")
-    parser.add_argument("--min", dest="lam_min", type=float, default=None,
+    parser.add_argument("family", type=_family, help="librating | rotating | helix | p/q (e.g. 2/3)")
+    parser.add_argument("--min", dest="lam_min", type=_finite, default=None,
                         help="lower end of the parameter (default: librating -0.99, rotating 1.001 in E/g; "
                              "helix -0.95; p/q alpha* + 0.01 in alpha)")
-    parser.add_argument("--max", dest="lam_max", type=float, default=None,
+    parser.add_argument("--max", dest="lam_max", type=_finite, default=None,
                         help="upper end (default: librating 0.999, rotating 100; helix -0.05; p/q 0.5)")
     parser.add_argument("--parameter", choices=("alpha", "energy_ratio"), default=None,
                         help="continuation parameter (default: energy_ratio for planar, alpha otherwise)")
-    parser.add_argument("--tol", type=float, default=1e-8, help="solve_bvp tolerance (default 1e-8)")
-    parser.add_argument("--max-steps", type=int, default=400, help="maximum number of points (default 400)")
+    parser.add_argument("--tol", type=_tol, default=1e-8, help="solve_bvp tolerance in (0, 0.1] (default 1e-8)")
+    parser.add_argument("--max-steps", type=_positive_int(2), default=400, help="maximum number of points (default 400)")
+    parser.add_argument("--max-seconds", type=_seconds, default=600.0,
+                        help="wall-time budget in seconds (default 600); the points so far are written")
     parser.add_argument("--out", type=Path, default=Path("branches"), help="output folder (default ./branches)")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG")
 
@@ -40,7 +88,8 @@ def _run_branch(args):
     from wavefamily.continuation.waves import DEFAULT_RANGES, branch_options, trace_alpha_branch, trace_family
 
     fam = parse_family(args.family)
-    opts = branch_options(args.tol, max_steps=args.max_steps, raise_on_failure=False)
+    opts = branch_options(args.tol, max_steps=args.max_steps, raise_on_failure=False,
+                          max_seconds=getattr(args, "max_seconds", 600.0), progress="stderr")
     planar = fam.kind in ("librating", "rotating")
     parameter = args.parameter or ("energy_ratio" if planar else "alpha")
     if planar and parameter == "energy_ratio":
@@ -61,14 +110,15 @@ def _run_branch(args):
 
 
 def run(args) -> int:
-    if not (math.isfinite(args.tol) and 0 < args.tol < 1):
-        raise SystemExit(f"--tol must be in (0, 1), got {args.tol}")
+    """Compute and write the branch; bad values raise ValidationError (before any computing, the
+    output folder included), which the CLI boundary turns into a one-line usage error."""
+    from wavefamily._validate import path_writable
+
+    out = path_writable("--out", args.out)  # checked (and created) before computing
     t0 = time.perf_counter()
     branch, parameter = _run_branch(args)
     elapsed = time.perf_counter() - t0
     name = args.family.replace("/", "-")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     cols = branch.columns()
     csv_path = out / f"branch_{name}.csv"
     with csv_path.open("w", newline="") as fh:

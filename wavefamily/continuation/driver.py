@@ -12,6 +12,11 @@ unknown parameters is the continuation parameter ``lam = p[index]``:
     ``ya``, ``yb`` shape (n,); returns shape (n + k - 1,): the boundary conditions of the
     problem AT FIXED ``lam`` (``solve_bvp`` with the other k - 1 parameters free).
 
+Optional: ``fun_jac(x, y, p) -> (df_dy (n, n, m), df_dp (n, k, m))`` and ``bc_jac(ya, yb, p) ->
+(dbc_dya (n + k - 1, n), dbc_dyb (n + k - 1, n), dbc_dp (n + k - 1, k))``, the analytic Jacobians in
+the full ``p`` (the driver drops the ``lam`` column for fixed-``lam`` solves and appends the
+arclength row for the corrector); without them solve_bvp uses finite differences.
+
 Nothing else is needed.  The driver solves the fixed-``lam`` problem for the first point
 (so the branch starts exactly on the given ``lam``), then frees ``lam`` and adds ONE boundary
 condition, the pseudo-arclength condition
@@ -29,7 +34,12 @@ leaves a component out of the arclength (e.g. a period that diverges).
 
 Method
 ------
-Predictor: secant (first step: natural-parameter step ``lam0 + direction * ds / sqrt(wp)``).
+Predictor: secant.  The first secant comes from a fixed-``lam`` solve at
+``lam0 + direction * first_step`` (``first_step = 1e-3 * ds / sqrt(wp)``: a step so small that
+the solve converges from the start point in one or two Newton iterations on its mesh), after
+which the arclength steps take over; a full natural-parameter step of ``ds / sqrt(wp)`` there
+used to fail ten times at the rotating branch's start (a change of 0.45 in E/g near the
+separatrix).
 Corrector: ``solve_bvp`` on the augmented problem.  Step control: grow after easy solves,
 shrink after hard ones, halve and retry on failure down to ``ds_min``; a corrected point
 farther than ``max_corrector_distance * ds`` from its predictor is rejected.  The mesh is
@@ -38,6 +48,11 @@ when it grows past ``remesh_threshold * max_nodes``.  Folds: sign change of the 
 component of consecutive secants, then located as the extremum of ``lam`` along the local
 arclength (bounded Brent search to ``fold_tol``).  The branch ends exactly on ``lam_min`` or
 ``lam_max``: a step that crosses one is replaced by a fixed-``lam`` solve on it.
+
+Budget: ``ContinuationOptions.max_seconds`` (wall time) and ``progress`` (a callable or "stderr",
+one line at most every ``progress_every`` seconds while it runs); the wall clock is checked at every
+right-hand-side evaluation, so a solve_bvp call that runs long is stopped inside, and the
+branch so far is returned (or raised with SolverError) with status BUDGET_EXCEEDED.
 
 Example: Bratu's problem ``u'' + lam exp(u) = 0``, ``u(0) = u(1) = 0`` (fold at
 lam = 3.51383...) is ``fun = lambda x, y, p: np.vstack([y[1], -p[0] * np.exp(y[0])])``,
@@ -53,6 +68,7 @@ import numpy as np
 from scipy.integrate import solve_bvp
 from scipy.optimize import minimize_scalar
 
+from wavefamily import _validate as V
 from wavefamily.continuation.branch import Branch, ContinuationStatus, SpecialPoint
 from wavefamily.continuation.options import ContinuationOptions
 from wavefamily.errors import SolverError
@@ -79,6 +95,8 @@ class ContinuationProblem:
     param_weights : tuple of float or None
         Arclength weights of the parameters, length k, >= 0, ``param_weights[index] > 0``
         (None: all 1).
+    fun_jac, bc_jac : callable or None
+        Analytic Jacobians in the full ``p`` (see the module docstring); None: finite differences.
     observe : callable or None
         ``observe(sol, p, x) -> dict[str, float]``: observables stored per point in
         ``Branch.data``; ``sol(x, nu=0)`` is the solve_bvp interpolant restricted to the n
@@ -100,6 +118,8 @@ class ContinuationProblem:
     observe: Callable | None = None
     admissible: Callable | None = None
     name: str = ""
+    fun_jac: Callable | None = None
+    bc_jac: Callable | None = None
 
     def __post_init__(self):
         if not (isinstance(self.n, int) and self.n >= 1):
@@ -155,14 +175,35 @@ class _Restricted:
         return self._sol(x, nu)[: self._n]
 
 
-def _solve(fun, bc, x, y, p, options):
-    """solve_bvp with the driver's tolerances; floating-point trouble is a failed solve."""
+# the budget of the running continuation (set by continuation(); solve_fixed alone has none)
+_BUDGET: list = []
+
+
+def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None):
+    """solve_bvp with the driver's tolerances; floating-point trouble is a failed solve.
+
+    The wall-time budget of the running continuation is checked at every right-hand-side
+    evaluation (:class:`wavefamily._validate.BudgetExceeded` propagates to the driver).
+    """
+    budget = _BUDGET[-1] if _BUDGET else None
+    if budget is not None:
+        inner = fun
+
+        def fun(*a):
+            budget.tick(note=f"solve_bvp on {a[0].size} nodes")
+            return inner(*a)
+
+    kw = {}
+    if fun_jac is not None:
+        kw["fun_jac"] = fun_jac
+    if bc_jac is not None:
+        kw["bc_jac"] = bc_jac
     # solve_bvp's Newton may wander through huge trial states: overflow there is a failed
     # solve (we check finiteness below), not an exception.
     with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
         try:
             res = solve_bvp(fun, bc, x, y, p=p, tol=options.bvp_tol, bc_tol=options.bc_tol,
-                            max_nodes=options.max_nodes)
+                            max_nodes=options.max_nodes, **kw)
         except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError):
             return None
     pp = np.zeros(0) if res.p is None else np.asarray(res.p, dtype=float)
@@ -253,11 +294,22 @@ def solve_fixed(problem: ContinuationProblem, x, y, p, options: ContinuationOpti
     def bc(ya, yb, pf=None):
         return problem.bc(ya, yb, full(pf if pf is not None else np.empty(0)))
 
+    fun_jac = bc_jac = None
+    if problem.fun_jac is not None:
+        def fun_jac(xx, yy, pf=None):
+            J, Jp = problem.fun_jac(xx, yy, full(pf if pf is not None else np.empty(0)))
+            return (J, Jp[:, free]) if free else J
+    if problem.bc_jac is not None:
+        def bc_jac(ya, yb, pf=None):
+            A, B, P = problem.bc_jac(ya, yb, full(pf if pf is not None else np.empty(0)))
+            return (A, B, P[:, free]) if free else (A, B)
     pf0 = p[free] if free else None
     if free:
-        res = _solve(fun, bc, x, y, pf0, options)
+        res = _solve(fun, bc, x, y, pf0, options, fun_jac, bc_jac)
     else:
-        res = _solve(lambda xx, yy: fun(xx, yy), lambda ya, yb: bc(ya, yb), x, y, None, options)
+        res = _solve(lambda xx, yy: fun(xx, yy), lambda ya, yb: bc(ya, yb), x, y, None, options,
+                     None if fun_jac is None else (lambda xx, yy: fun_jac(xx, yy)),
+                     None if bc_jac is None else (lambda ya, yb: bc_jac(ya, yb)))
     if res is None:
         return None
     # re-insert lam so that the point carries every parameter
@@ -296,8 +348,15 @@ def _arclength_solve(problem, base: _Point, t0: _Point, t1: _Point, dt: float, d
         X = np.concatenate([ya, yb, p])
         return np.concatenate([r, [np.dot(X - xb, tan) - ds]])
 
+    bc_jac = None
+    if problem.bc_jac is not None:
+        def bc_jac(ya, yb, p):
+            A, B, P = problem.bc_jac(ya, yb, p)
+            return (np.vstack([A, tan[None, :n]]), np.vstack([B, tan[None, n:2 * n]]),
+                    np.vstack([P, tan[None, 2 * n:]]))
+
     x, y, p = guess
-    res = _solve(problem.fun, bc, x, y, p, options)
+    res = _solve(problem.fun, bc, x, y, p, options, problem.fun_jac, bc_jac)
     if res is None:
         return None
     return _point(problem, res, options)
@@ -343,14 +402,18 @@ def continuation(problem: ContinuationProblem, x0, y0, p0, lam_min: float, lam_m
     """
     p0 = np.asarray(p0, dtype=float)
     if p0.shape != (problem.k,):
-        raise ValueError(f"p0 must have shape ({problem.k},), got {p0.shape}")
+        raise V.ValidationError("p0", f"<array of shape {p0.shape}>", f"an array of shape ({problem.k},)")
     if direction not in (1, -1):
-        raise ValueError(f"direction must be +1 or -1, got {direction!r}")
+        raise V.ValidationError("direction", direction, "+1 or -1")
+    if not isinstance(options, ContinuationOptions):
+        raise V.ValidationError("options", options, "a ContinuationOptions")
     lam0 = float(p0[problem.index])
-    if not (np.isfinite(lam_min) and np.isfinite(lam_max) and lam_min < lam_max):
-        raise ValueError(f"need finite lam_min < lam_max, got {lam_min}, {lam_max}")
+    lam_min = V.real("lam_min", lam_min)
+    lam_max = V.real("lam_max", lam_max)
+    if not lam_min < lam_max:
+        raise V.ValidationError("(lam_min, lam_max)", (lam_min, lam_max), "finite with lam_min < lam_max")
     if not lam_min <= lam0 <= lam_max:
-        raise ValueError(f"the start lam = {lam0} is outside [lam_min, lam_max] = [{lam_min}, {lam_max}]")
+        raise V.ValidationError("p0[index]", lam0, f"the start, inside [lam_min, lam_max] = [{lam_min}, {lam_max}]", "the start is outside")
     o = options
     idx = problem.index
     points: list[_Point] = []
@@ -359,26 +422,46 @@ def continuation(problem: ContinuationProblem, x0, y0, p0, lam_min: float, lam_m
     s_acc = [0.0]
     counters = {"solves": 0, "rejected": 0, "remeshes": 0}
 
-    def fixed(x, y, p):
-        counters["solves"] += 1
-        pt = solve_fixed(problem, x, y, p, o)
-        return pt
-
     def finish(status):
         return _make_branch(problem, points, s_acc, ds_used, specials, status, o, counters)
 
+    budget = V.Budget(max_units=None, max_seconds=o.max_seconds, unit="right-hand-side evaluations",
+                      progress=o.progress, progress_every=o.progress_every).start()
+    _BUDGET.append(budget)
+    try:
+        status = _run(problem, x0, y0, p0, lam0, lam_min, lam_max, o, direction, points, ds_used, specials,
+                      s_acc, counters)
+    except V.BudgetExceeded:
+        status = ContinuationStatus.BUDGET_EXCEEDED
+    finally:
+        _BUDGET.pop()
+    if o.progress is not None:
+        budget.report(f"{problem.name or 'continuation'}: {status.name}, {len(points)} points, "
+                      f"{counters['solves']} solves in {budget.elapsed:.1f} s")
+    return _fail_or_return(finish(status), o)
+
+
+def _run(problem, x0, y0, p0, lam0, lam_min, lam_max, o, direction, points, ds_used, specials, s_acc, counters):
+    """The continuation loop; returns the final status (the lists are filled in place)."""
+    idx = problem.index
+
+    def fixed(x, y, p):
+        counters["solves"] += 1
+        return solve_fixed(problem, x, y, p, o)
+
     first = fixed(np.asarray(x0, dtype=float), np.asarray(y0, dtype=float), p0)
     if first is None:
-        return _fail_or_return(finish(ContinuationStatus.START_FAILED), o)
+        return ContinuationStatus.START_FAILED
     points.append(first)
     ds_used.append(0.0)
     ds = o.ds
-    # first step: natural parameter (no tangent yet)
     at_end = lam0 == (lam_max if direction > 0 else lam_min)
     if at_end:
-        return _fail_or_return(finish(ContinuationStatus.COMPLETED), o)
+        return ContinuationStatus.COMPLETED
+    # first step: a tiny natural-parameter step, only to get the first secant
+    step = 1e-3 * ds
     while True:
-        dlam = direction * ds / np.sqrt(problem.wp[idx])
+        dlam = direction * step / np.sqrt(problem.wp[idx])
         lam1 = lam0 + dlam
         landing = not lam_min < lam1 < lam_max
         lam1 = min(max(lam1, lam_min), lam_max)
@@ -388,12 +471,12 @@ def continuation(problem: ContinuationProblem, x0, y0, p0, lam_min: float, lam_m
         if pt is not None:
             break
         counters["rejected"] += 1
-        ds *= 0.5
-        if ds < o.ds_min:
-            return _fail_or_return(finish(ContinuationStatus.STEP_TOO_SMALL), o)
-    _accept(problem, points, pt, s_acc, ds_used, ds, counters)
+        step *= 0.5
+        if step < o.ds_min:
+            return ContinuationStatus.STEP_TOO_SMALL
+    _accept(problem, points, pt, s_acc, ds_used, step, counters)
     if landing:
-        return _fail_or_return(finish(ContinuationStatus.COMPLETED), o)
+        return ContinuationStatus.COMPLETED
     prev_sign = np.sign(points[-1].p[idx] - points[-2].p[idx])
     while len(points) < o.max_steps:
         t0, t1 = points[-2], points[-1]
@@ -410,7 +493,7 @@ def continuation(problem: ContinuationProblem, x0, y0, p0, lam_min: float, lam_m
             counters["rejected"] += 1
             ds *= 0.5
             if ds < o.ds_min:
-                return _fail_or_return(finish(ContinuationStatus.STEP_TOO_SMALL), o)
+                return ContinuationStatus.STEP_TOO_SMALL
             continue
         lam_new = new.p[idx]
         if not lam_min < lam_new < lam_max:
@@ -423,11 +506,11 @@ def continuation(problem: ContinuationProblem, x0, y0, p0, lam_min: float, lam_m
                 counters["rejected"] += 1
                 ds *= 0.5
                 if ds < o.ds_min:
-                    return _fail_or_return(finish(ContinuationStatus.LAND_FAILED), o)
+                    return ContinuationStatus.LAND_FAILED
                 continue
             _accept(problem, points, land, s_acc, ds_used, ds * f, counters)
             _check_fold(problem, points, s_acc, specials, prev_sign, o, counters)
-            return _fail_or_return(finish(ContinuationStatus.COMPLETED), o)
+            return ContinuationStatus.COMPLETED
         _accept(problem, points, new, s_acc, ds_used, ds, counters)
         sign = _check_fold(problem, points, s_acc, specials, prev_sign, o, counters)
         prev_sign = sign if sign != 0 else prev_sign
@@ -435,7 +518,7 @@ def continuation(problem: ContinuationProblem, x0, y0, p0, lam_min: float, lam_m
             ds = min(ds * o.grow, o.ds_max)
         elif new.niter >= o.hard_iterations:
             ds = max(ds * o.shrink, o.ds_min)
-    return _fail_or_return(finish(ContinuationStatus.MAX_STEPS), o)
+    return ContinuationStatus.MAX_STEPS
 
 
 def _accept(problem, points, pt, s_acc, ds_used, ds, counters):

@@ -51,6 +51,14 @@ class ContinuationOptions:
     fold_tol : float
         Folds are located (Brent search for the extremum of the parameter along the local
         arclength) until the bracket in arclength is below ``fold_tol`` (> 0).
+    max_seconds : float or None
+        Wall-time budget of the whole continuation (default 600 s; None: none), checked at every
+        right-hand-side evaluation; when spent the status is BUDGET_EXCEEDED.
+    progress : callable, "stderr" or None
+        Progress lines while it runs (``progress(message)``, at most every ``progress_every``
+        seconds, and one at the end); None (default): silent.
+    progress_every : float
+        Seconds between progress lines (> 0).
     raise_on_failure : bool
         Raise :class:`wavefamily.errors.SolverError` (with the Branch attached) if the
         branch does not reach its end (default True); else return it with its status.
@@ -72,6 +80,9 @@ class ContinuationOptions:
     max_corrector_distance: float = 0.75
     detect_folds: bool = True
     fold_tol: float = 1e-6
+    max_seconds: float | None = 600.0
+    progress: object = None
+    progress_every: float = 10.0
     raise_on_failure: bool = True
 
     def __post_init__(self):
@@ -99,5 +110,14 @@ class ContinuationOptions:
         if not (isinstance(self.remesh_nodes, int) and 10 <= self.remesh_nodes <= self.max_nodes):
             raise ValueError("ContinuationOptions.remesh_nodes must be an int in [10, max_nodes], got "
                              f"{self.remesh_nodes!r} (max_nodes={self.max_nodes})")
+        from wavefamily import _validate as V
+
+        if self.max_seconds is not None:
+            V.real("ContinuationOptions.max_seconds", self.max_seconds, 0.0, lo_open=True)
+        V.real("ContinuationOptions.progress_every", self.progress_every, 0.0, lo_open=True)
+        if not (self.progress is None or self.progress == "stderr" or callable(self.progress)):
+            raise V.ValidationError("ContinuationOptions.progress", self.progress, 'None, "stderr" or a callable')
+        V.boolean("ContinuationOptions.detect_folds", self.detect_folds)
+        V.boolean("ContinuationOptions.raise_on_failure", self.raise_on_failure)
         if not 0.0 < self.remesh_threshold <= 1.0:
             raise ValueError(f"ContinuationOptions.remesh_threshold must be in (0, 1], got {self.remesh_threshold}")

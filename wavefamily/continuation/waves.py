@@ -14,7 +14,8 @@ import math
 
 import numpy as np
 
-from wavefamily.bvp.guesses import helix_guess, planar_guess, pq_guess
+from wavefamily import _validate as V
+from wavefamily.bvp.guesses import helix_guess, planar_closed_form_guess, planar_guess, pq_guess
 from wavefamily.bvp.problem import parse_family
 from wavefamily.bvp.solve import wave_continuation_problem
 from wavefamily.continuation.branch import Branch
@@ -45,7 +46,8 @@ def branch_options(tol: float = 1e-8, **changes) -> ContinuationOptions:
 
 
 def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | None = None, *,
-                       tol: float = 1e-8, options: ContinuationOptions | None = None) -> Branch:
+                       tol: float = 1e-8, options: ContinuationOptions | None = None,
+                       max_seconds: float | None = None, progress=None, formulation: str = "sphere") -> Branch:
     """alpha(E/g) along a planar branch by BVP continuation in E/g.
 
     Parameters
@@ -61,6 +63,18 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
         (docs/bvp.md has the work-precision table).
     options : ContinuationOptions, optional
         Full control (then ``tol`` is ignored).
+    max_seconds : float, optional
+        Wall-time budget (overrides ``options.max_seconds``, default 600 s); when spent the
+        branch so far is raised with SolverError (status BUDGET_EXCEEDED).
+    progress : callable or "stderr", optional
+        Progress lines (overrides ``options.progress``; default silent).
+    formulation : {"sphere", "pendulum"}
+        "sphere" (default): the 9-state problem of Eq. sphericalmotion with unfolding.
+        "pendulum": the 4-state planar form with analytic Jacobians
+        (:func:`wavefamily.bvp.solve.planar_continuation_problem`): cheaper per point, but its
+        corrector accepts states whose alpha is off by up to ~5e-7 relative near E/g = 0.9 at
+        tol 1e-8 (solve_bvp's residual test admits them; measured in scripts/bench_bvp.py), so it
+        is not the default.
 
     Returns
     -------
@@ -71,20 +85,40 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
         ``energy_ratio_measured`` (mean E / g of the solution, a check of the E/g condition).
     """
     if family not in DEFAULT_RANGES:
-        raise ValueError(f"trace_alpha_branch family must be 'librating' or 'rotating', got {family!r}")
+        raise V.ValidationError("family", family, "'librating' or 'rotating' (trace_alpha_branch)")
+    V.choice("formulation", formulation, ("pendulum", "sphere"))
     lo, hi = DEFAULT_RANGES[family]
-    e_min = lo if e_min is None else float(e_min)
-    e_max = hi if e_max is None else float(e_max)
+    e_min = lo if e_min is None else V.real("e_min", e_min)
+    e_max = hi if e_max is None else V.real("e_max", e_max)
     if family == "librating" and not -1.0 < e_min < e_max < 1.0:
-        raise ValueError(f"librating branch needs -1 < e_min < e_max < 1, got e_min={e_min}, e_max={e_max}")
-    if family == "rotating" and not (1.0 < e_min < e_max and math.isfinite(e_max)):
-        raise ValueError(f"rotating branch needs 1 < e_min < e_max < inf, got e_min={e_min}, e_max={e_max}")
-    opts = branch_options(tol) if options is None else options
-    base = wave_continuation_problem(family, "energy_ratio")
-    problem = dataclasses.replace(base, param_weights=(0.0, 0.0, _E_WEIGHT[family]),
-                                  name=f"{family} branch in E/g")
-    guess = planar_guess(family, e_min, nodes=400)
-    branch = continuation(problem, guess.x, guess.y, np.array([guess.g, 0.0, e_min]), e_min, e_max, opts)
+        raise V.ValidationError("(e_min, e_max)", (e_min, e_max), "-1 < e_min < e_max < 1 on the librating branch")
+    if family == "rotating" and not (1.0 < e_min < e_max <= 1e300):
+        raise V.ValidationError("(e_min, e_max)", (e_min, e_max), "1 < e_min < e_max <= 1e300 on the rotating branch")
+    if options is not None and not isinstance(options, ContinuationOptions):
+        raise V.ValidationError("options", options, "a ContinuationOptions")
+    opts = branch_options(V.real("tol", tol, 0.0, 0.1, lo_open=True)) if options is None else options
+    over = {}
+    if max_seconds is not None:
+        over["max_seconds"] = max_seconds
+    if progress is not None:
+        over["progress"] = progress
+    if over:
+        opts = dataclasses.replace(opts, **over)
+    if formulation == "sphere":
+        base = wave_continuation_problem(family, "energy_ratio")
+        problem = dataclasses.replace(base, param_weights=(0.0, 0.0, _E_WEIGHT[family]),
+                                      name=f"{family} branch in E/g")
+        guess = planar_closed_form_guess(family, e_min, nodes=400)
+        p0 = np.array([guess.g, 0.0, e_min])
+        y0 = guess.y
+    else:
+        from wavefamily.bvp.solve import _planar_states, planar_continuation_problem
+
+        problem = planar_continuation_problem(family, "energy_ratio", _E_WEIGHT[family])
+        guess = planar_closed_form_guess(family, e_min, nodes=400)
+        p0 = np.array([guess.g, e_min])
+        y0 = _planar_states(guess.y)
+    branch = continuation(problem, guess.x, y0, p0, e_min, e_max, opts)
     return _with_exact_energy_ratio(branch)
 
 
@@ -97,7 +131,8 @@ def _with_exact_energy_ratio(branch: Branch) -> Branch:
 
 def trace_family(family: str, lam_min: float, lam_max: float, *, parameter: str = "alpha",
                  start: float | None = None, direction: int = 1, tol: float = 1e-8,
-                 options: ContinuationOptions | None = None, theta_b: float | None = None) -> Branch:
+                 options: ContinuationOptions | None = None, theta_b: float | None = None,
+                 max_seconds: float | None = None, progress=None) -> Branch:
     """Continue the helices or a (p, q) family in alpha (or in E/g).
 
     Parameters
@@ -117,19 +152,47 @@ def trace_family(family: str, lam_min: float, lam_max: float, *, parameter: str 
         Initial direction of alpha.
     tol : float
         solve_bvp tolerance (also bc_tol).
+    max_seconds, progress :
+        Wall-time budget and progress lines (override ``options``; see trace_alpha_branch).
     """
-    fam = parse_family(family)
-    if parameter not in ("alpha", "energy_ratio"):
-        raise ValueError(f"parameter must be 'alpha' or 'energy_ratio', got {parameter!r}")
+    try:
+        fam = parse_family(family)
+    except (TypeError, ValueError) as exc:
+        raise V.ValidationError("family", family, "'helix', 'p/q', 'librating' or 'rotating'", str(exc)) from None
+    V.choice("parameter", parameter, ("alpha", "energy_ratio"))
     if parameter == "energy_ratio" and fam.kind != "pq":
-        raise ValueError("trace_family continues in E/g only (p, q) families; use trace_alpha_branch for planar ones")
-    opts = branch_options(tol) if options is None else options
+        raise V.ValidationError("parameter", parameter, "'alpha' for this family",
+                                "trace_family continues in E/g only (p, q) families; use trace_alpha_branch for planar ones")
+    lam_min, lam_max = V.real("lam_min", lam_min), V.real("lam_max", lam_max)
+    if not lam_min < lam_max:
+        raise V.ValidationError("(lam_min, lam_max)", (lam_min, lam_max), "lam_min < lam_max")
+    if parameter == "alpha" and fam.kind != "pq":
+        if fam.kind == "helix":
+            lo, hi = -1.0, 1.0
+            if lam_min < 0.0 < lam_max:
+                raise V.ValidationError("(lam_min, lam_max)", (lam_min, lam_max), "an interval not containing 0",
+                                        "the helix at alpha = 0 is degenerate (g = 0): continue each sign apart")
+        else:
+            from wavefamily.bvp.solve import planar_alpha_range
+
+            lo, hi = planar_alpha_range(fam.kind)
+        if not (lo < lam_min and lam_max < hi):
+            raise V.ValidationError("(lam_min, lam_max)", (lam_min, lam_max),
+                                    f"inside ({lo:.6g}, {hi:.6g}), the alpha range of the {fam.name} family")
+    if start is not None:
+        start = V.real("start", start, lam_min, lam_max)
+    if max_seconds is not None or progress is not None:
+        base = branch_options(tol) if options is None else options
+        options = dataclasses.replace(base, **({"max_seconds": max_seconds} if max_seconds is not None else {}),
+                                      **({"progress": progress} if progress is not None else {}))
+    opts = branch_options(V.real("tol", tol, 0.0, 0.1, lo_open=True)) if options is None else options
     problem = wave_continuation_problem(fam, parameter)
     if fam.kind == "pq":
         guess = pq_guess(fam, theta_b=theta_b, nodes=600)
         a0 = guess.alpha if parameter == "alpha" else guess.energy_ratio
         if not lam_min <= a0 <= lam_max:
-            raise ValueError(f"the (p, q) start has {parameter} = {a0:.6f}, outside [{lam_min}, {lam_max}]")
+            raise V.ValidationError("(lam_min, lam_max)", (lam_min, lam_max), f"an interval containing the (p, q) "
+                                    f"start's {parameter} = {a0:.6f} (set by theta_b)")
         p0 = np.array([guess.g, 0.0, 0.0, a0])
     else:
         a0 = (lam_min if direction > 0 else lam_max) if start is None else float(start)
@@ -138,7 +201,7 @@ def trace_family(family: str, lam_min: float, lam_max: float, *, parameter: str 
         else:
             from wavefamily.bvp.solve import planar_energy_ratio_for_alpha
 
-            guess = planar_guess(fam.kind, planar_energy_ratio_for_alpha(fam.kind, a0), nodes=400)
+            guess = planar_closed_form_guess(fam.kind, planar_energy_ratio_for_alpha(fam.kind, a0), nodes=400)
         p0 = np.array([guess.g, 0.0, a0])
     return continuation(problem, guess.x, guess.y, p0, lam_min, lam_max, opts, direction=direction)
 
