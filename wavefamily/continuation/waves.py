@@ -10,12 +10,11 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
 from wavefamily import _validate as V
-from wavefamily.bvp.guesses import helix_guess, planar_closed_form_guess, planar_guess, pq_guess
+from wavefamily.bvp.guesses import helix_guess, planar_closed_form_guess, pq_guess
 from wavefamily.bvp.problem import parse_family
 from wavefamily.bvp.solve import wave_continuation_problem
 from wavefamily.continuation.branch import Branch
