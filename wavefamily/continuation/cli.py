@@ -78,8 +78,8 @@ def add_arguments(parser) -> None:
                         help="continuation parameter (default: energy_ratio for planar, alpha otherwise)")
     parser.add_argument("--tol", type=_tol, default=1e-8, help="solve_bvp tolerance in (0, 0.1] (default 1e-8)")
     parser.add_argument("--max-steps", type=_positive_int(2), default=400, help="maximum number of points (default 400)")
-    parser.add_argument("--max-seconds", type=_seconds, default=600.0,
-                        help="wall-time budget in seconds (default 600); the points so far are written")
+    parser.add_argument("--max-seconds", type=_seconds, default=1800.0,
+                        help="wall-time budget in seconds (default 1800); the points so far are written")
     parser.add_argument("--out", type=Path, default=Path("branches"), help="output folder (default ./branches)")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG")
 
@@ -89,7 +89,7 @@ def _run_branch(args):
 
     fam = parse_family(args.family)
     opts = branch_options(args.tol, max_steps=args.max_steps, raise_on_failure=False,
-                          max_seconds=getattr(args, "max_seconds", 600.0), progress="stderr")
+                          max_seconds=getattr(args, "max_seconds", 1800.0), progress="stderr")
     planar = fam.kind in ("librating", "rotating")
     parameter = args.parameter or ("energy_ratio" if planar else "alpha")
     if planar and parameter == "energy_ratio":

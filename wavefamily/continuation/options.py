@@ -52,7 +52,7 @@ class ContinuationOptions:
         Folds are located (Brent search for the extremum of the parameter along the local
         arclength) until the bracket in arclength is below ``fold_tol`` (> 0).
     max_seconds : float or None
-        Wall-time budget of the whole continuation (default 600 s; None: none), checked at every
+        Wall-time budget of the whole continuation (default 1800 s; None: none), checked at every
         right-hand-side evaluation; when spent the status is BUDGET_EXCEEDED.
     progress : callable, "stderr" or None
         Progress lines while it runs (``progress(message)``, at most every ``progress_every``
@@ -80,7 +80,7 @@ class ContinuationOptions:
     max_corrector_distance: float = 0.75
     detect_folds: bool = True
     fold_tol: float = 1e-6
-    max_seconds: float | None = 600.0
+    max_seconds: float | None = 1800.0
     progress: object = None
     progress_every: float = 10.0
     raise_on_failure: bool = True

@@ -63,7 +63,7 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
     options : ContinuationOptions, optional
         Full control (then ``tol`` is ignored).
     max_seconds : float, optional
-        Wall-time budget (overrides ``options.max_seconds``, default 600 s); when spent the
+        Wall-time budget (overrides ``options.max_seconds``, default 1800 s); when spent the
         branch so far is raised with SolverError (status BUDGET_EXCEEDED).
     progress : callable or "stderr", optional
         Progress lines (overrides ``options.progress``; default silent).
