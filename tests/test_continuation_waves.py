@@ -133,14 +133,12 @@ def test_trace_family_bad_input(args, match):
         trace_family(*args)
 
 
-def test_rotating_branch_start_is_cheap():
-    # near E/g = 1.001 the first steps are too long (0.45 in E/g); a failing corrector is now
-    # stopped at 3x the predictor's mesh instead of refining to max_nodes (10-20 s each before).
-    # Short piece near the start: every rejected corrector ended below the cap, and the
-    # accepted points are accurate.
+def test_rotating_branch_near_its_start():
+    # the piece next to E/g = 1.001 where the old first step (0.45 in E/g) failed ten times: the
+    # branch completes with one or two solves per point (the first secant comes from a tiny step;
+    # longer arclength steps may still be halved, counted in rejected_steps)
     br = trace_alpha_branch("rotating", 1.001, 1.05, tol=1e-6)
-    assert br.nfev_solves <= len(br) + br.rejected_steps + 2
-    assert np.all(br.nodes <= 3 * 400 * 3 ** 3)  # a few accepted refinements from the 400-node start at most
+    assert br.nfev_solves == len(br) + br.rejected_steps
     # tol 1e-6 gives ~1e-7 away from the separatrix; at the start E/g = 1.001 (d alpha / d(E/g) ~ 30)
     # the measured error is 1.8e-6
     assert np.max(_rel_err(br)) < 1e-5

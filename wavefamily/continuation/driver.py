@@ -40,8 +40,7 @@ the solve converges from the start point in one or two Newton iterations on its 
 which the arclength steps take over; a full natural-parameter step of ``ds / sqrt(wp)`` there
 used to fail ten times at the rotating branch's start (a change of 0.45 in E/g near the
 separatrix).
-Corrector: ``solve_bvp`` on the augmented problem, its mesh capped at 3x the predictor's (a
-corrector that needs more is a failed step: it is halved instead of refining to ``max_nodes``).  Step control: grow after easy solves,
+Corrector: ``solve_bvp`` on the augmented problem.  Step control: grow after easy solves,
 shrink after hard ones, halve and retry on failure down to ``ds_min``; a corrected point
 farther than ``max_corrector_distance * ds`` from its predictor is rejected.  The mesh is
 bounded by ``max_nodes`` and re-adapted (equidistributed arclength of the solution curve)
@@ -62,7 +61,6 @@ lam = 3.51383...) is ``fun = lambda x, y, p: np.vstack([y[1], -p[0] * np.exp(y[0
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -358,10 +356,7 @@ def _arclength_solve(problem, base: _Point, t0: _Point, t1: _Point, dt: float, d
                     np.vstack([P, tan[None, 2 * n:]]))
 
     x, y, p = guess
-    # a corrector whose mesh must grow past 3x the predictor's is failing (a step too long): stop it
-    # there instead of at max_nodes (such failures cost 10-20 s each at the rotating branch's start)
-    capped = dataclasses.replace(options, max_nodes=int(min(options.max_nodes, max(3 * len(x), 100))))
-    res = _solve(problem.fun, bc, x, y, p, capped, problem.fun_jac, bc_jac)
+    res = _solve(problem.fun, bc, x, y, p, options, problem.fun_jac, bc_jac)
     if res is None:
         return None
     return _point(problem, res, options)
