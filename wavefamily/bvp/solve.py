@@ -37,7 +37,8 @@ class WaveOptions:
     ----------
     tol : float
         solve_bvp ``tol``: on each mesh interval the rms of the relative collocation
-        residual ``r / (1 + |f|)`` is below it (period of xi = 1).  In (0, 0.1].
+        residual ``r / (1 + |f|)`` is below it (period of xi = 1).  > 0 (a huge tol keeps the
+        starting mesh: the order test uses that).
     bc_tol : float or None
         solve_bvp ``bc_tol`` (max-norm of the boundary residuals); None: equal to ``tol``.
     max_nodes : int
@@ -80,7 +81,7 @@ class WaveOptions:
     raise_on_failure: bool = True
 
     def __post_init__(self):
-        V.real("WaveOptions.tol", self.tol, 0.0, 0.1, lo_open=True)
+        V.real("WaveOptions.tol", self.tol, 0.0, lo_open=True)
         V.real("WaveOptions.unfold_tol", self.unfold_tol, 0.0, lo_open=True)
         if self.constraint_tol is not None:
             V.real("WaveOptions.constraint_tol", self.constraint_tol, 0.0, lo_open=True)

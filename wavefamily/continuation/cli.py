@@ -43,8 +43,8 @@ def _finite(text: str) -> float:
 
 def _tol(text: str) -> float:
     v = _finite(text)
-    if not 0 < v <= 0.1:
-        raise argparse.ArgumentTypeError(f"--tol must be in (0, 0.1], got {text}")
+    if not 0 < v < 1:
+        raise argparse.ArgumentTypeError(f"--tol must be in (0, 1), got {text}")
     return v
 
 
@@ -76,7 +76,7 @@ def add_arguments(parser) -> None:
                         help="upper end (default: librating 0.999, rotating 100; helix -0.05; p/q 0.5)")
     parser.add_argument("--parameter", choices=("alpha", "energy_ratio"), default=None,
                         help="continuation parameter (default: energy_ratio for planar, alpha otherwise)")
-    parser.add_argument("--tol", type=_tol, default=1e-8, help="solve_bvp tolerance in (0, 0.1] (default 1e-8)")
+    parser.add_argument("--tol", type=_tol, default=1e-8, help="solve_bvp tolerance in (0, 1) (default 1e-8)")
     parser.add_argument("--max-steps", type=_positive_int(2), default=400, help="maximum number of points (default 400)")
     parser.add_argument("--max-seconds", type=_seconds, default=1800.0,
                         help="wall-time budget in seconds (default 1800); the points so far are written")

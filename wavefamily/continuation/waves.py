@@ -95,7 +95,7 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
         raise V.ValidationError("(e_min, e_max)", (e_min, e_max), "1 < e_min < e_max <= 1e300 on the rotating branch")
     if options is not None and not isinstance(options, ContinuationOptions):
         raise V.ValidationError("options", options, "a ContinuationOptions")
-    opts = branch_options(V.real("tol", tol, 0.0, 0.1, lo_open=True)) if options is None else options
+    opts = branch_options(V.real("tol", tol, 0.0, lo_open=True)) if options is None else options
     over = {}
     if max_seconds is not None:
         over["max_seconds"] = max_seconds
@@ -184,7 +184,7 @@ def trace_family(family: str, lam_min: float, lam_max: float, *, parameter: str 
         base = branch_options(tol) if options is None else options
         options = dataclasses.replace(base, **({"max_seconds": max_seconds} if max_seconds is not None else {}),
                                       **({"progress": progress} if progress is not None else {}))
-    opts = branch_options(V.real("tol", tol, 0.0, 0.1, lo_open=True)) if options is None else options
+    opts = branch_options(V.real("tol", tol, 0.0, lo_open=True)) if options is None else options
     problem = wave_continuation_problem(fam, parameter)
     if fam.kind == "pq":
         guess = pq_guess(fam, theta_b=theta_b, nodes=600)
