@@ -1,0 +1,60 @@
+"""Regenerate tests/data/selection_branch.json: the primary planar branch of the finite filament
+(h = 0) on a uniform grid L = 15, 15.25, ..., 60, computed by the full finite-filament BVP
+(wavefamily.filament.rotating_filament, Eq. R2, tol 1e-8, each L one solve from its neighbour
+at L - 0.25), for the checks of the reduced (half-line) model of wavefamily.selection.
+
+Stored per L: Omega, P' = 2 pi/|Omega|, Rc_mid (1/|kappa(L/2)|), n_nodes.  Accuracy (docs/filament.md,
+work-precision table): tol 1e-8 gives Omega and Rc_mid to ~1e-11 relative.  A spot check at
+tol 1e-10 (stored as `check`) gives the actual error at three lengths.
+
+    PYTHONPATH=$PWD python3 scripts/make_selection_reference.py     (about 2-4 minutes)
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from wavefamily.filament import RotatingOptions  # noqa: E402
+from wavefamily.filament.rotating import rotating_filament  # noqa: E402
+
+OUT = ROOT / "tests" / "data" / "selection_branch.json"
+
+
+def main() -> None:
+    t0 = time.time()
+    opts = RotatingOptions(tol=1e-8)
+    grid = np.round(np.arange(15.0, 60.0 + 1e-9, 0.25), 10)
+    s = rotating_filament(float(grid[0]), options=opts)
+    rows = []
+    for L in grid:
+        s = rotating_filament(float(L), options=opts, guess=s)
+        rows.append([float(L), s.omega, s.period, s.Rc_mid, s.n_nodes])
+        print(f"L = {L:6.2f}  Omega = {s.omega:.15f}  Rc_mid = {s.Rc_mid:.12f}  nodes {s.n_nodes}", flush=True)
+    check = []
+    fine = RotatingOptions(tol=1e-10)
+    by_L = {r[0]: r for r in rows}
+    for L in (20.0, 40.0, 60.0):
+        s_ref = rotating_filament(L, options=fine, guess=rotating_filament(L, options=opts, guess=s if L == 60.0 else None) if L == 60.0 else None)
+        check.append({"L": L, "omega_tol1e-10": s_ref.omega, "Rc_mid_tol1e-10": s_ref.Rc_mid,
+                      "rel_err_omega": abs(by_L[L][1] / s_ref.omega - 1), "rel_err_Rc_mid": abs(by_L[L][3] / s_ref.Rc_mid - 1)})
+        print(check[-1], flush=True)
+    OUT.write_text(json.dumps({
+        "provenance": ("scripts/make_selection_reference.py: wavefamily.filament.rotating_filament (full "
+                       "finite-filament BVP, Eq. R2, solve_bvp tol 1e-8), h = 0, primary branch, each L "
+                       "one solve from L - 0.25; columns L, omega, period, Rc_mid, n_nodes"),
+        "columns": ["L", "omega", "period", "Rc_mid", "n_nodes"],
+        "rows": rows, "check": check, "seconds": time.time() - t0,
+    }, indent=1))
+    print(f"wrote {OUT} in {time.time() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
