@@ -266,3 +266,63 @@ def test_free_end_adapts_to_any_R():
         assert res.ok and res.far_deviation < 1e-3
         yb = res.state(np.array([0.0]))[:, 0]
         assert np.allclose(yb[1:4], 0.0, atol=1e-9)
+
+
+def test_convergence_sweep_honours_its_budget():
+    # a wall-time budget already spent: the sweep stops before any solve, with status BUDGET
+    from wavefamily._validate import Budget
+
+    out = tether_convergence((10.0, 20.0), budget=Budget(max_seconds=1e-9))
+    assert len(out) == 1 and out[0].status is HalfLineStatus.BUDGET and not out[0].ok
+
+
+def test_collocation_estimate_input_validation():
+    from wavefamily.selection.estimate import collocation_estimate
+
+    with pytest.raises(ValidationError, match="n must be"):
+        collocation_estimate(2)
+    with pytest.raises(ValidationError, match="S must be"):
+        collocation_estimate(6, 100.0)
+
+
+@pytest.mark.slow
+def test_low_order_estimate(branch):
+    # degree-6 Chebyshev collocation on [0, 3] (continued from n = 4, 5): R within 1% of R_inf
+    # (observed -0.55%); at S = 6 and n = 16 it converges to solve_bvp's R(S = 6) (two
+    # discretisations of the same truncated problem) to 1e-5 (observed 2.7e-6, the n-error)
+    from wavefamily.selection.estimate import collocation_estimate
+
+    R_ref, _ = _R_inf_from_branch(branch)
+    g = None
+    for n in (4, 5, 6):
+        g = collocation_estimate(n, 3.0, guess=g)
+    assert abs(g.R / R_ref - 1) < 1e-2
+    g = None
+    for n in (4, 5, 6, 8, 10, 12, 16):
+        g = collocation_estimate(n, 6.0, guess=g)
+    bvp6 = tether_problem(6.0, raise_on_failure=False)
+    # the S = 6 half-line's far end is off the circle by more than the NOT_ON_CIRCLE test allows
+    # for long half-lines? then compare with its converged R anyway
+    R6 = bvp6.R if bvp6.ok else None
+    assert R6 is not None and abs(g.R - R6) < 1e-5
+
+
+@pytest.mark.slow
+def test_second_eigenvalue_is_the_second_branch():
+    # the tether problem from the spiral with R_guess = 4.9 converges to R_2; against the
+    # finite filament's branch born at the 2nd zero of D, continued to L = 40: its P'/2pi
+    # approaches R_2 like exp(-0.199 L) (the slow growing mode at R_2), 3.5e-4 x O(1) at L = 40,
+    # so 1e-3; and R_2 is converged in S to 1e-10 between S = 40 and 50
+    from wavefamily.filament import RotatingOptions
+    from wavefamily.filament.continuation import planar_branch
+
+    first = tether_problem(12.0, 4.9)
+    res = tether_convergence((30.0, 40.0, 50.0), guess=first)
+    assert all(r.ok for r in res)
+    assert abs(res[-1].R - res[-2].R) < 1e-10
+    R2 = res[-1].R
+    assert abs(R2 - 4.945) < 1e-3
+    br = planar_branch(40.0, RotatingOptions(tol=1e-7), root=2)
+    assert abs(br.points[-1].period / (2 * math.pi) - R2) < 1e-3
+    # and the far field of R_2 has the same 2 + 3 split
+    assert (far_field(R2).n_stable, far_field(R2).n_unstable) == (2, 3)
