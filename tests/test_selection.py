@@ -326,3 +326,45 @@ def test_second_eigenvalue_is_the_second_branch():
     assert abs(br.points[-1].period / (2 * math.pi) - R2) < 1e-3
     # and the far field of R_2 has the same 2 + 3 split
     assert (far_field(R2).n_stable, far_field(R2).n_unstable) == (2, 3)
+
+
+# ------------------------------------------------------------------------------------------
+# h > 0: the helical far field
+
+
+@pytest.mark.parametrize("h", [0.0, 0.1, 0.5, 0.9])
+def test_helix_with_alpha_h_is_the_far_field_of_eq_R3(h):
+    # the closed-form helix (t_z = h, Omega a = sqrt(1 - h^2), m, F of wavefamily.selection.helix)
+    # is a fixed point of Eq. R3 in the frame that follows the polar angle: its sigma-derivative,
+    # from Eq. R3's own kernel plus the frame rotation, vanishes to rounding
+    from wavefamily.selection.helix import _reduced_rhs, helix_state
+
+    om = math.sqrt(1 - h * h) / 2.8
+    X = helix_state(om, h)
+    assert X[3] == h  # alpha = t_z = h
+    assert np.max(np.abs(_reduced_rhs(X, om, h))) < 1e-14
+    # a helix with another pitch is not: t_z - h = F_z' != 0 (the exact argument for alpha = h)
+    Xb = X.copy()
+    w2 = math.sqrt(1 - (h + 0.05) ** 2)
+    Xb[2], Xb[3] = -w2, h + 0.05
+    assert np.max(np.abs(_reduced_rhs(Xb, om, h))) > 1e-3
+
+
+def test_helical_far_field_counts():
+    # at h = 0 the 10 reduced spatial eigenvalues are the 5 planar ones (S3), 2 zeros (the
+    # invariants |t| = 1, m.t = 0) and 3 out-of-plane ones; for h in (0, 0.9] the split stays
+    # 5 growing, so the tether problem keeps 8 + 5 = 13 conditions for 12 states + Omega.
+    # Tolerance 1e-7: central-difference Jacobian (step 1e-6: truncation 1e-12, rounding 1e-10,
+    # amplified by the eigenvector conditioning)
+    from wavefamily.selection.helix import helix_far_field
+
+    R = 2.7232579845
+    lam, rows, _ = helix_far_field(1 / R, 0.0)
+    planar = spatial_eigenvalues(R)
+    for mu in planar:
+        assert np.min(np.abs(lam - mu)) < 1e-7
+    assert np.sum(np.abs(lam) < 1e-7) == 2
+    assert rows.shape == (5, 10)
+    for h in (0.3, 0.6, 0.9):
+        lam, rows, _ = helix_far_field(math.sqrt(1 - h * h) / R, h)
+        assert rows.shape == (5, 10) and np.sum(lam.real > 1e-6) == 5
