@@ -300,11 +300,8 @@ def test_low_order_estimate(branch):
     g = None
     for n in (4, 5, 6, 8, 10, 12, 16):
         g = collocation_estimate(n, 6.0, guess=g)
-    bvp6 = tether_problem(6.0, raise_on_failure=False)
-    # the S = 6 half-line's far end is off the circle by more than the NOT_ON_CIRCLE test allows
-    # for long half-lines? then compare with its converged R anyway
-    R6 = bvp6.R if bvp6.ok else None
-    assert R6 is not None and abs(g.R - R6) < 1e-5
+    bvp6 = tether_problem(6.0)
+    assert abs(g.R - bvp6.R) < 1e-5
 
 
 @pytest.mark.slow
@@ -368,3 +365,48 @@ def test_helical_far_field_counts():
     for h in (0.3, 0.6, 0.9):
         lam, rows, _ = helix_far_field(math.sqrt(1 - h * h) / R, h)
         assert rows.shape == (5, 10) and np.sum(lam.real > 1e-6) == 5
+
+
+@pytest.mark.slow
+def test_helical_tether_problem_against_finite_filament():
+    # the helical tether problem (S = 20) continued to h = 0.3 against the full filament's
+    # helical branch at 128 links (L = 59.412; tests/data/selection_helix.json, tol 1e-7): P'
+    # is a global quantity converging like exp(-0.3 L) in L (4e-8 at L = 59), so 1e-5 covers the
+    # truncation error of S = 20 at h = 0.3 (far-end deviation ~1e-3) with margin; Rc_mid is
+    # local (finite-size ~exp(-0.17 L/2)), so 1e-2
+    from wavefamily.selection import helix_tether_branch
+
+    ref = json.loads((Path(__file__).parent / "data" / "selection_helix.json").read_text())
+    fil = {(int(r[0]), round(r[2], 2)): r for r in ref["rows"]}
+    br = helix_tether_branch([0.1, 0.2, 0.3], 20.0)
+    assert len(br) == 3 and all(r.ok for r in br)
+    for r in br:
+        f = fil[(128, round(r.h, 2))]
+        assert r.alpha == r.h and r.n_unstable == 5
+        assert abs(r.period / f[4] - 1) < 1e-5
+        assert abs(r.Rc / f[5] - 1) < 1e-2
+
+
+@pytest.mark.slow
+def test_matched_half_lines_predict_R_of_L(branch):
+    # no fit: the tether problem on [0, L/2] with the free-end tail's growing-mode components at
+    # L/2 (approach.matched_radius) predicts P'(L)/2pi - R_inf of the full filament; the neglected
+    # products of the two tails are ~exp(-0.21 L) relative (1.5e-2 at L = 20, observed 4e-4), so
+    # 5e-3 at L = 20 and 30
+    from wavefamily.selection import free_end_problem
+    from wavefamily.selection.approach import matched_radius
+
+    R = tether_problem(20.0).R
+    S = 25.0
+
+    def circle_guess(x):
+        s = (np.asarray(x) - 1) * S
+        ph = -(s + S) / R
+        return np.vstack([-math.pi / 2 + ph, np.full_like(s, -1 / R), 0 * s, 0 * s, R * np.cos(ph), R * np.sin(ph)])
+
+    free = free_end_problem(R, S, guess=circle_guess)
+    for L in (20.0, 30.0):
+        m = matched_radius(L, free)
+        i = int(np.argmin(np.abs(branch["L"] - L)))
+        dR_full = branch["period"][i] / (2 * math.pi) - R
+        assert abs((m.R - R) / dR_full - 1) < 5e-3

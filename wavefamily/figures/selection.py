@@ -21,15 +21,15 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "selection"
 PAPER_LABEL = None
 TITLE = "What selects the scale: the tether half-line problem, its spectrum and the approach R(L) -> R_inf"
-VERSION = 1
+VERSION = 2
 
 
 def params(level: str) -> dict:
     if level == "quick":
         return {"S": 20.0, "S_free": 20.0, "L_full": 30.0, "tol": 1e-6, "L_lo": 15.0, "L_hi": 40.0, "dL": 0.5,
-                "root2": False}
+                "root2": False, "L_matched": [16.0, 20.0, 25.0, 30.0, 35.0, 40.0]}
     return {"S": 40.0, "S_free": 30.0, "L_full": 40.0, "tol": 1e-8, "L_lo": 15.0, "L_hi": 60.0, "dL": 0.25,
-            "root2": True}
+            "root2": True, "L_matched": [16.0, 18.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0]}
 
 
 def _circle_guess(R, S):
@@ -58,7 +58,7 @@ def compute(p: dict, ctx) -> FigureData:
     from wavefamily.filament import RotatingOptions
     from wavefamily.filament.rotating import rotating_filament
     from wavefamily.selection import free_end_problem, spatial_eigenvalues, tether_problem
-    from wavefamily.selection.approach import approach_exponents
+    from wavefamily.selection.approach import approach_exponents, matched_radius
 
     t0 = time.perf_counter()
     ctx.progress("tether half-line problem")
@@ -66,6 +66,15 @@ def compute(p: dict, ctx) -> FigureData:
     R_inf = teth.R
     ctx.progress(f"R_inf = {R_inf:.12f}; free-end half-line problem")
     free = free_end_problem(R_inf, p["S_free"], guess=_circle_guess(R_inf, p["S_free"]))
+    ctx.progress("matched half-line prediction of R(L)")
+    R_m = []
+    prev = None
+    for L in p["L_matched"]:
+        if L / 2 > p["S_free"]:
+            continue
+        m = matched_radius(L, free, tether=prev)
+        prev = m
+        R_m.append((L, m.R))
     ctx.progress("finite filament")
     opts = RotatingOptions(tol=p["tol"])
     full = rotating_filament(p["L_full"], options=opts)
@@ -95,6 +104,7 @@ def compute(p: dict, ctx) -> FigureData:
         "free_end": {"s": xs_f, "kappa": free.state(xs_f)[1]},
         "full": {"sigma": sig, "kappa": full.kappa, "x": full.r[:, 0], "y": full.r[:, 1]},
         "approach": {"L": L_arr, "period": P_arr, "Rc_mid": Rc_arr, "fit_P": fit_P, "fit_mid": fit_mid},
+        "matched": {"L": np.array([r[0] for r in R_m]), "R": np.array([r[1] for r in R_m])},
         "spectrum": {"R": Rg, **{f"re{j}": mus[:, j].real for j in range(5)}, **{f"im{j}": mus[:, j].imag for j in range(5)}},
     }
     meta = {"R_inf": R_inf, "S": p["S"], "far_deviation": teth.far_deviation,
@@ -153,6 +163,9 @@ def plot(data: FigureData, stem) -> None:
     L = a["L"]
     C.semilogy(L, np.abs(a["period"] / (2 * np.pi) - m["R_inf"]), "o", ms=2.5, color="C0", label="|P'(L)/2pi - R_inf| (full filament)")
     C.semilogy(L, np.abs(a["fit_P"]), "-", lw=0.8, color="C0", label="Eq. A1: exponents -0.3376, -0.4517 +- 0.9781i")
+    mt = data.tables.get("matched")
+    if mt is not None and len(mt["L"]):
+        C.semilogy(mt["L"], np.abs(mt["R"] - m["R_inf"]), "kx", ms=7, label="matched half-lines (no fit)")
     C.semilogy(L, np.abs(a["Rc_mid"] - m["R_inf"]), "s", ms=2.5, color="C1", label="|Rc_mid(L) - R_inf|")
     C.semilogy(L, np.abs(a["fit_mid"]), "-", lw=0.8, color="C1", label="Eq. A2: exponents -|mu_j|/2 (+ A1)")
     mu_r = m["mu_R_inf"][2][0]  # the slowest growing mode, 0.3376 at R_1

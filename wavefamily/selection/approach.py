@@ -31,7 +31,7 @@ import numpy as np
 from wavefamily._validate import array_real, integer, real
 from wavefamily.selection.linear import spatial_eigenvalues
 
-__all__ = ["ApproachExponents", "approach_exponents", "matrix_pencil"]
+__all__ = ["ApproachExponents", "approach_exponents", "matrix_pencil", "matched_radius"]
 
 
 @dataclass(frozen=True)
@@ -116,3 +116,41 @@ def matrix_pencil(y, n_modes: int, dL: float):
     A = np.vander(z, n, increasing=True).T  # A[n, j] = z_j^n
     c = np.linalg.lstsq(A, y.astype(complex), rcond=None)[0]
     return nu, c, sv[: n_modes + 3]
+
+
+def matched_radius(L, free, tether=None, options=None):
+    """R(L) of a filament of finite length L predicted by matching the two half-line problems at
+    sigma = L/2: the tether problem on [0, L/2] whose growing-mode components at L/2 are those of
+    the free-end tail ``free`` (a free_end_problem solution at R_inf, S >= L/2) at sigma - L = -L/2,
+    instead of 0.  First order in the free-end tail: it predicts P'(L)/2 pi - R_inf, with an
+    error ~exp(-0.21 L) relative (the neglected products of the two tails).
+
+    Parameters
+    ----------
+    L : float
+        Filament length (10 <= L <= 2 free.S).
+    free : HalfLineResult
+        Converged free-end solution.
+    tether : HalfLineResult, optional
+        Start for the tether solve (default: the homogeneous tether problem on [0, L/2]).
+
+    Returns
+    -------
+    HalfLineResult of the matched tether problem (its R is the prediction).
+    """
+    from wavefamily.selection.halfline import tether_problem
+    from wavefamily.selection.linear import circle_state, far_field, reduced_state
+
+    L = real("L", L, 10.0, 2 * free.S)
+    if not free.ok or free.problem != "free end":
+        raise ValueError("free must be a converged free_end_problem result")
+    S = L / 2
+    z_free = reduced_state(free.state(np.array([-S])))[:, 0]
+
+    def values(R):
+        # the free tail's growing components, taken about the tether's circle z*(R): the
+        # difference z*(R_inf) - z*(R) is O(dR) and belongs to the circle, not to the tail
+        return far_field(R).unstable_rows @ (z_free - circle_state(free.R))
+
+    start = tether if tether is not None else tether_problem(S, options=options)
+    return tether_problem(S, guess=start, options=options, far_values=values)

@@ -253,7 +253,7 @@ def _finish(problem, sol, status, S, R, options, s_of_x):
 
 
 def tether_problem(S=30.0, R_guess=2.72, *, guess=None, options: HalfLineOptions | None = None,
-                   raise_on_failure: bool = True) -> HalfLineResult:
+                   raise_on_failure: bool = True, far_values=None) -> HalfLineResult:
     """The tether end region on [0, S]: Eq. R2 with U(0) = 0, kappa(0) = 0, theta(0) = 0 and no
     growing far-field mode at S (3 conditions from ``FarField.unstable_rows``); Omega = 1/R is
     the eigenvalue.
@@ -270,6 +270,10 @@ def tether_problem(S=30.0, R_guess=2.72, *, guess=None, options: HalfLineOptions
     options : HalfLineOptions, optional
     raise_on_failure : bool
         Raise SolverError (result attached) unless CONVERGED.
+    far_values : callable R -> array (3,), optional
+        Prescribed growing-mode components ``unstable_rows(R) @ (z(S) - z*(R))`` instead of 0:
+        the tail of the free end of a filament of finite length, seen at sigma = S (used by
+        ``wavefamily.selection.approach.matched_radius``).
 
     Returns
     -------
@@ -283,7 +287,7 @@ def tether_problem(S=30.0, R_guess=2.72, *, guess=None, options: HalfLineOptions
         R_guess = guess.R
     if guess is None and S > _SPIRAL_S:
         # the crude spiral start converges on a short half-line; longer ones continue from it
-        first = tether_problem(_SPIRAL_S, R_guess, options=options, raise_on_failure=False)
+        first = tether_problem(_SPIRAL_S, R_guess, options=options, raise_on_failure=False)  # homogeneous
         if not first.ok:
             if raise_on_failure:
                 raise SolverError(f"tether_problem(S={_SPIRAL_S}, R_guess={R_guess}) (start of the "
@@ -298,6 +302,8 @@ def tether_problem(S=30.0, R_guess=2.72, *, guess=None, options: HalfLineOptions
     def bc(ya, yb, p):
         R = 1.0 / max(p[0], 1e-3)  # a wild Newton iterate (Omega <= 0) stays finite and fails
         far = _far_conditions(reduced_state(yb[:, None])[:, 0], R, "unstable_rows")
+        if far_values is not None:
+            far = far - far_values(R)
         return np.concatenate([[ya[4], ya[5], ya[1], ya[0]], far])
 
     x = _mesh(S, options)
