@@ -371,9 +371,9 @@ def test_helical_far_field_counts():
 def test_helical_tether_problem_against_finite_filament():
     # the helical tether problem (S = 20) continued to h = 0.3 against the full filament's
     # helical branch at 128 links (L = 59.412; tests/data/selection_helix.json, tol 1e-7): P'
-    # is a global quantity converging like exp(-0.3 L) in L (4e-8 at L = 59), so 1e-5 covers the
-    # truncation error of S = 20 at h = 0.3 (far-end deviation ~1e-3) with margin; Rc_mid is
-    # local (finite-size ~exp(-0.17 L/2)), so 1e-2
+    # is global (finite-size ~1e-9 at L = 59, scripts/selection_helix.py) and the S = 20
+    # truncation error is 1.3e-10 at h = 0.3, so 1e-7; Rc_mid is local (its finite-size tail
+    # ~exp(-0.17 L/2) x O(1): observed 4e-5), so 1e-3
     from wavefamily.selection import helix_tether_branch
 
     ref = json.loads((Path(__file__).parent / "data" / "selection_helix.json").read_text())
@@ -383,8 +383,8 @@ def test_helical_tether_problem_against_finite_filament():
     for r in br:
         f = fil[(128, round(r.h, 2))]
         assert r.alpha == r.h and r.n_unstable == 5
-        assert abs(r.period / f[4] - 1) < 1e-5
-        assert abs(r.Rc / f[5] - 1) < 1e-2
+        assert abs(r.period / f[4] - 1) < 1e-7
+        assert abs(r.Rc / f[5] - 1) < 1e-3
 
 
 @pytest.mark.slow

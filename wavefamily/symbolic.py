@@ -177,6 +177,7 @@ def _helix(g_sign=-1):
     }.items()}
 
 
+@lru_cache(maxsize=None)
 def _selection_linearisation():
     """The rotation-reduced planar system (S1) from Eq. R2, its Jacobian at the rotating circle
     (S2), the characteristic polynomial (S3) and its factorised form (S4), and the closed-form
@@ -194,10 +195,13 @@ def _selection_linearisation():
     chi = th - psi
     # the polar form of U' = t: r' = t.e_r = cos chi, r psi' = t.e_psi = sin chi
     e_r, e_psi = sp.Matrix([sp.cos(psi), sp.sin(psi)]), sp.Matrix([-sp.sin(psi), sp.cos(psi)])
-    polar = [sp.simplify(t.dot(e_r) - sp.cos(chi)), sp.simplify(t.dot(e_psi) - sp.sin(chi))]
+    def z(expr):  # trigonometric identities of sums: expand_trig then expand is exact and cheap
+        return sp.expand(sp.expand_trig(expr))
+
+    polar = [z(t.dot(e_r) - sp.cos(chi)), z(t.dot(e_psi) - sp.sin(chi))]
     rp, psip = sp.cos(chi), sp.sin(chi) / r
     U_prime = sp.diff(U, s).subs({sp.Derivative(r, s): rp, sp.Derivative(psi, s): psip})
-    u_ok = list(sp.simplify(U_prime - t))
+    u_ok = [z(c) for c in U_prime - t]
     N_rhs = Om * U.dot(t) - Lam * k
     L_rhs = Om * kxU.dot(t) + 1 + N * k
     # the reduced right side as written in wavefamily.selection.linear (S1)
@@ -206,26 +210,26 @@ def _selection_linearisation():
                     Om * x[0] * sp.cos(x[1]) - x[4] * x[2], Om * x[0] * sp.sin(x[1]) + 1 + x[3] * x[2]])
     sub = {r: x[0], th: x[1] + psi, k: x[2], N: x[3], Lam: x[4]}
     from_R2 = sp.Matrix([rp, k - psip, -N, N_rhs, L_rhs]).subs(sub)
-    reduced_ok = list(sp.simplify(from_R2 - S1))
+    reduced_ok = [sp.expand(c) for c in from_R2 - S1]
     # fixed point: the circle, Omega = 1/R
     zstar = {x[0]: R, x[1]: -sp.pi / 2, x[2]: -1 / R, x[3]: 0, x[4]: 0, Om: 1 / R}
-    fixed = list(sp.simplify(S1.subs(zstar)))
+    fixed = [sp.expand(c) for c in S1.subs(zstar)]
     J = S1.jacobian(sp.Matrix(x)).subs(zstar)
     J_closed = sp.Matrix([[0, 1, 0, 0, 0], [-1 / R ** 2, 0, 1, 0, 0], [0, 0, 0, -1, 0],
                           [0, 1, 0, 0, 1 / R], [-1 / R, 0, 0, -1 / R, 0]])
-    charpoly = (mu * sp.eye(5) - J).det()
+    charpoly = (mu * sp.eye(5) - J).det(method="berkowitz")
     S3 = mu ** 5 + 2 * mu ** 3 / R ** 2 + mu ** 2 + mu / R ** 4 - 1 / R ** 2
     q = R * mu
     S4 = (q * (1 + q ** 2) ** 2 + R ** 3 * (q ** 2 - 1)) / R ** 5
     w = sp.Matrix([[-(R * mu ** 4 + mu ** 2 / R + R * mu), -(R * mu ** 3 + mu / R), -(R * mu ** 2 + 1 / R), R * mu, 1]])
     # w J - mu w vanishes in its last four entries identically; its first is R (S3)
     left = w * J - mu * w
-    left_ok = list(left[1:]) + [sp.simplify(left[0] - R * S3)]
+    left_ok = [sp.expand(c) for c in left[1:]] + [sp.expand(left[0] - R * S3)]
     return {
         "polar form of U' = t": polar + u_ok,
         "(S1) follows from Eq. R2": reduced_ok,
         "circle is a fixed point": fixed,
-        "Jacobian (S2)": list(sp.simplify(J - J_closed)),
+        "Jacobian (S2)": [sp.expand(c) for c in J - J_closed],
         "det(mu - J) = (S3)": sp.expand(charpoly - S3),
         "(S3) = (S4)": sp.expand(S3 - S4),
         "left eigenvector": left_ok,

@@ -26,8 +26,9 @@ VERSION = 2
 
 def params(level: str) -> dict:
     if level == "quick":
-        return {"S": 20.0, "S_free": 20.0, "L_full": 30.0, "tol": 1e-6, "L_lo": 15.0, "L_hi": 40.0, "dL": 0.5,
-                "root2": False, "L_matched": [16.0, 20.0, 25.0, 30.0, 35.0, 40.0]}
+        # cheap enough for the default test run (reproduce --quick): ~10-15 s on one free core
+        return {"S": 12.0, "S_free": 15.0, "L_full": 20.0, "tol": 1e-5, "L_lo": 15.0, "L_hi": 30.0, "dL": 1.0,
+                "root2": False, "L_matched": [20.0, 28.0]}
     return {"S": 40.0, "S_free": 30.0, "L_full": 40.0, "tol": 1e-8, "L_lo": 15.0, "L_hi": 60.0, "dL": 0.25,
             "root2": True, "L_matched": [16.0, 18.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0]}
 
@@ -79,7 +80,7 @@ def compute(p: dict, ctx) -> FigureData:
     opts = RotatingOptions(tol=p["tol"])
     full = rotating_filament(p["L_full"], options=opts)
     Ls = np.arange(p["L_lo"], p["L_hi"] + 1e-9, p["dL"])
-    s = rotating_filament(float(Ls[0]), options=opts)
+    s = full if abs(p["L_full"] - Ls[0]) < 1e-12 else rotating_filament(float(Ls[0]), options=opts)
     rows = []
     for i, L in enumerate(Ls):
         s = rotating_filament(float(L), options=opts, guess=s)
@@ -137,7 +138,7 @@ def plot(data: FigureData, stem) -> None:
     near = full["sigma"] <= t["s"][-1]
     A.plot(full["sigma"][near], -full["kappa"][near], "-", lw=2.2, color="0.75", label=f"full filament, L = {L_full:g}")
     A.plot(t["s"], -t["kappa"], "--", color="C0", label=f"tether half-line problem, S = {t['s'][-1]:g}")
-    A.axhline(1 / m["R_inf"], color="k", ls=":", lw=0.8, label=f"1/R_inf, R_inf = {m['R_inf']:.10f}")
+    A.axhline(1 / m["R_inf"], color="k", ls=":", lw=0.8, label=f"1/R_inf, R_inf = {m['R_inf']:.8f}")
     A.set_xlabel("sigma (from the tether)")
     A.set_ylabel("curvature |kappa|")
     A.set_title("(a) the selecting end: tether region")
@@ -176,7 +177,7 @@ def plot(data: FigureData, stem) -> None:
     C.set_xlabel("L")
     C.set_ylabel("deviation from R_inf")
     C.set_title("(c) approach to R_inf (exponents predicted, amplitudes fitted)")
-    C.legend(fontsize=6.5, loc="lower left")
+    C.legend(fontsize=6.5, loc="upper right")
     D = ax[1, 1]
     for j in range(5):
         D.plot(sp[f"re{j}"], sp[f"im{j}"], ".", ms=1.5, color="0.6")
