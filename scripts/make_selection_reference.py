@@ -5,7 +5,8 @@ at L - 0.25), for the checks of the reduced (half-line) model of wavefamily.sele
 
 Stored per L: Omega, P' = 2 pi/|Omega|, Rc_mid (1/|kappa(L/2)|), n_nodes.  Accuracy (docs/filament.md,
 work-precision table): tol 1e-8 gives Omega and Rc_mid to ~1e-11 relative.  A spot check at
-tol 1e-10 (stored as `check`) gives the actual error at three lengths.
+tol 1e-10 (one solve from the stored state, max_nodes 400000; stored as `check`) gives the
+actual error at L = 20, 40, 60 (a check that fails is stored with its status).
 
     PYTHONPATH=$PWD python3 scripts/make_selection_reference.py     (about 2-4 minutes)
 """
@@ -33,26 +34,38 @@ def main() -> None:
     opts = RotatingOptions(tol=1e-8)
     grid = np.round(np.arange(15.0, 60.0 + 1e-9, 0.25), 10)
     s = rotating_filament(float(grid[0]), options=opts)
-    rows = []
+    rows, states = [], {}
     for L in grid:
         s = rotating_filament(float(L), options=opts, guess=s)
         rows.append([float(L), s.omega, s.period, s.Rc_mid, s.n_nodes])
+        if float(L) in (20.0, 40.0, 60.0):
+            states[float(L)] = s
         print(f"L = {L:6.2f}  Omega = {s.omega:.15f}  Rc_mid = {s.Rc_mid:.12f}  nodes {s.n_nodes}", flush=True)
+    def write(check):
+        OUT.write_text(json.dumps({
+            "provenance": ("scripts/make_selection_reference.py: wavefamily.filament.rotating_filament (full "
+                           "finite-filament BVP, Eq. R2, solve_bvp tol 1e-8), h = 0, primary branch, each L "
+                           "one solve from L - 0.25; columns L, omega, period, Rc_mid, n_nodes; check: one "
+                           "tol-1e-10 solve (max_nodes 400000) from the stored state at L = 20, 40, 60"),
+            "columns": ["L", "omega", "period", "Rc_mid", "n_nodes"],
+            "rows": rows, "check": check, "seconds": time.time() - t0,
+        }, indent=1))
+
+    write([])  # the sweep is kept even if a check fails
     check = []
-    fine = RotatingOptions(tol=1e-10)
+    fine = RotatingOptions(tol=1e-10, max_nodes=400_000)
     by_L = {r[0]: r for r in rows}
     for L in (20.0, 40.0, 60.0):
-        s_ref = rotating_filament(L, options=fine, guess=rotating_filament(L, options=opts, guess=s if L == 60.0 else None) if L == 60.0 else None)
-        check.append({"L": L, "omega_tol1e-10": s_ref.omega, "Rc_mid_tol1e-10": s_ref.Rc_mid,
-                      "rel_err_omega": abs(by_L[L][1] / s_ref.omega - 1), "rel_err_Rc_mid": abs(by_L[L][3] / s_ref.Rc_mid - 1)})
+        # one solve at tol 1e-10 from the tol 1e-8 state at the same L
+        s_ref = rotating_filament(L, options=fine, guess=states[L], raise_on_failure=False)
+        if not s_ref.ok:
+            check.append({"L": L, "status": s_ref.status.name})
+        else:
+            check.append({"L": L, "status": "CONVERGED", "omega_tol1e-10": s_ref.omega, "Rc_mid_tol1e-10": s_ref.Rc_mid,
+                          "rel_err_omega": abs(by_L[L][1] / s_ref.omega - 1),
+                          "rel_err_Rc_mid": abs(by_L[L][3] / s_ref.Rc_mid - 1)})
         print(check[-1], flush=True)
-    OUT.write_text(json.dumps({
-        "provenance": ("scripts/make_selection_reference.py: wavefamily.filament.rotating_filament (full "
-                       "finite-filament BVP, Eq. R2, solve_bvp tol 1e-8), h = 0, primary branch, each L "
-                       "one solve from L - 0.25; columns L, omega, period, Rc_mid, n_nodes"),
-        "columns": ["L", "omega", "period", "Rc_mid", "n_nodes"],
-        "rows": rows, "check": check, "seconds": time.time() - t0,
-    }, indent=1))
+    write(check)
     print(f"wrote {OUT} in {time.time() - t0:.0f} s")
 
 
