@@ -132,12 +132,12 @@ def test_symbolic_check_can_fail():
 
 
 def test_reference_data_accuracy(branch):
-    # the stored branch against one tol-1e-10 solve at L = 20, 40, 60 (made by the script): the
-    # tol-1e-8 data are accurate to 1e-9 relative (docs/filament.md: ~tol/100 .. tol/1000)
+    # the stored branch against one tol-1e-9 solve at L = 20, 40, 60 (made by the script): the
+    # tol-1e-8 data are accurate to 1e-9 relative (docs/filament.md: ~tol/100 .. tol/1000), and
+    # the continuation from onset reproduces the stored sweep (chained solves) to 1e-9
     assert [c["L"] for c in branch["check"]] == [20.0, 40.0, 60.0]
-    done = [c for c in branch["check"] if c["status"] == "CONVERGED"]
-    assert len(done) >= 2
-    for c in done:
+    for c in branch["check"]:
+        assert c["status"] == "CONVERGED" and c["reproduced_rel_omega"] < 1e-9
         assert c["rel_err_omega"] < 1e-9 and c["rel_err_Rc_mid"] < 1e-9
 
 
