@@ -177,7 +177,10 @@ def plot(data: FigureData, stem) -> None:
     C.set_xlabel("L")
     C.set_ylabel("deviation from R_inf")
     C.set_title("(c) approach to R_inf (exponents predicted, amplitudes fitted)")
-    C.legend(fontsize=6.5, loc="upper right")
+    devs = np.concatenate([np.abs(a["period"] / (2 * np.pi) - m["R_inf"]), np.abs(a["Rc_mid"] - m["R_inf"])])
+    devs = devs[devs > 0]
+    C.set_ylim(0.3 * devs.min(), 300 * devs.max())  # room for the legend above the data
+    C.legend(fontsize=6.5, loc="upper right", ncol=2)
     D = ax[1, 1]
     for j in range(5):
         D.plot(sp[f"re{j}"], sp[f"im{j}"], ".", ms=1.5, color="0.6")
