@@ -17,6 +17,7 @@ FIGURES = [
     "wavefamily.figures.onset",              # spectrum of the straight filament, L_c
     "wavefamily.figures.helical_branch",     # rotating-state BVP, Rc_mid(h), P'(h)
     "wavefamily.figures.chain_convergence",  # chain -> continuum as N grows
+    "wavefamily.figures.selection",          # what selects the scale: the tether half-line problem
     "wavefamily.figures.work_precision",     # error against wall time, every method, one run
 ]
 
