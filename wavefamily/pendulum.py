@@ -87,7 +87,10 @@ _E_RANGE = "valid: -1 < e < 1 (librating branch) or e > 1 (rotating branch); e =
 
 def _check_e(e) -> np.ndarray:
     """Validate e = E/g (scalar or array).  Policy: any bad element raises ValueError."""
-    arr = np.asarray(e, dtype=float)
+    try:
+        arr = np.asarray(e, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"e = E/g must be a real number or an array of them, got {e!r}; {_E_RANGE}") from None
     if np.all((arr > -1.0) & (arr != 1.0)):  # one pass for the common case (NaN fails both)
         return arr
     bad_nan = np.isnan(arr)
@@ -418,8 +421,12 @@ def _invert_rotating(a: float) -> float:
     t = brentq(f, lo_t, hi_t, xtol=1e-14, rtol=4 * np.finfo(float).eps, maxiter=200)
     x = math.exp(t)  # x = e - 1; polish multiplicatively so that x keeps full relative accuracy
     for _ in range(2):
-        h = 1e-6
+        # the step in log x must move 1 + x by many ulp, or the two alphas coincide (slope 0) when
+        # x is within ~1e-10 of the separatrix; there brentq's t (xtol 1e-14) is already final
+        h = max(1e-6, 1e3 * np.finfo(float).eps / x)
         slope = math.log(alpha(1.0 + x * math.exp(h)) / alpha(1.0 + x * math.exp(-h))) / (2 * h)
+        if not (math.isfinite(slope) and slope != 0.0):
+            break
         x = x * math.exp(-math.log(alpha(1.0 + x) / a) / slope)
     return float(max(1.0 + x, np.nextafter(1.0, 2.0)))
 
@@ -442,7 +449,7 @@ def energy_ratio(alpha_value, branch: str):
     float or numpy.ndarray
         e, same shape as ``alpha_value``; relative error within a few ulp of the exact inverse.
         Near the separatrix the exact e lies exponentially close to 1 (1 - alpha ~ 4/ln(16/|e-1|)):
-        for alpha above ~0.8996 (librating) or ~0.8994 (rotating) it is closer to 1 than the
+        for alpha above ~0.9005 (librating) or ~0.8988 (rotating) it is closer to 1 than the
         neighbouring doubles, and the result is clamped to the nearest double inside the branch
         (1 - 2^-53 or 1 + 2^-52), so that it is always a valid input of :func:`alpha`.
         Cost: one root solve (about 40 evaluations of :func:`alpha`) per element.
