@@ -12,14 +12,17 @@ Omega with L free, from the linear mode Omega psi of the onset analysis.  Every 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.interpolate import BarycentricInterpolator
 
-from wavefamily.filament.onset import critical_length, generalised_mode, onset_root
+from wavefamily._validate import Budget, BudgetExceeded, integer, real
+from wavefamily.filament.onset import _check_h, _check_L, critical_length, generalised_mode, onset_root
 from wavefamily.filament.rotating import (
+    MAX_SOLVES,
     PLANAR,
     SPATIAL,
     RotatingOptions,
@@ -28,7 +31,10 @@ from wavefamily.filament.rotating import (
     _bvp,
     _Mode,
     _result_from,
+    adapted_mesh,
+    solve_tol,
     planar_to_spatial,
+    stretched_guess,
 )
 
 __all__ = ["FilamentBranch", "BranchOptions", "onset_state", "planar_branch", "helix_branch",
@@ -65,10 +71,28 @@ class BranchOptions:
     max_steps: int = 400
 
     def __post_init__(self):
-        if not (0 < self.ds_min <= self.ds <= self.ds_max and math.isfinite(self.ds_max)):
-            raise ValueError(f"need 0 < ds_min <= ds <= ds_max < inf, got {self.ds_min}, {self.ds}, {self.ds_max}")
-        if not (self.weight > 0 and self.grow >= 1 and self.max_steps >= 1 and self.easy_iterations >= 1):
-            raise ValueError("weight must be > 0, grow >= 1, easy_iterations >= 1, max_steps >= 1")
+        real("BranchOptions.ds_min", self.ds_min, 0.0, lo_open=True)
+        real("BranchOptions.ds_max", self.ds_max, self.ds_min)
+        real("BranchOptions.ds", self.ds, self.ds_min, self.ds_max)
+        real("BranchOptions.weight", self.weight, 0.0, lo_open=True)
+        real("BranchOptions.grow", self.grow, 1.0)
+        integer("BranchOptions.easy_iterations", self.easy_iterations, 1)
+        integer("BranchOptions.max_steps", self.max_steps, 1, 100_000)
+
+
+def make_budget(max_seconds=None, progress=None, budget: Budget | None = None) -> Budget:
+    """The budget of one entry point: at most MAX_SOLVES BVP solves and ``max_seconds`` of
+    wall time, progress lines to ``progress`` (a callable, "stderr" or None: silent) every 10 s.
+    An enclosing call passes its own ``budget`` on (then the other arguments are ignored)."""
+    if budget is not None:
+        return budget
+    if max_seconds is not None:
+        real("max_seconds", max_seconds, 0.0, lo_open=True)
+    if progress is not None and progress != "stderr" and not callable(progress):
+        from wavefamily._validate import ValidationError
+
+        raise ValidationError("progress", progress, 'None, "stderr" or a callable taking one string')
+    return Budget(max_units=MAX_SOLVES, max_seconds=max_seconds, unit="BVP solves", progress=progress).start()
 
 
 @dataclass(frozen=True)
@@ -140,30 +164,39 @@ def _onset_guess(omega: float, L: float, root: int = 1):
 
 
 def onset_state(omega: float, options: RotatingOptions | None = None, L_guess: float | None = None,
-                root: int = 1) -> RotatingResult:
+                root: int = 1, budget: Budget | None = None) -> RotatingResult:
     """The planar rotating state with given small rotation rate Omega (L is the unknown).
 
     ``root`` = k selects the branch born at the k-th zero of D (k = 1: the primary branch
     from L_c; k >= 2: the branches born where further eigenvalues cross zero)."""
+    omega = real("omega", omega, -1.0, 1.0)
+    if omega == 0.0:
+        from wavefamily._validate import ValidationError
+
+        raise ValidationError("omega", omega, "a nonzero real number in [-1, 1]", "Omega = 0 is the straight state")
     options = options or RotatingOptions()
     L_c = onset_root(root)
     L0 = L_guess if L_guess is not None else L_c
     mode = _Mode(model=PLANAR, L=L0, h=0.0, free="L", extra=lambda p, yb: p[0] - omega)
-    sol, status = _bvp(mode, _onset_guess(omega, L0, root), [omega, L0], options)
+    sol, status = _bvp(mode, _onset_guess(omega, L0, root), [omega, L0], options, budget=budget)
     return _result_from(sol, status, mode, options)
 
 
-def onset_coefficient(options: RotatingOptions | None = None, omegas=(0.01, 0.02)):
+def onset_coefficient(options: RotatingOptions | None = None, omegas=(0.01, 0.02), budget: Budget | None = None):
     """Fit L - L_c = c2 Omega^2 + c4 Omega^4 from two small-Omega states; returns (c2, c4).
 
-    Near onset P' = 2 pi / |Omega| = 2 pi sqrt(c2 / (L - L_c)) (1 + O(L - L_c)).
+    Near onset P' = 2 pi / |Omega| = 2 pi sqrt(c2 / (L - L_c)) (1 + O(L - L_c)).  Raises
+    SolverError if an onset state does not converge.
     """
+    from wavefamily.errors import SolverError
+
     L_c = critical_length()
     w1, w2 = omegas
-    r1 = onset_state(w1, options)
-    r2 = onset_state(w2, options)
+    r1 = onset_state(w1, options, budget=budget)
+    r2 = onset_state(w2, options, budget=budget)
     if not (r1.ok and r2.ok):
-        raise RuntimeError("onset states did not converge")
+        bad = r1 if not r1.ok else r2
+        raise SolverError(f"onset state at Omega = {bad.omega} did not converge: {bad.status.message}", bad)
     d1, d2 = r1.L - L_c, r2.L - L_c
     # d = c2 w^2 + c4 w^4, two equations
     M = np.array([[w1**2, w1**4], [w2**2, w2**4]])
@@ -183,68 +216,77 @@ def _extrap(r0: RotatingResult, r1: RotatingResult, s: float, to_spatial: bool =
     return lambda x: f1(x) + s * (f1(x) - f0(x))
 
 
-def _arc(parameter, points, lam_end, model, fixed, options, bopts):
+def _arc(parameter, points, lam_end, model, fixed, options, bopts, budget: Budget | None = None):
     """Pseudo-arclength from the last two of `points` until lam crosses lam_end.
 
-    Returns (points, status, folds, rejected)."""
+    Each trial step starts from the mesh adapted to the last state's residuals
+    (rotating.adapted_mesh), so that solve_bvp usually needs one round and the mesh follows
+    the branch without accumulating nodes.  Returns (points, status, folds, rejected);
+    status BUDGET if the budget ran out (the points so far are kept)."""
     points = list(points)
     w = bopts.weight
     ds = bopts.ds
     folds = []
     rejected = 0
     direction = np.sign(lam_end - getattr(points[-1], parameter)) or 1.0
-    for _ in range(bopts.max_steps):
-        r0, r1 = points[-2], points[-1]
-        z0 = np.array([getattr(r0, parameter), w * r0.omega])
-        z1 = np.array([getattr(r1, parameter), w * r1.omega])
-        dz = z1 - z0
-        norm = float(np.hypot(*dz))
-        tau = dz / norm
-        lam1 = z1[0]
-        if (lam_end - lam1) * direction <= 0:
-            return points, RotatingStatus.CONVERGED, folds, rejected
-        while True:
-            zp = z1 + ds * tau
-            s = ds / norm
+    try:
+        for _ in range(bopts.max_steps):
+            r0, r1 = points[-2], points[-1]
+            z0 = np.array([getattr(r0, parameter), w * r0.omega])
+            z1 = np.array([getattr(r1, parameter), w * r1.omega])
+            dz = z1 - z0
+            norm = float(np.hypot(*dz))
+            tau = dz / norm
+            lam1 = z1[0]
+            if (lam_end - lam1) * direction <= 0:
+                return points, RotatingStatus.CONVERGED, folds, rejected
+            while True:
+                zp = z1 + ds * tau
+                s = ds / norm
 
-            def extra(p, yb, z1=z1, tau=tau, ds=ds):
-                return (p[1] - z1[0]) * tau[0] + (w * p[0] - z1[1]) * tau[1] - ds
+                def extra(p, yb, z1=z1, tau=tau, ds=ds):
+                    return (p[1] - z1[0]) * tau[0] + (w * p[0] - z1[1]) * tau[1] - ds
 
-            L = fixed.get("L", 0.0)
-            h = fixed.get("h", 0.0)
-            if parameter == "L":
-                L = zp[0]
-            else:
-                h = zp[0]
-            mj = int(np.argmax(np.abs(r1.t[-1]))) if model == SPATIAL else 2
-            mode = _Mode(model=model, L=L, h=h, free=parameter, extra=extra, mj=mj)
-            # a good step needs about the mesh of the last state; 4x that (>= 5000) means the
-            # iterate is not converging: fail fast and halve the step
-            cap = max(5000, 4 * r1.n_nodes)
-            sol, status = _bvp(mode, _extrap(r0, r1, s), [zp[1] / w, zp[0]], options, node_cap=cap)
-            res = _result_from(sol, status, mode, options, steps=len(points))
-            lam_new = getattr(res, parameter) if res.ok else float("nan")
-            sane = res.ok and (parameter != "h" or 0.0 <= lam_new < 1.0) and lam_new > 0
-            if sane:
-                break
-            rejected += 1
-            ds /= 2
-            if ds < bopts.ds_min:
-                return points, (res.status if not res.ok else RotatingStatus.NOT_CONVERGED), folds, rejected
-        # fold detection: the parameter component of the secant changes sign
-        dlam_new = lam_new - lam1
-        # (the end test keeps the initial direction: after a fold the branch runs back and
-        # must turn again before it can reach lam_end)
-        if dlam_new * dz[0] < 0:
-            folds.append(float(lam1))
-        points.append(res)
-        if res.niter <= bopts.easy_iterations:
-            ds = min(ds * bopts.grow, bopts.ds_max)
+                L = fixed.get("L", 0.0)
+                h = fixed.get("h", 0.0)
+                if parameter == "L":
+                    L = zp[0]
+                else:
+                    h = zp[0]
+                mj = int(np.argmax(np.abs(r1.t[-1]))) if model == SPATIAL else 2
+                mode = _Mode(model=model, L=L, h=h, free=parameter, extra=extra, mj=mj)
+                # a good step needs about the mesh of the last state; 4x that (>= 5000) means the
+                # iterate is not converging: fail fast and halve the step
+                cap = max(5000, 4 * r1.n_nodes)
+                x = adapted_mesh(r1, options.tol, L_new=L, max_nodes=cap)
+                sol, status = _bvp(mode, _extrap(r0, r1, s), [zp[1] / w, zp[0]], options, node_cap=cap, x=x,
+                                   budget=budget)
+                res = _result_from(sol, status, mode, options, steps=len(points))
+                lam_new = getattr(res, parameter) if res.ok else float("nan")
+                sane = res.ok and (parameter != "h" or 0.0 <= lam_new < 1.0) and lam_new > 0
+                if sane:
+                    break
+                rejected += 1
+                ds /= 2
+                if ds < bopts.ds_min:
+                    return points, (res.status if not res.ok else RotatingStatus.NOT_CONVERGED), folds, rejected
+            # fold detection: the parameter component of the secant changes sign
+            dlam_new = lam_new - lam1
+            # (the end test keeps the initial direction: after a fold the branch runs back and
+            # must turn again before it can reach lam_end)
+            if dlam_new * dz[0] < 0:
+                folds.append(float(lam1))
+            points.append(res)
+            if res.niter <= bopts.easy_iterations:
+                ds = min(ds * bopts.grow, bopts.ds_max)
+    except BudgetExceeded:
+        return points, RotatingStatus.BUDGET, folds, rejected
     return points, RotatingStatus.NOT_CONVERGED, folds, rejected
 
 
-def _land(parameter, r0, r1, target, model, fixed, options):
-    """Solve at exactly lam = target (fixed), from the state interpolated between r0 and r1."""
+def _land(parameter, r0, r1, target, model, fixed, options, budget: Budget | None = None):
+    """Solve at exactly lam = target (fixed), from the state interpolated between r0 and r1,
+    on the mesh adapted to r1."""
     l0, l1 = getattr(r0, parameter), getattr(r1, parameter)
     s = (target - l1) / (l1 - l0) if l1 != l0 else 0.0
     omega0 = r1.omega + s * (r1.omega - r0.omega)
@@ -252,7 +294,8 @@ def _land(parameter, r0, r1, target, model, fixed, options):
     h = target if parameter == "h" else fixed.get("h", 0.0)
     mj = int(np.argmax(np.abs(r1.t[-1]))) if model == SPATIAL else 2
     mode = _Mode(model=model, L=L, h=h, free=None, mj=mj)
-    sol, status = _bvp(mode, _extrap(r0, r1, s), [omega0], options)
+    x = adapted_mesh(r1, solve_tol(options), L_new=L, max_nodes=options.max_nodes)
+    sol, status = _bvp(mode, _extrap(r0, r1, s), [omega0], options, x=x, budget=budget)
     return _result_from(sol, status, mode, options)
 
 
@@ -261,124 +304,222 @@ def _land(parameter, r0, r1, target, model, fixed, options):
 
 
 def planar_branch(L_end: float, options: RotatingOptions | None = None, bopts: BranchOptions | None = None,
-                  omegas=(0.02, 0.04), root: int = 1) -> FilamentBranch:
+                  omegas=(0.02, 0.04), root: int = 1, *, max_seconds: float | None = None, progress=None,
+                  budget: Budget | None = None) -> FilamentBranch:
     """The planar rotating branch from onset (Omega ~ 0.02) up to L = L_end (h = 0).
 
     ``root`` = k: the branch born at the k-th zero of D (onset.onset_root); k = 1 is the
-    primary branch (R_inf = 2.7233), k = 2, 3, ... rotate more slowly with larger radii."""
+    primary branch (R_inf = 2.7233), k = 2, 3, ... rotate more slowly with larger radii.
+    ``max_seconds`` (wall time), ``progress`` (callable, "stderr" or None) and the cap of
+    MAX_SOLVES BVP solves make its budget; when it runs out the branch so far is returned with
+    status BUDGET.  Budget: about 300 solves to L = 60 at ds_max = 0.2."""
+    L_end = _check_L(L_end, "L_end")
+    root = integer("root", root, 1, 40)
     options = options or RotatingOptions()
     bopts = bopts or BranchOptions()
-    pts = [onset_state(w, options, root=root) for w in omegas]
+    budget = make_budget(max_seconds, progress, budget)
+    try:
+        pts = [onset_state(w, options, root=root, budget=budget) for w in omegas]
+    except BudgetExceeded:
+        return FilamentBranch("L", (), RotatingStatus.BUDGET)
     if not all(p.ok for p in pts):
         bad = next(p for p in pts if not p.ok)
         return FilamentBranch("L", tuple(p for p in pts if p.ok), bad.status)
-    pts, status, folds, rej = _arc("L", pts, L_end, PLANAR, {"h": 0.0}, options, bopts)
-    pts = _end_exactly("L", pts, L_end, PLANAR, {"h": 0.0}, options, status)
+    pts, status, folds, rej = _arc("L", pts, L_end, PLANAR, {"h": 0.0}, options, bopts, budget)
+    pts = _end_exactly("L", pts, L_end, PLANAR, {"h": 0.0}, options, status, budget)
     return FilamentBranch("L", tuple(pts), status, tuple(folds), rej)
 
 
-def _end_exactly(parameter, pts, lam_end, model, fixed, options, status):
+def _end_exactly(parameter, pts, lam_end, model, fixed, options, status, budget=None):
     """Replace the point that overshot lam_end by the state at exactly lam_end."""
     if status is not RotatingStatus.CONVERGED or len(pts) < 3:
         return pts
     last = getattr(pts[-1], parameter)
     prev = getattr(pts[-2], parameter)
     if (last - lam_end) * (prev - lam_end) < 0:
-        res = _land(parameter, pts[-2], pts[-1], lam_end, model, fixed, options)
+        try:
+            res = _land(parameter, pts[-2], pts[-1], lam_end, model, fixed, options, budget)
+        except BudgetExceeded:
+            return pts
         if res.ok:
-            from dataclasses import replace
-
             return pts[:-1] + [replace(res, steps=len(pts))]
     return pts
 
 
-def planar_at(L: float, options: RotatingOptions | None = None, bopts: BranchOptions | None = None) -> RotatingResult:
-    """The planar rotating state at exactly L (> L_c): onset expansion close to L_c, else
-    continuation from onset and a final solve at L."""
-    options = options or RotatingOptions()
-    L_c = critical_length()
-    d = L - L_c
-    if d < 0.05:
-        # Near onset Omega ~ sqrt((L - L_c)/c2): an error eps in the force balance moves the
-        # effective L - L_c by ~eps and Omega by ~eps / (2 (L - L_c)), and the residual
-        # control of solve_bvp (relative to 1 + |f|, with f ~ 1) does not see that.  Measured
-        # at L - L_c = 1e-4: tol 1e-8 gave 1.6e-6 relative error in Omega.  So the tolerance is
-        # tightened by (L - L_c)/0.05 (floor 1e-11); the result records the tol used.
-        options = replace(options, tol=max(options.tol * min(1.0, d / 0.05), 1e-11))
-        # L - L_c = c2 Omega^2 + ...: start at the predicted Omega with L free, then fix L
-        # (c2, c4 only seed the guess: the default tolerance is plenty)
-        try:
-            c2, c4 = onset_coefficient()
-        except RuntimeError:
-            from wavefamily.filament.rotating import _failed
+#: Above this length rotating_filament starts from the state at L_FAR (continued from onset at
+#: a loose tolerance, cached per process) and inserts turns of the far-field circle
+#: (rotating.stretched_guess), in jumps of at most a factor JUMP in L.  At L = 20 the middle of
+#: the filament is on the circle to 0.5% in curvature and Omega is 1/R_inf to 3e-4.
+L_FAR = 20.0
+JUMP = 5.0
+#: Tolerance of the intermediate states that only serve as guesses.
+GUESS_TOL = 1e-5
 
-            return _failed(L, 0.0, RotatingStatus.SINGULAR, options)
-        w = math.sqrt(d / c2)
-        w = math.sqrt(max((-c2 + math.sqrt(c2 * c2 + 4 * c4 * d)) / (2 * c4), 0.0)) if c4 > 0 else w
-        r0 = onset_state(w, options, L_guess=L)
-        if not r0.ok:
-            return r0
-        mode = _Mode(model=PLANAR, L=L, h=0.0)
-        sol, status = _bvp(mode, r0._sol, [r0.omega], options)
-        return _result_from(sol, status, mode, options)
-    br = planar_branch(L, options, bopts)
+
+@functools.lru_cache(maxsize=8)
+def _far_base(options: RotatingOptions) -> RotatingResult:
+    """The planar state at L_FAR at the guess tolerance (a pure function of options; cached)."""
+    return _planar_near(L_FAR, options, BranchOptions(ds_max=2.0), make_budget())
+
+
+def _planar_near(L, options, bopts, budget):
+    """Continuation from onset to L and a landing at L (no final tightening)."""
+    br = planar_branch(L, options, bopts, budget=budget)
     if br.status is not RotatingStatus.CONVERGED:
         if not br.points:
             from wavefamily.filament.rotating import _failed
 
             return _failed(L, 0.0, br.status, options)
         return _result_with_status(br.points[-1], br.status)
-    # land from the two points nearest L
     lams = br.lam
     i = int(np.argmin(np.abs(lams - L)))
     j = max(i - 1, 0) if i > 0 else 1
-    res = _land("L", br.points[j], br.points[i], L, PLANAR, {"h": 0.0}, options)
+    res = _land("L", br.points[j], br.points[i], L, PLANAR, {"h": 0.0}, options, budget)
     return _with_steps(res, len(br.points))
 
 
+def _tighten(res: RotatingResult, options: RotatingOptions, budget) -> RotatingResult:
+    """The same state re-solved at options.tol on the mesh adapted from res (a guess)."""
+    if not res.ok or res.options.tol <= options.tol:
+        return res
+    mode = _Mode(model=PLANAR, L=res.L, h=0.0)
+    x = adapted_mesh(res, solve_tol(options), max_nodes=options.max_nodes)
+    sol, status = _bvp(mode, res._sol, [res.omega], options, x=x, budget=budget)
+    return _with_steps(_result_from(sol, status, mode, options), res.steps)
+
+
+def planar_at(L: float, options: RotatingOptions | None = None, bopts: BranchOptions | None = None,
+              *, max_seconds: float | None = None, progress=None, budget: Budget | None = None) -> RotatingResult:
+    """The planar rotating state at exactly L (> L_c).
+
+    * L - L_c < 0.05: onset expansion (two small-Omega states give c2, c4; one solve at the
+      predicted Omega with L free, one at fixed L).
+    * L <= L_FAR: continuation from onset at the guess tolerance GUESS_TOL, a landing at L,
+      then one solve at options.tol on the adapted mesh.
+    * L > L_FAR: from the (cached) state at L_FAR, jumps in L by factors <= JUMP, each from the
+      previous state with turns of the far-field circle inserted (rotating.stretched_guess);
+      the last jump at options.tol.  Cost: linear in L (mesh sized to the number of turns).
+
+    Budget as :func:`planar_branch`; on BUDGET the result has that status."""
+    options = options or RotatingOptions()
+    budget = make_budget(max_seconds, progress, budget)
+    L_c = critical_length()
+    d = L - L_c
+    loose = replace(options, tol=max(options.tol, GUESS_TOL))
+    try:
+        if d < 0.05:
+            return _planar_onset(L, d, options, budget)
+        if L <= L_FAR or bopts is not None:
+            res = _planar_near(L, loose, bopts or BranchOptions(ds_max=2.0), budget)
+            return _tighten(res, options, budget)
+        base = _far_base(loose)
+        budget.tick(0, note=f"state at L = {L_FAR} (cached), jumping to L = {L}")
+        if not base.ok:
+            return base
+        cur = base
+        while cur.L < L:
+            L_next = min(L, JUMP * cur.L)
+            o = options if L_next == L else loose
+            g, x = stretched_guess(cur, L_next, solve_tol(o))
+            mode = _Mode(model=PLANAR, L=L_next, h=0.0)
+            sol, status = _bvp(mode, g, [cur.omega], o, x=x, budget=budget)
+            nxt = _result_from(sol, status, mode, o, steps=cur.steps + 1)
+            if not nxt.ok:
+                return _with_steps(nxt, cur.steps + 1)
+            cur = nxt
+        return cur
+    except BudgetExceeded:
+        from wavefamily.filament.rotating import _failed
+
+        return _failed(L, 0.0, RotatingStatus.BUDGET, options)
+
+
+def _planar_onset(L, d, options, budget):
+    # Near onset Omega ~ sqrt((L - L_c)/c2): an error eps in the force balance moves the
+    # effective L - L_c by ~eps and Omega by ~eps / (2 (L - L_c)), and the residual
+    # control of solve_bvp (relative to 1 + |f|, with f ~ 1) does not see that.  Measured
+    # at L - L_c = 1e-4: tol 1e-8 gave 1.6e-6 relative error in Omega.  So the tolerance is
+    # tightened by (L - L_c)/0.05 (floor 1e-11); the result records the tol used.
+    options = replace(options, tol=max(options.tol * min(1.0, d / 0.05), 1e-11))
+    # L - L_c = c2 Omega^2 + ...: start at the predicted Omega with L free, then fix L
+    # (c2, c4 only seed the guess: the default tolerance is plenty)
+    from wavefamily.errors import SolverError
+
+    try:
+        c2, c4 = onset_coefficient(budget=budget)
+    except SolverError:
+        from wavefamily.filament.rotating import _failed
+
+        return _failed(L, 0.0, RotatingStatus.SINGULAR, options)
+    w = math.sqrt(d / c2)
+    w = math.sqrt(max((-c2 + math.sqrt(c2 * c2 + 4 * c4 * d)) / (2 * c4), 0.0)) if c4 > 0 else w
+    r0 = onset_state(w, options, L_guess=L, budget=budget)
+    if not r0.ok:
+        return r0
+    mode = _Mode(model=PLANAR, L=L, h=0.0)
+    sol, status = _bvp(mode, r0._sol, [r0.omega], options, budget=budget)
+    return _result_from(sol, status, mode, options)
+
+
 def helix_branch(base: RotatingResult, h_end: float, options: RotatingOptions | None = None,
-                 bopts: BranchOptions | None = None, h_first: float = 0.02) -> FilamentBranch:
-    """Continue a planar state (h = 0) in h at fixed L as a spatial state (Eq. R3)."""
+                 bopts: BranchOptions | None = None, h_first: float = 0.02, *, max_seconds: float | None = None,
+                 progress=None, budget: Budget | None = None) -> FilamentBranch:
+    """Continue a planar state (h = 0) in h at fixed L as a spatial state (Eq. R3).
+
+    Budget as :func:`planar_branch` (status BUDGET with the states so far)."""
+    if not isinstance(base, RotatingResult) or not base.ok:
+        from wavefamily._validate import ValidationError
+
+        raise ValidationError("base", getattr(base, "status", base), "a converged RotatingResult")
+    h_end = _check_h(h_end, "h_end")
+    h_first = real("h_first", h_first, 0.0, 0.5, lo_open=True)
     options = options or RotatingOptions()
     bopts = bopts or BranchOptions(ds=0.03, ds_max=0.05, ds_min=1e-5, weight=1.0)
+    budget = make_budget(max_seconds, progress, budget)
     L = base.L
-    m0 = _Mode(model=SPATIAL, L=L, h=0.0, mj=2 if base.model == SPATIAL else int(np.argmax(np.abs(base.t[-1]))))
-    g0 = (lambda x: planar_to_spatial(base._sol(x))) if base.model == PLANAR else base._sol
-    sol, st = _bvp(m0, g0, [base.omega], options)
-    r0 = _result_from(sol, st, m0, options)
-    if not r0.ok:
-        return FilamentBranch("h", (), r0.status)
-    m1 = _Mode(model=SPATIAL, L=L, h=h_first, mj=int(np.argmax(np.abs(r0.t[-1]))))
-    sol, st = _bvp(m1, r0._sol, [r0.omega], options)
-    r1 = _result_from(sol, st, m1, options)
-    if not r1.ok:
-        return FilamentBranch("h", (r0,), r1.status)
-    pts, status, folds, rej = _arc("h", [r0, r1], h_end, SPATIAL, {"L": L}, options, bopts)
-    pts = _end_exactly("h", pts, h_end, SPATIAL, {"L": L}, options, status)
+    try:
+        m0 = _Mode(model=SPATIAL, L=L, h=0.0, mj=2 if base.model == SPATIAL else int(np.argmax(np.abs(base.t[-1]))))
+        g0 = (lambda x: planar_to_spatial(base._sol(x))) if base.model == PLANAR else base._sol
+        x0 = adapted_mesh(base, solve_tol(options), max_nodes=options.max_nodes) if base._rms is not None else None
+        sol, st = _bvp(m0, g0, [base.omega], options, x=x0, budget=budget)
+        r0 = _result_from(sol, st, m0, options)
+        if not r0.ok:
+            return FilamentBranch("h", (), r0.status)
+        m1 = _Mode(model=SPATIAL, L=L, h=h_first, mj=int(np.argmax(np.abs(r0.t[-1]))))
+        sol, st = _bvp(m1, r0._sol, [r0.omega], options, x=adapted_mesh(r0, solve_tol(options), max_nodes=options.max_nodes),
+                       budget=budget)
+        r1 = _result_from(sol, st, m1, options)
+        if not r1.ok:
+            return FilamentBranch("h", (r0,), r1.status)
+    except BudgetExceeded:
+        return FilamentBranch("h", (), RotatingStatus.BUDGET)
+    pts, status, folds, rej = _arc("h", [r0, r1], h_end, SPATIAL, {"L": L}, options, bopts, budget)
+    pts = _end_exactly("h", pts, h_end, SPATIAL, {"L": L}, options, status, budget)
     return FilamentBranch("h", tuple(pts), status, tuple(folds), rej)
 
 
-def helix_at(base: RotatingResult, h: float, options: RotatingOptions | None = None) -> RotatingResult:
+def helix_at(base: RotatingResult, h: float, options: RotatingOptions | None = None, *,
+             max_seconds: float | None = None, progress=None, budget: Budget | None = None) -> RotatingResult:
     """The helix at flow h and the length of the planar state ``base``."""
     options = options or RotatingOptions()
-    br = helix_branch(base, h, options)
+    budget = make_budget(max_seconds, progress, budget)
+    br = helix_branch(base, h, options, budget=budget)
     if br.status is not RotatingStatus.CONVERGED or len(br.points) < 2:
         last = br.points[-1] if br.points else base
         return _result_with_status(last, br.status if br.status is not RotatingStatus.CONVERGED
                                    else RotatingStatus.NOT_CONVERGED)
     i = int(np.argmin(np.abs(br.lam - h)))
     j = i - 1 if i > 0 else 1
-    res = _land("h", br.points[j], br.points[i], h, SPATIAL, {"L": base.L}, options)
+    try:
+        res = _land("h", br.points[j], br.points[i], h, SPATIAL, {"L": base.L}, options, budget)
+    except BudgetExceeded:
+        return _result_with_status(br.points[i], RotatingStatus.BUDGET)
     return _with_steps(res, len(br.points))
 
 
 def _with_steps(res: RotatingResult, steps: int) -> RotatingResult:
-    from dataclasses import replace
-
     return replace(res, steps=steps)
 
 
 def _result_with_status(res: RotatingResult, status: RotatingStatus) -> RotatingResult:
-    from dataclasses import replace
-
     return replace(res, status=status, omega=float("nan"), period=float("nan"), Rc_mid=float("nan"))

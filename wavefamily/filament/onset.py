@@ -43,6 +43,7 @@ import mpmath as mp
 import numpy as np
 import scipy.linalg
 
+from wavefamily._validate import integer, real
 from wavefamily.errors import SolverError
 
 __all__ = [
@@ -60,24 +61,14 @@ __all__ = [
 ]
 
 
-def _check_L(L) -> float:
-    try:
-        Lf = float(L)
-    except (TypeError, ValueError):
-        raise ValueError(f"L must be a real number > 0 (units of rho0), got {L!r}") from None
-    if not np.isfinite(Lf) or Lf <= 0:
-        raise ValueError(f"L must be finite and > 0 (units of rho0), got {L!r}")
-    return Lf
+def _check_L(L, name: str = "L") -> float:
+    """L in units of rho0: a finite real number > 0 (wavefamily._validate.real)."""
+    return real(name, L, 0.0, lo_open=True)
 
 
-def _check_h(h) -> float:
-    try:
-        hf = float(h)
-    except (TypeError, ValueError):
-        raise ValueError(f"h must be a real number in [0, 1), got {h!r}") from None
-    if not np.isfinite(hf) or not (0.0 <= hf < 1.0):
-        raise ValueError(f"h must be finite and in [0, 1) (h >= 1: the flow overcomes the motors), got {h!r}")
-    return hf
+def _check_h(h, name: str = "h") -> float:
+    """The flow h (Eq. rescale): a finite real number in [0, 1) (h >= 1: the flow overcomes the motors)."""
+    return real(name, h, 0.0, 1.0, hi_open=True)
 
 
 def onset_length(h: float, n: int = 64, xtol: float = 1e-10):

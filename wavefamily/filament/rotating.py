@@ -37,11 +37,12 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.integrate import solve_bvp
 
+from wavefamily._validate import Budget, BudgetExceeded, ValidationError, boolean, integer, real
 from wavefamily.errors import SolverError
 from wavefamily.filament.onset import _check_h, _check_L  # one place for the input checks
 
@@ -54,6 +55,25 @@ SPATIAL = "spatial"
 #: collocation), so the error of Omega and Rc_mid falls like n_nodes^-4 (tested: observed
 #: slope -4.3 over the adaptive meshes of a tolerance sweep).
 ORDER = 4
+
+#: Largest RotatingOptions.max_nodes accepted: 12 states x 2e6 nodes is a sparse system of
+#: 2.4e7 unknowns (~5 GB of LU factors), beyond which a solve cannot run on a workstation.
+MAX_NODES_LIMIT = 2_000_000
+
+#: At fixed L the BVP is solved in sigma (see _bvp) at tol * SIGMA_TOL_FACTOR: measured at
+#: L = 14 and 30 against tol 1e-11 references, the sigma-scaled solve at 1e-9 is as accurate
+#: as the x-scaled one at 1e-8 (Omega, Rc_mid to 4e-12 .. 4e-13 against 3e-12 .. 6e-12).
+SIGMA_TOL_FACTOR = 0.1
+
+
+def solve_tol(options, free=None) -> float:
+    """The solve_bvp tolerance of a solve with parameter ``free`` (None: fixed L, sigma-scaled)."""
+    return options.tol * (SIGMA_TOL_FACTOR if free is None else 1.0)
+
+
+#: Default cap on the number of solve_bvp calls of one rotating_filament / branch call (the
+#: budget's unit); a continuation to L = 60 at tol 1e-8 needs ~300, rotating_filament(1000) ~10.
+MAX_SOLVES = 5000
 
 
 @dataclass(frozen=True)
@@ -89,18 +109,13 @@ class RotatingOptions:
     amplitude_floor: float = 1e-7
 
     def __post_init__(self):
-        for name in ("tol", "bc_tol", "amplitude_floor"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v < 1):
-                raise ValueError(f"{name} must be in (0, 1), got {v!r}")
-        if self.tol < 1e-13:
-            raise ValueError(f"tol must be >= 1e-13 (double precision), got {self.tol!r}")
-        if not (isinstance(self.max_nodes, int) and self.max_nodes >= 100):
-            raise ValueError(f"max_nodes must be an int >= 100, got {self.max_nodes!r}")
-        if not (math.isfinite(self.nodes_per_length) and self.nodes_per_length > 0):
-            raise ValueError(f"nodes_per_length must be > 0, got {self.nodes_per_length!r}")
-        if not (isinstance(self.min_nodes, int) and 10 <= self.min_nodes <= self.max_nodes):
-            raise ValueError(f"min_nodes must be an int in [10, max_nodes], got {self.min_nodes!r}")
+        real("RotatingOptions.tol", self.tol, 1e-13, 1.0, hi_open=True)
+        real("RotatingOptions.bc_tol", self.bc_tol, 0.0, 1.0, lo_open=True, hi_open=True)
+        real("RotatingOptions.amplitude_floor", self.amplitude_floor, 0.0, 1.0, lo_open=True, hi_open=True)
+        integer("RotatingOptions.max_nodes", self.max_nodes, 100, MAX_NODES_LIMIT,
+                reason_hi="a larger collocation system does not fit in memory")
+        real("RotatingOptions.nodes_per_length", self.nodes_per_length, 0.0, 1e4, lo_open=True)
+        integer("RotatingOptions.min_nodes", self.min_nodes, 10, self.max_nodes)
 
 
 class RotatingStatus(enum.Enum):
@@ -117,6 +132,8 @@ class RotatingStatus(enum.Enum):
     SINGULAR = ("solve_bvp met a singular Jacobian or diverged: start from a closer solution "
                 "(`guess=`) or a smaller continuation step")
     NOT_CONVERGED = "continuation stalled (step below its minimum): the branch may end here"
+    BUDGET = ("the budget was used up (max_seconds= wall time or the cap on BVP solves): raise "
+              "max_seconds=, or start closer with guess=; the last converged state is attached")
 
     @property
     def message(self) -> str:
@@ -186,6 +203,7 @@ class RotatingResult:
     options: RotatingOptions = field(default_factory=RotatingOptions, repr=False)
     steps: int = 0
     _sol: object = field(default=None, repr=False, compare=False)
+    _rms: object = field(default=None, repr=False, compare=False)  # solve_bvp rms residual per interval
 
     @property
     def ok(self) -> bool:
@@ -233,6 +251,57 @@ def planar_to_spatial(y):
     return np.vstack([ux, uy, z, t, m, F])
 
 
+def planar_jac(x, y, omega, L):
+    """Analytic Jacobians of :func:`planar_rhs`: (df/dy of shape (6, 6, m), df/dOmega and
+    df/dL of shape (6, m)).  Checked against finite differences in tests/test_rotating.py."""
+    th, k, N, Lam, ux, uy = y
+    c, s = np.cos(th), np.sin(th)
+    Ut = ux * c + uy * s
+    kUt = ux * s - uy * c
+    m = th.size
+    J = np.zeros((6, 6, m))
+    J[0, 1] = 1.0
+    J[1, 2] = -1.0
+    J[2, 0], J[2, 1], J[2, 3], J[2, 4], J[2, 5] = -omega * kUt, -Lam, -k, omega * c, omega * s
+    J[3, 0], J[3, 1], J[3, 2], J[3, 4], J[3, 5] = omega * Ut, N, k, omega * s, -omega * c
+    J[4, 0] = -s
+    J[5, 0] = c
+    J *= L
+    dw = L * np.vstack([0 * th, 0 * th, Ut, kUt, 0 * th, 0 * th])
+    dL = np.vstack([k, -N, omega * Ut - Lam * k, omega * kUt + 1.0 + N * k, c, s])
+    return J, dw, dL
+
+
+def _skew(a):
+    """[a]_x of shape (3, 3, m) with [a]_x b = a x b."""
+    z = np.zeros_like(a[0])
+    return np.array([[z, -a[2], a[1]], [a[2], z, -a[0]], [-a[1], a[0], z]])
+
+
+def spatial_jac(x, y, omega, L, h):
+    """Analytic Jacobians of :func:`spatial_rhs`: (df/dy (12, 12, m), df/dOmega, df/dL, df/dh,
+    each (12, m))."""
+    U, t, mm, F = y[0:3], y[3:6], y[6:9], y[9:12]
+    m = U.shape[1]
+    J = np.zeros((12, 12, m))
+    eye = np.eye(3)[:, :, None]
+    J[0:3, 3:6] = eye
+    st = _skew(t)
+    J[3:6, 3:6] = _skew(mm)       # d(m x t)/dt = [m]_x
+    J[3:6, 6:9] = -st             # d(m x t)/dm = -[t]_x
+    J[6:9, 3:6] = _skew(F)        # d(F x t)/dt = [F]_x
+    J[6:9, 9:12] = -st            # d(F x t)/dF = -[t]_x
+    J[9, 1] = -omega
+    J[10, 0] = omega
+    J[9:12, 3:6] = eye
+    J *= L
+    z = np.zeros(m)
+    dw = L * np.vstack([z] * 9 + [-U[1], U[0], z])
+    dL = spatial_rhs(x, y, omega, 1.0, h)
+    dh = L * np.vstack([z] * 11 + [-np.ones(m)])
+    return J, dw, dL, dh
+
+
 # ---------------------------------------------------------------------------------------------
 # one BVP solve in a given mode
 
@@ -253,11 +322,22 @@ class _Mode:
     mj: int = 2  # spatial: the component of m(L) left out (largest |t(L)| component)
 
 
-def _funs(mode: _Mode):
+def _funs(mode: _Mode, budget: Budget | None = None):
+    """(fun, bc, fun_jac) of solve_bvp for this mode.  ``budget``: its wall-time limit is
+    checked at every evaluation of fun (tick(0)), so that one long solve_bvp call also stops
+    on time (BudgetExceeded propagates out of solve_bvp)."""
+    check = (lambda: budget.tick(0)) if budget is not None else (lambda: None)
     if mode.model == PLANAR:
         def fun(x, y, p):
+            check()
             L = p[1] if mode.free == "L" else mode.L
             return planar_rhs(x, y, p[0], L)
+
+        def fun_jac(x, y, p):
+            L = p[1] if mode.free == "L" else mode.L
+            J, dw, dL = planar_jac(x, y, p[0], L)
+            dp = [dw] if mode.free is None else [dw, dL]
+            return J, np.stack(dp, axis=1)
 
         def bc(ya, yb, p):
             base = [ya[4], ya[5], ya[1], ya[0], yb[1], yb[2], yb[3]]
@@ -268,9 +348,17 @@ def _funs(mode: _Mode):
         keep = [6 + i for i in range(3) if i != mode.mj]
 
         def fun(x, y, p):
+            check()
             L = p[1] if mode.free == "L" else mode.L
             h = p[1] if mode.free == "h" else mode.h
             return spatial_rhs(x, y, p[0], L, h)
+
+        def fun_jac(x, y, p):
+            L = p[1] if mode.free == "L" else mode.L
+            h = p[1] if mode.free == "h" else mode.h
+            J, dw, dL, dh = spatial_jac(x, y, p[0], L, h)
+            dp = [dw] if mode.free is None else [dw, dL if mode.free == "L" else dh]
+            return J, np.stack(dp, axis=1)
 
         def bc(ya, yb, p):
             base = [ya[0], ya[1], ya[2], ya[6], ya[7], ya[8], ya[3] ** 2 + ya[4] ** 2 + ya[5] ** 2 - 1.0,
@@ -278,7 +366,7 @@ def _funs(mode: _Mode):
             if mode.free is not None:
                 base.append(mode.extra(p, yb))
             return np.array(base)
-    return fun, bc
+    return fun, bc, fun_jac
 
 
 def _fresh_mesh(L: float, options: RotatingOptions) -> np.ndarray:
@@ -287,21 +375,39 @@ def _fresh_mesh(L: float, options: RotatingOptions) -> np.ndarray:
     return np.linspace(0.0, 1.0, n)
 
 
-def _bvp(mode: _Mode, guess_fn, p0, options: RotatingOptions, node_cap: int | None = None):
-    """Run solve_bvp from guess_fn(x) on a fresh mesh.  Returns (sol, status).
+def _bvp(mode: _Mode, guess_fn, p0, options: RotatingOptions, node_cap: int | None = None,
+         x: np.ndarray | None = None, budget: Budget | None = None):
+    """Run solve_bvp from guess_fn(x).  Returns (sol, status).
 
-    ``node_cap`` (continuation trial steps) lowers max_nodes so that a step that is too long
-    fails fast instead of refining a non-converging iterate up to options.max_nodes."""
-    L_mesh = p0[1] if mode.free == "L" else mode.L
-    x = _fresh_mesh(L_mesh, options)
+    ``x``: the starting mesh on [0, 1] (e.g. :func:`adapted_mesh` of a neighbouring state);
+    default a fresh uniform mesh.  ``node_cap`` (continuation trial steps) lowers max_nodes so
+    that a step that is too long fails fast instead of refining a non-converging iterate up to
+    options.max_nodes.  ``budget``: one tick per call (the unit is one BVP solve) and its
+    wall-time limit checked inside; BudgetExceeded propagates to the entry point."""
+    if x is None:
+        L_mesh = p0[1] if mode.free == "L" else mode.L
+        x = _fresh_mesh(L_mesh, options)
+    if budget is not None:
+        budget.tick(1, note=f"{mode.model} solve at {mode.free or 'fixed'} L = {mode.L:.6g}, h = {mode.h:.6g}, "
+                    f"{x.size} nodes")
     y0 = guess_fn(x)
-    fun, bc = _funs(mode)
+    max_nodes = min(options.max_nodes, node_cap) if node_cap else options.max_nodes
+    max_nodes = max(max_nodes, 2 * x.size)
+    # At fixed L the BVP is solved in sigma itself (the scaled mode with L = 1 on [0, L]):
+    # solve_bvp's residual is relative to 1 + |dy/d(variable)|, and on x = sigma/L every
+    # derivative carries a factor L, which makes the tolerance on the components that vanish on
+    # the far-field circle (kappa', N', Lambda') L times stricter than on the others; in sigma
+    # the residual test means the same at every L, so the mesh grows like L, not L^(4/3).
+    scale = mode.L if mode.free is None else 1.0
+    m_solve = mode if mode.free is not None else replace(mode, L=1.0)
+    fun, bc, fun_jac = _funs(m_solve, budget)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         # a diverging Newton iterate may overflow inside solve_bvp; it reports that as a
         # failure status, which we turn into SINGULAR below (never a silent NaN)
-        sol = solve_bvp(fun, bc, x, y0, p=np.asarray(p0, dtype=float), tol=options.tol,
-                        bc_tol=options.bc_tol,
-                        max_nodes=min(options.max_nodes, node_cap) if node_cap else options.max_nodes)
+        sol = solve_bvp(fun, bc, x * scale, y0, p=np.asarray(p0, dtype=float), tol=solve_tol(options, mode.free),
+                        bc_tol=options.bc_tol, fun_jac=fun_jac, max_nodes=max_nodes)
+    if scale != 1.0:
+        sol = _Unscaled(sol, scale)
     finite = np.all(np.isfinite(sol.y)) and np.all(np.isfinite(sol.p))
     if sol.status == 0 and finite:
         status = RotatingStatus.CONVERGED
@@ -310,6 +416,109 @@ def _bvp(mode: _Mode, guess_fn, p0, options: RotatingOptions, node_cap: int | No
     else:
         status = RotatingStatus.SINGULAR
     return sol, status
+
+
+class _Unscaled:
+    """A solve_bvp result on sigma in [0, L] seen on x = sigma/L (x, sol(x); y, p unchanged;
+    rms_residuals are per interval and need no change)."""
+
+    def __init__(self, sol, L):
+        self._s, self._L = sol, L
+        self.x = sol.x / L
+        self.y, self.p, self.status, self.niter = sol.y, sol.p, sol.status, sol.niter
+        self.rms_residuals, self.message = sol.rms_residuals, sol.message
+        inner = sol.sol
+        self.sol = lambda x, nu=0: inner(np.asarray(x) * L, nu) * (L**nu)
+
+
+def adapted_mesh(result: "RotatingResult", tol: float, L_new: float | None = None,
+                 safety: float = 0.4, max_nodes: int | None = None) -> np.ndarray:
+    """A mesh on x = sigma/L in [0, 1] sized for ``tol`` from a converged state's residuals.
+
+    solve_bvp's rms residual on an interval of width H scales like H^3 (the derivative error of
+    its 4th-order cubic-spline collocation), so the interval that had residual r is given the
+    width H (safety tol / r)^(1/3) (factor limited to [1/20, 2]); the new mesh equidistributes
+    that density.  A solve on it usually passes solve_bvp's residual test in its first round
+    instead of refining a uniform mesh 3-5 times, and the mesh is re-made for every solve (it
+    never accumulates nodes along a continuation).  ``L_new``: the target length when it
+    differs from result.L (the density is kept per unit sigma, so a jump in L is allowed only
+    through :func:`stretched_guess`, which inserts turns)."""
+    sig = result.sigma
+    H = np.diff(sig)
+    r = np.asarray(result._rms, dtype=float)
+    fac = np.clip((safety * tol / np.maximum(r, 1e-300)) ** (1.0 / 3.0), 0.05, 2.0)
+    dens = 1.0 / (H * fac)  # nodes per unit sigma on each old interval
+    return _mesh_from_density(sig, dens, L_new or result.L, max_nodes)
+
+
+def _mesh_from_density(sig, dens, L_new, max_nodes=None):
+    """Equidistribute a piecewise-constant density (per unit sigma on the intervals of the
+    sigma-mesh ``sig``) onto [0, L_new] (linearly stretched) and return the mesh in x."""
+    cum = np.concatenate([[0.0], np.cumsum(dens * np.diff(sig))])
+    n = int(math.ceil(cum[-1] * L_new / sig[-1])) + 1
+    n = max(n, 20)
+    if max_nodes is not None:
+        n = min(n, max(20, max_nodes // 2))
+    x = np.interp(np.linspace(0.0, cum[-1], n), cum, sig / sig[-1])
+    x[0], x[-1] = 0.0, 1.0
+    return x
+
+
+def stretched_guess(result: "RotatingResult", L_new: float, tol: float, safety: float = 0.4):
+    """Guess and mesh for the planar state at L_new > result.L by inserting turns of circle.
+
+    Far from both ends a long rotating filament lies on a circle about the tether (F ~ 0,
+    N ~ 0, Lambda ~ 0, kappa ~ 1/R: Sec. Circular Orbits with alpha = 0).  The state at L is
+    cut at sigma_s = L/2, the circle through that point (its position, tangent angle and
+    curvature) is continued over L_new - L, and the outer part is rotated about the circle's
+    centre by the inserted angle and shifted in sigma.  The intrinsic quantities (kappa, N,
+    Lambda) are copied.  The mesh density of the middle is repeated over the insertion, so the
+    mesh is sized to the number of turns.  Returns (guess_fn on x in [0, 1], x-mesh)."""
+    L0 = result.L
+    dL = L_new - L0
+    sol = result._sol
+    ss = 0.5 * L0
+    th_s, k_s, N_s, Lam_s, ux_s, uy_s = sol(np.array([ss / L0]))[:, 0]
+    cth, sth = math.cos(th_s), math.sin(th_s)
+    # centre of the osculating circle at sigma_s: U_s + n_s / kappa_s with n_s = k x t_s
+    cx, cy = ux_s - sth / k_s, uy_s + cth / k_s
+    phi = k_s * dL  # inserted angle
+
+    def guess(x):
+        sg = np.asarray(x) * L_new
+        out = np.empty((6, sg.size))
+        a = sg <= ss
+        b = (sg > ss) & (sg < ss + dL)
+        c = sg >= ss + dL
+        out[:, a] = sol(sg[a] / L0)
+        d = sg[b] - ss
+        ang = k_s * d
+        out[0, b] = th_s + ang
+        out[1, b], out[2, b], out[3, b] = k_s, N_s, Lam_s
+        ca, sa = np.cos(ang), np.sin(ang)
+        out[4, b] = cx + ca * (ux_s - cx) - sa * (uy_s - cy)
+        out[5, b] = cy + sa * (ux_s - cx) + ca * (uy_s - cy)
+        yc = sol((sg[c] - dL) / L0)
+        cp, sp = math.cos(phi), math.sin(phi)
+        out[0, c] = yc[0] + phi
+        out[1:4, c] = yc[1:4]
+        out[4, c] = cx + cp * (yc[4] - cx) - sp * (yc[5] - cy)
+        out[5, c] = cy + sp * (yc[4] - cx) + cp * (yc[5] - cy)
+        return out
+
+    # mesh: the adapted density of the state at L0, its middle value repeated over the insertion
+    sig = result.sigma
+    H = np.diff(sig)
+    r = np.asarray(result._rms, dtype=float)
+    fac = np.clip((safety * tol / np.maximum(r, 1e-300)) ** (1.0 / 3.0), 0.05, 2.0)
+    dens = 1.0 / (H * fac)
+    mid = (sig[:-1] > 0.25 * L0) & (sig[1:] < 0.75 * L0)
+    d_mid = float(np.median(dens[mid])) if mid.any() else float(np.median(dens))
+    i = int(np.searchsorted(sig, ss))
+    sig_new = np.concatenate([sig[:i], [ss, ss + dL], sig[i:] + dL])
+    dens_new = np.concatenate([dens[:i - 1], [dens[i - 1], d_mid, dens[i - 1]], dens[i:]])
+    x = _mesh_from_density(sig_new, dens_new, L_new)
+    return guess, x
 
 
 def _result_from(sol, status, mode: _Mode, options: RotatingOptions, steps: int = 0) -> RotatingResult:
@@ -356,6 +565,7 @@ def _result_from(sol, status, mode: _Mode, options: RotatingOptions, steps: int 
         tether_force=F0, status=status, model=mode.model, niter=int(sol.niter), n_nodes=int(x.size),
         max_residual=float(np.max(sol.rms_residuals)) if sol.rms_residuals.size else float("nan"),
         options=options, steps=steps, _sol=sol.sol if good else None,
+        _rms=np.asarray(sol.rms_residuals) if good else None,
     )
 
 
@@ -378,34 +588,55 @@ def _largest_t_component(result: RotatingResult) -> int:
 
 
 def solve_at(L: float, h: float, guess: RotatingResult, options: RotatingOptions, steps: int = 0,
-             model: str | None = None) -> RotatingResult:
-    """One solve at fixed (L, h) with Omega unknown, from the state of ``guess``."""
+             model: str | None = None, budget: Budget | None = None) -> RotatingResult:
+    """One solve at fixed (L, h) with Omega unknown, from the state of ``guess`` (on the mesh
+    adapted to the guess's residuals when it has them)."""
     model = model or (PLANAR if h == 0.0 and guess.model == PLANAR else SPATIAL)
     mj = _largest_t_component(guess) if model == SPATIAL else 2
     mode = _Mode(model=model, L=L, h=h, free=None, mj=mj)
-    sol, status = _bvp(mode, _guess_from(guess, model), [guess.omega], options)
+    x = adapted_mesh(guess, solve_tol(options), L_new=L, max_nodes=options.max_nodes) if guess._rms is not None else None
+    sol, status = _bvp(mode, _guess_from(guess, model), [guess.omega], options, x=x, budget=budget)
     return _result_from(sol, status, mode, options, steps)
 
 
+def nodes_needed(L: float, tol: float) -> int:
+    """Estimated final mesh of a planar state of length L at ``tol``: measured densities of
+    the sigma-scaled solve, ~58 nodes per unit length at tol 1e-8 far from the ends, scaling
+    like tol^(-1/3) (the residual is O(H^3)); used to refuse requests beyond max_nodes."""
+    return int(60 + 58.0 * L * (1e-8 / tol) ** (1.0 / 3.0))
+
+
 def rotating_filament(L, h=0.0, *, options: RotatingOptions | None = None, guess: RotatingResult | None = None,
-                      raise_on_failure: bool = True) -> RotatingResult:
+                      raise_on_failure: bool = True, max_seconds: float | None = None,
+                      progress=None) -> RotatingResult:
     """The rigidly rotating state of the tethered filament of length L in the flow h.
 
     Parameters
     ----------
     L : float
-        Length in units of rho0, > 0.  For L <= L_c = 3.12686... (h = 0) no rotating state
-        exists: the result has status NO_ROTATING_STATE (and SolverError is raised).
+        Length in units of rho0, > 0.  For L <= L_c = 3.126862813499139 (h = 0) no rotating
+        state exists: the result has status NO_ROTATING_STATE (and SolverError is raised).
+        L is reachable while its estimated mesh (:func:`nodes_needed`, ~58 L nodes at tol
+        1e-8) fits in ``options.max_nodes``; beyond, ValidationError says which L is.
     h : float
         Flow along k (Eq. rescale), 0 <= h < 1.  h = 0 gives the planar spiral (Eq. R2);
         h > 0 the helix (Eq. R3), reached by continuation in h from the planar state.
     options : RotatingOptions, optional
         Tolerances and mesh controls (defaults: tol 1e-8, which gives Omega and Rc_mid to
-        about 1e-8 relative; see docs/filament.md).
+        about 1e-11 relative away from onset; see docs/filament.md).
     guess : RotatingResult, optional
         A nearby converged state to start from (skips the continuation from onset).
     raise_on_failure : bool
         Raise SolverError (with the result attached) unless the status is CONVERGED.
+    max_seconds : float, optional
+        Wall-time limit; when it is reached the result has status BUDGET (SolverError if
+        raise_on_failure).  There is always a cap of MAX_SOLVES solve_bvp calls.
+    progress : callable, "stderr" or None
+        Where progress lines go while it runs (every 10 s); None (default): silent.
+
+    Cost (docs/filament.md): continuation from onset up to L = 20 (cached per process), then
+    jumps with inserted turns of the far-field circle: linear in L, e.g. L = 100 ~3 s,
+    L = 1000 ~30 s on a loaded 2-core machine.
 
     Returns
     -------
@@ -416,11 +647,19 @@ def rotating_filament(L, h=0.0, *, options: RotatingOptions | None = None, guess
 
     L = _check_L(L)
     h = _check_h(h)
+    raise_on_failure = boolean("raise_on_failure", raise_on_failure)
     options = options or RotatingOptions()
     if not isinstance(options, RotatingOptions):
-        raise TypeError(f"options must be a RotatingOptions, got {type(options).__name__}")
-    if guess is not None and not guess.ok:
-        raise ValueError(f"guess must be a converged RotatingResult, got status {guess.status.name}")
+        raise ValidationError("options", options, "a RotatingOptions (or None)")
+    if guess is not None and not (isinstance(guess, RotatingResult) and guess.ok):
+        raise ValidationError("guess", getattr(guess, "status", guess), "a converged RotatingResult")
+    need = nodes_needed(L, options.tol) * (2 if h > 0 else 1)
+    if need > options.max_nodes:
+        L_max = (options.max_nodes / (2 if h > 0 else 1) - 60) / (58.0 * (1e-8 / options.tol) ** (1 / 3))
+        raise ValidationError("L", L, f"a length <= {L_max:.0f} at tol {options.tol:g} and max_nodes "
+                              f"{options.max_nodes} (raise RotatingOptions.max_nodes, up to {MAX_NODES_LIMIT}, "
+                              "or loosen tol)", f"it needs about {need} mesh nodes")
+    budget = cont.make_budget(max_seconds, progress)
     L_c = critical_length()
     # below onset the straight state is linearly stable and no rotating branch bifurcates
     # (h = 0: L_c; h > 0: the Hopf length L_H(h) > L_c, wavefamily.filament.onset.onset_length)
@@ -431,18 +670,25 @@ def rotating_filament(L, h=0.0, *, options: RotatingOptions | None = None, guess
             what = "L_c" if h == 0.0 else f"L_H(h = {h})"
             raise SolverError(f"L = {L!r} <= {what} = {L_on:.10f}: {res.status.message}", res)
         return res
-    if guess is not None:
-        res = solve_at(L, h, guess, options, model=PLANAR if (h == 0.0 and guess.model == PLANAR) else SPATIAL)
-    elif h == 0.0:
-        res = cont.planar_at(L, options)
-    else:
-        base = cont.planar_at(L, options)
-        if not base.ok:
-            res = base
+    try:
+        if guess is not None:
+            budget.tick(0)
+            res = solve_at(L, h, guess, options, model=PLANAR if (h == 0.0 and guess.model == PLANAR) else SPATIAL,
+                           budget=budget)
+        elif h == 0.0:
+            res = cont.planar_at(L, options, budget=budget)
         else:
-            res = cont.helix_at(base, h, options)
+            base = cont.planar_at(L, options, budget=budget)
+            if not base.ok:
+                res = base
+            else:
+                res = cont.helix_at(base, h, options, budget=budget)
+    except BudgetExceeded:
+        res = _failed(L, h, RotatingStatus.BUDGET, options)
     if raise_on_failure and not res.ok:
-        raise SolverError(f"rotating_filament(L={L}, h={h}): {res.status.message}", res)
+        raise SolverError(f"rotating_filament(L={L}, h={h}): {res.status.message}"
+                          + (f" (after {budget.elapsed:.1f} s, {budget.used} BVP solves)"
+                             if res.status is RotatingStatus.BUDGET else ""), res)
     return res
 
 
