@@ -2,11 +2,13 @@
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 import pytest
 
 import wavefamily
+from wavefamily._validate import ValidationError
 from wavefamily.errors import SolverError
 from wavefamily.filament import continuation as cont
 from wavefamily.filament.rotating import (
@@ -126,10 +128,52 @@ def test_straight_state_is_not_returned_as_rotating(state8):
 
 
 def test_mesh_limit_status():
-    r = rotating_filament(8.0, options=RotatingOptions(max_nodes=100, min_nodes=10), raise_on_failure=False)
+    # a mesh budget that cannot hold the state is refused before computing, saying what is
+    # reachable (nodes_needed(8, 1e-8) = 1048 > 100)
+    with pytest.raises(ValidationError, match=r"L must be a length <= 0 .*max_nodes 100"):
+        rotating_filament(8.0, options=RotatingOptions(max_nodes=100, min_nodes=10))
+    # one that passes the estimate but is too small for the end regions ends with MESH_LIMIT
+    r = rotating_filament(8.0, options=RotatingOptions(max_nodes=1100, min_nodes=10), raise_on_failure=False)
     assert r.status is RotatingStatus.MESH_LIMIT and "max_nodes" in r.status.message
     with pytest.raises(SolverError):
-        rotating_filament(8.0, options=RotatingOptions(max_nodes=100, min_nodes=10))
+        rotating_filament(8.0, options=RotatingOptions(max_nodes=1100, min_nodes=10))
+
+
+def test_out_of_reach_length_is_refused_with_what_is_reachable():
+    with pytest.raises(ValidationError) as exc:
+        rotating_filament(5000.0)
+    assert exc.value.name == "L" and "<= 1230" in str(exc.value) and "max_nodes" in str(exc.value)
+
+
+def test_budget_stops_a_long_run_with_status_and_progress():
+    lines = []
+    t0 = time.perf_counter()
+    r = rotating_filament(1000.0, options=RotatingOptions(), max_seconds=0.5, progress=lines.append,
+                          raise_on_failure=False)
+    # the wall-time limit is checked at every evaluation of the ODE right side, so the run stops
+    # within one evaluation of it (ms) plus the set-up (L_c, imports): 20 s is a loose bound
+    assert time.perf_counter() - t0 < 20.0
+    assert r.status is RotatingStatus.BUDGET and "max_seconds" in r.status.message and math.isnan(r.omega)
+    with pytest.raises(SolverError, match="budget"):
+        rotating_filament(1000.0, max_seconds=0.5)
+    with pytest.raises(ValidationError, match="max_seconds"):
+        rotating_filament(10.0, max_seconds=-1.0)
+    with pytest.raises(ValidationError, match="progress"):
+        rotating_filament(10.0, progress=3)
+
+
+def test_progress_lines_when_it_runs_long():
+    from wavefamily._validate import Budget
+
+    lines = []
+    b = Budget(max_units=100, unit="BVP solves", progress=lines.append, progress_every=1e-9).start()
+    br = cont.planar_branch(4.0, FAST, budget=b)
+    assert br.status is RotatingStatus.CONVERGED
+    assert lines and all("BVP solves" in ln for ln in lines) and "L =" in lines[-1]
+    # the same budget caps the number of solves: a cap of 3 stops the branch with BUDGET
+    b3 = Budget(max_units=3, unit="BVP solves").start()
+    br3 = cont.planar_branch(30.0, FAST, budget=b3)
+    assert br3.status is RotatingStatus.BUDGET and len(br3.points) <= 3
 
 
 def test_long_filament_L60_remeshes():
@@ -187,7 +231,7 @@ def test_bad_options(field, value):
 
 
 def test_bad_guess_and_options_type(state8):
-    with pytest.raises(TypeError):
+    with pytest.raises(ValidationError, match="options"):
         rotating_filament(8.0, options={"tol": 1e-6})
     bad = dataclasses.replace(state8, status=RotatingStatus.SINGULAR)
     with pytest.raises(ValueError, match="guess"):
@@ -200,6 +244,7 @@ def test_public_names():
         cont.BranchOptions(ds=1.0, ds_max=0.5)
 
 
+@pytest.mark.slow
 def test_helix_branch_ends_on_the_hopf_point_of_the_straight_state():
     # At fixed L the helix exists for h < h_H(L), where L = onset_length(h_H): continuing in h,
     # the helix straightens and its rate tends to the Hopf frequency omega_H.  L = 8:
@@ -271,3 +316,169 @@ def test_second_branch_is_a_distinct_rotating_state():
     prim = rotating_filament(12.0, options=FAST)
     assert br.period[-1] > 1.7 * prim.period
     assert _torque_omega(br.points[-1]) == pytest.approx(br.omega[-1], rel=1e-3)
+
+
+# ---------------------------------------------------------------------------------------------
+# Independent references: Chebyshev collocation of Eqs. R2 / R3 on [0, L] with Newton, written
+# here from the equations and boundary conditions (no code of wavefamily.filament is used to
+# build or solve the system).  The solver's state only seeds Newton after a 1e-3 perturbation
+# of every component and 1% of Omega; the test checks that the seed is not already the answer.
+
+
+def _cheb(n):
+    """Chebyshev points x_j = cos(pi j / n) and the differentiation matrix (Trefethen, cheb.m)."""
+    x = np.cos(np.pi * np.arange(n + 1) / n)
+    c = np.r_[2.0, np.ones(n - 1), 2.0] * (-1.0) ** np.arange(n + 1)
+    X = np.tile(x, (n + 1, 1)).T
+    D = np.outer(c, 1 / c) / (X - X.T + np.eye(n + 1))
+    return D - np.diag(D.sum(axis=1)), x
+
+
+def _bary_mid(values, n):
+    """Value at x = 0 (sigma = L/2) of the Chebyshev interpolant (barycentric formula)."""
+    x = np.cos(np.pi * np.arange(n + 1) / n)
+    w = np.r_[0.5, np.ones(n - 1), 0.5] * (-1.0) ** np.arange(n + 1)
+    if n % 2 == 0:
+        return values[..., n // 2]
+    return np.sum(w * values / (0.0 - x), axis=-1) / np.sum(w / (0.0 - x))
+
+
+def _cheb_newton(L, n, ncomp, rhs_jac, bc_rows, drop, seed, omega0, iters=12):
+    """Square collocation system: every ODE row except the dropped (component, end) pairs,
+    plus the BC rows; unknowns the ncomp x (n+1) values and Omega.  Returns (Y, Omega, its,
+    first residual)."""
+    D, x = _cheb(n)
+    sig = L * (1 - x) / 2  # sigma[0] = 0 (tether), sigma[n] = L (free end)
+    D = D * (-2.0 / L)
+    m = n + 1
+    keep = np.ones((ncomp, m), bool)
+    for comp, end in drop:
+        keep[comp, 0 if end == 0 else n] = False
+    z = np.concatenate([seed(sig).ravel(), [omega0]])
+    r_first = None
+    for it in range(iters):
+        Y, w = z[:-1].reshape(ncomp, m), z[-1]
+        f, dfdy, dfdw = rhs_jac(Y, w)
+        R = (Y @ D.T) - f  # (ncomp, m)
+        bc, dbc = bc_rows(Y)
+        r = np.concatenate([R[keep], bc])
+        if r_first is None:
+            r_first = np.max(np.abs(r))
+        J = np.zeros((ncomp * m, ncomp * m + 1))
+        for a in range(ncomp):
+            J[a * m:(a + 1) * m, a * m:(a + 1) * m] += D
+            for b in range(ncomp):
+                J[a * m:(a + 1) * m, b * m:(b + 1) * m] -= np.diag(dfdy[a, b])
+            J[a * m:(a + 1) * m, -1] = -dfdw[a]
+        J = np.vstack([J[keep.ravel()], dbc])
+        dz = np.linalg.solve(J, -r)
+        z = z + dz
+        if np.max(np.abs(dz)) < 1e-13:
+            break
+    return z[:-1].reshape(ncomp, m), z[-1], it, r_first
+
+
+def _planar_reference(L, n, seed, omega0):
+    """Eq. R2 (y = theta, kappa, N, Lambda, Ux, Uy) with U(0) = 0, kappa(0) = 0, theta(0) = 0,
+    kappa(L) = N(L) = Lambda(L) = 0."""
+    m = n + 1
+
+    def rhs_jac(Y, w):
+        th, k, N, Lam, ux, uy = Y
+        c, s = np.cos(th), np.sin(th)
+        Ut, kUt = ux * c + uy * s, ux * s - uy * c
+        f = np.array([k, -N, w * Ut - Lam * k, w * kUt + 1 + N * k, c, s])
+        J = np.zeros((6, 6, m))
+        J[0, 1] = 1
+        J[1, 2] = -1
+        J[2, 0], J[2, 1], J[2, 3], J[2, 4], J[2, 5] = -w * kUt, -Lam, -k, w * c, w * s
+        J[3, 0], J[3, 1], J[3, 2], J[3, 4], J[3, 5] = w * Ut, N, k, w * s, -w * c
+        J[4, 0], J[5, 0] = -s, c
+        return f, J, np.array([0 * th, 0 * th, Ut, kUt, 0 * th, 0 * th])
+
+    def bc_rows(Y):
+        idx = [(0, 0), (4, 0), (5, 0), (1, 0), (1, n), (2, n), (3, n)]
+        rows = np.zeros((7, 6 * m + 1))
+        for i, (comp, j) in enumerate(idx):
+            rows[i, comp * m + j] = 1.0
+        return np.array([Y[c_, j] for c_, j in idx]), rows
+
+    drop = [(0, 0), (4, 0), (5, 0), (1, n), (2, n), (3, n)]
+    return _cheb_newton(L, n, 6, rhs_jac, bc_rows, drop, seed, omega0)
+
+
+# Chebyshev degrees: the reference changes by < 2e-14 (Omega) and < 5e-14 (Rc_mid) between n and
+# 1.5 n (measured: L = 5 at n = 40/60/80, L = 14 at 80/120/160, L = 30 at 120/160/200)
+@pytest.mark.parametrize("L,n", [(5.0, 40), (30.0, 120), pytest.param(14.0, 80, marks=pytest.mark.slow)])
+def test_planar_state_against_chebyshev_collocation(L, n):
+    r = rotating_filament(L)
+    seed = lambda s: r.state(s / L) * (1 + 1e-3 * np.sin(s))  # noqa: E731
+    Y, w, its, r_first = _planar_reference(L, n, seed, 1.01 * r.omega)
+    assert r_first > 1e-4 and its >= 2  # Newton had work to do: the seed is not the answer
+    Rc = 1 / abs(_bary_mid(Y[1], n))
+    # the default tol 1e-8 gives Omega, Rc_mid to ~1e-11 (docs/filament.md; measured 5e-13 and
+    # 5e-12 at L = 14, 4e-13 and 7e-13 at L = 30): 3e-11 leaves a margin for platform rounding
+    assert abs(r.omega / w - 1) < 3e-11
+    assert abs(r.Rc_mid / Rc - 1) < 3e-11
+    assert abs(r.period / (2 * math.pi / abs(w)) - 1) < 3e-11
+
+
+def _spatial_reference(L, h, n, seed, omega0):
+    """Eq. R3 (y = U, t, m, F) with U(0) = 0, m(0) = 0, |t(0)| = 1, t_y(0) = 0, F(L) = 0,
+    m_x(L) = m_y(L) = 0 (m.t = 0 gives the third; the solver's t(L) is mostly in-plane here)."""
+    mm = n + 1
+
+    def skew(a):
+        z = 0 * a[0]
+        return np.array([[z, -a[2], a[1]], [a[2], z, -a[0]], [-a[1], a[0], z]])
+
+    def rhs_jac(Y, w):
+        U, t, M, F = Y[0:3], Y[3:6], Y[6:9], Y[9:12]
+        f = np.vstack([t, np.cross(M, t, axis=0), np.cross(F, t, axis=0),
+                       np.array([-w * U[1] + t[0], w * U[0] + t[1], t[2] - h])])
+        J = np.zeros((12, 12, mm))
+        for i in range(3):
+            J[i, 3 + i] = 1
+            J[9 + i, 3 + i] = 1
+        J[3:6, 3:6], J[3:6, 6:9] = skew(M), -skew(t)
+        J[6:9, 3:6], J[6:9, 9:12] = skew(F), -skew(t)
+        J[9, 1], J[10, 0] = -w, w
+        z = 0 * U[0]
+        return f, J, np.array([z] * 9 + [-U[1], U[0], z])
+
+    def bc_rows(Y):
+        lin = [(0, 0), (1, 0), (2, 0), (6, 0), (7, 0), (8, 0), (4, 0), (9, n), (10, n), (11, n), (6, n), (7, n)]
+        rows = np.zeros((13, 12 * mm + 1))
+        vals = [Y[c_, j] for c_, j in lin]
+        for i, (c_, j) in enumerate(lin):
+            rows[i, c_ * mm + j] = 1.0
+        t0 = Y[3:6, 0]
+        vals.append(t0 @ t0 - 1.0)
+        for i in range(3):
+            rows[12, (3 + i) * mm] = 2 * t0[i]
+        return np.array(vals), rows
+
+    drop = [(0, 0), (1, 0), (2, 0), (6, 0), (7, 0), (8, 0), (3, 0), (4, 0), (9, n), (10, n), (11, n), (6, n)]
+    return _cheb_newton(L, n, 12, rhs_jac, bc_rows, drop, seed, omega0)
+
+
+@pytest.mark.slow
+def test_helix_against_chebyshev_collocation():
+    L, h, n = 10.0, 0.3, 80
+    r = rotating_filament(L, h)
+    assert r.model == SPATIAL
+    seed = lambda s: r.state(s / L) * (1 + 1e-3 * np.sin(s))  # noqa: E731
+    Y, w, its, r_first = _spatial_reference(L, h, n, seed, 1.01 * r.omega)
+    assert r_first > 1e-4 and its >= 2
+    Rc = 1 / np.linalg.norm(_bary_mid(Y[6:9], n))
+    # default tol 1e-8: measured agreement printed in docs/filament.md; 1e-9 is the stated bound
+    assert abs(r.omega / w - 1) < 1e-9 and abs(r.Rc_mid / Rc - 1) < 1e-9
+    # alpha_mid: mean t_z over the middle half, by Clenshaw-Curtis-free Gauss-Legendre on the
+    # Chebyshev interpolant of t_z
+    from numpy.polynomial import chebyshev as C
+
+    xs = np.cos(np.pi * np.arange(n + 1) / n)
+    coef = C.chebfit(xs, Y[5], n)
+    g, gw = np.polynomial.legendre.leggauss(64)
+    a_ref = np.sum(gw * C.chebval(0.5 * g, coef)) / 2.0  # x in [-1/2, 1/2] is sigma in [L/4, 3L/4]
+    assert abs(r.alpha_mid - a_ref) < 1e-9

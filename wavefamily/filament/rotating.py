@@ -322,11 +322,11 @@ class _Mode:
     mj: int = 2  # spatial: the component of m(L) left out (largest |t(L)| component)
 
 
-def _funs(mode: _Mode, budget: Budget | None = None):
+def _funs(mode: _Mode, budget: Budget | None = None, note: str = ""):
     """(fun, bc, fun_jac) of solve_bvp for this mode.  ``budget``: its wall-time limit is
     checked at every evaluation of fun (tick(0)), so that one long solve_bvp call also stops
     on time (BudgetExceeded propagates out of solve_bvp)."""
-    check = (lambda: budget.tick(0)) if budget is not None else (lambda: None)
+    check = (lambda: budget.tick(0, note=note)) if budget is not None else (lambda: None)
     if mode.model == PLANAR:
         def fun(x, y, p):
             check()
@@ -387,9 +387,10 @@ def _bvp(mode: _Mode, guess_fn, p0, options: RotatingOptions, node_cap: int | No
     if x is None:
         L_mesh = p0[1] if mode.free == "L" else mode.L
         x = _fresh_mesh(L_mesh, options)
+    note = (f"{mode.model} solve at L = {mode.L:.6g}, h = {mode.h:.6g}" + (f" ({mode.free} free)" if mode.free else "")
+            + f", {x.size} nodes")
     if budget is not None:
-        budget.tick(1, note=f"{mode.model} solve at {mode.free or 'fixed'} L = {mode.L:.6g}, h = {mode.h:.6g}, "
-                    f"{x.size} nodes")
+        budget.tick(1, note=note)
     y0 = guess_fn(x)
     max_nodes = min(options.max_nodes, node_cap) if node_cap else options.max_nodes
     max_nodes = max(max_nodes, 2 * x.size)
@@ -400,7 +401,7 @@ def _bvp(mode: _Mode, guess_fn, p0, options: RotatingOptions, node_cap: int | No
     # the residual test means the same at every L, so the mesh grows like L, not L^(4/3).
     scale = mode.L if mode.free is None else 1.0
     m_solve = mode if mode.free is not None else replace(mode, L=1.0)
-    fun, bc, fun_jac = _funs(m_solve, budget)
+    fun, bc, fun_jac = _funs(m_solve, budget, note)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         # a diverging Newton iterate may overflow inside solve_bvp; it reports that as a
         # failure status, which we turn into SINGULAR below (never a silent NaN)
@@ -600,10 +601,11 @@ def solve_at(L: float, h: float, guess: RotatingResult, options: RotatingOptions
 
 
 def nodes_needed(L: float, tol: float) -> int:
-    """Estimated final mesh of a planar state of length L at ``tol``: measured densities of
-    the sigma-scaled solve, ~58 nodes per unit length at tol 1e-8 far from the ends, scaling
-    like tol^(-1/3) (the residual is O(H^3)); used to refuse requests beyond max_nodes."""
-    return int(60 + 58.0 * L * (1e-8 / tol) ** (1.0 / 3.0))
+    """Estimated (lower bound of the) final mesh of a planar state of length L at ``tol``:
+    ~400 nodes for the two end regions plus ~81 per unit length of the far-field circle at
+    tol 1e-8 (measured: 80761 nodes at L = 1000), scaling like tol^(-1/3) (the residual is
+    O(H^3)).  Used to refuse, before computing, requests that cannot fit in max_nodes."""
+    return int((400 + 81.0 * L) * (1e-8 / tol) ** (1.0 / 3.0))
 
 
 def rotating_filament(L, h=0.0, *, options: RotatingOptions | None = None, guess: RotatingResult | None = None,
@@ -616,7 +618,7 @@ def rotating_filament(L, h=0.0, *, options: RotatingOptions | None = None, guess
     L : float
         Length in units of rho0, > 0.  For L <= L_c = 3.126862813499139 (h = 0) no rotating
         state exists: the result has status NO_ROTATING_STATE (and SolverError is raised).
-        L is reachable while its estimated mesh (:func:`nodes_needed`, ~58 L nodes at tol
+        L is reachable while its estimated mesh (:func:`nodes_needed`, ~81 L nodes at tol
         1e-8) fits in ``options.max_nodes``; beyond, ValidationError says which L is.
     h : float
         Flow along k (Eq. rescale), 0 <= h < 1.  h = 0 gives the planar spiral (Eq. R2);
@@ -655,7 +657,7 @@ def rotating_filament(L, h=0.0, *, options: RotatingOptions | None = None, guess
         raise ValidationError("guess", getattr(guess, "status", guess), "a converged RotatingResult")
     need = nodes_needed(L, options.tol) * (2 if h > 0 else 1)
     if need > options.max_nodes:
-        L_max = (options.max_nodes / (2 if h > 0 else 1) - 60) / (58.0 * (1e-8 / options.tol) ** (1 / 3))
+        L_max = max(0.0, (options.max_nodes / (2 if h > 0 else 1) / (1e-8 / options.tol) ** (1 / 3) - 400) / 81.0)
         raise ValidationError("L", L, f"a length <= {L_max:.0f} at tol {options.tol:g} and max_nodes "
                               f"{options.max_nodes} (raise RotatingOptions.max_nodes, up to {MAX_NODES_LIMIT}, "
                               "or loosen tol)", f"it needs about {need} mesh nodes")
