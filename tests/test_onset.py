@@ -9,8 +9,10 @@ import wavefamily
 from wavefamily.errors import SolverError
 from wavefamily.filament import onset as on
 
-# Provenance: first zero of the closed-form D(L) (Airy + Scorer Gi), mpmath findroot at 60 digits,
-# scripts/ref_filament.py.  Only its first 17 digits are used.
+# Provenance: the power-series shooting of the 4th-order curvature problem at 50 digits,
+# test_critical_length_against_an_independent_power_series_shooting below (shares no code with
+# critical_length); the Airy/Scorer closed form at 60 digits (scripts/ref_filament.py) gives the
+# same 19 digits.  Only its first 17 digits are used.
 L_C_REF = 3.126862813499138785
 
 
@@ -142,3 +144,62 @@ def test_onset_roots():
     assert np.sum(on.curvature_spectrum(4.5, n=40, k=4).real > 0) == 1
     with pytest.raises(ValueError, match="k must be"):
         on.onset_root(0)
+
+
+def _power_series_onset_determinant(L):
+    """Independent L_c: the curvature problem (2) at lambda = 0, phi'''' + ((L - sigma) phi)'' = 0,
+    in s = L - sigma reads phi_ssss + (s phi)_ss = 0.  Its power series phi = sum a_j s^j obeys
+    a_{j+3} = -a_j / ((j + 3)(j + 2)) (from the s^(j-1) coefficient).  The free end
+    phi(L) = phi'(L) = 0 is s = 0: a_0 = a_1 = 0, so phi is spanned by the series started at
+    a_2 = 1 and at a_3 = 1; the hinge phi(0) = phi''(0) = 0 is s = L, and a nontrivial phi exists
+    where det [[phi_a(L), phi_b(L)], [phi_a''(L), phi_b''(L)]] = 0.  Entire series, summed in
+    mpmath at the working precision until the terms fall below 10^-(dps + 5)."""
+    L = mp.mpf(L)
+    vals = []
+    for j0 in (2, 3):
+        a, j, phi, phi2 = mp.mpf(1), j0, mp.mpf(0), mp.mpf(0)
+        eps = mp.mpf(10) ** (-mp.mp.dps - 5)
+        while True:
+            phi += a * L**j
+            phi2 += a * j * (j - 1) * L ** (j - 2)
+            if j > 12 and abs(a) * j * j * max(L, 1) ** j < eps:
+                break
+            a = -a / ((j + 3) * (j + 2))
+            j += 3
+        vals.append((phi, phi2))
+    (p1, q1), (p2, q2) = vals
+    return p1 * q2 - p2 * q1
+
+
+def test_critical_length_against_an_independent_power_series_shooting():
+    # a different problem statement (4th-order curvature problem, no integration constant and
+    # no Airy/Scorer functions), a different method (power series + secant in mpmath, 50 digits)
+    with mp.workdps(50):
+        Lc = mp.findroot(_power_series_onset_determinant, mp.mpf("3.1"))
+        assert abs(Lc - mp.mpf("3.126862813499138785")) < mp.mpf(10) ** -17  # L_C_REF's digits
+    # critical_length is certified to +-5e-15 (its error_bound); the brief's bound is 1e-12
+    assert abs(wavefamily.critical_length() - float(Lc)) < 1e-14
+    assert abs(on.critical_length("collocation") - float(Lc)) < 1e-10  # double-precision collocation
+    # and the docstring states the right value (it said 3.1017 before)
+    assert "3.126862813499139" in on.critical_length.__doc__ and "3.1017" not in on.critical_length.__doc__
+
+
+@pytest.mark.parametrize("kw,name", [({"method": "newton"}, "method"), ({"dps": 10**6}, "dps"),
+                                     ({"dps": 30.0}, "dps"), ({"n": 10_000}, "n"), ({"maxiter": 0}, "maxiter"),
+                                     ({"bracket": (3.0, float("nan"))}, "bracket"), ({"bracket": 3.0}, "bracket"),
+                                     ({"xtol": -1.0}, "xtol")])
+def test_critical_length_refuses_bad_or_out_of_reach_options(kw, name):
+    from wavefamily._validate import ValidationError
+
+    with pytest.raises(ValidationError) as exc:
+        on.critical_length(**kw)
+    assert exc.value.name.startswith(name)
+
+
+def test_onset_length_refuses_what_it_cannot_resolve():
+    from wavefamily._validate import ValidationError
+
+    with pytest.raises(ValidationError, match="h must be <= 0.98"):
+        on.onset_length(0.995)
+    with pytest.raises(ValidationError, match="n must be"):
+        on.onset_length(0.5, n=3.5)

@@ -43,7 +43,7 @@ import mpmath as mp
 import numpy as np
 import scipy.linalg
 
-from wavefamily._validate import integer, real
+from wavefamily._validate import ValidationError, boolean, choice, integer, real
 from wavefamily.errors import SolverError
 
 __all__ = [
@@ -71,6 +71,12 @@ def _check_h(h, name: str = "h") -> float:
     return real(name, h, 0.0, 1.0, hi_open=True)
 
 
+#: onset_length is offered for h <= H_MAX_ONSET, where L_H = L_H_AT_HMAX (measured: n = 64 and
+#: n = 96 agree to 1e-10 there; at h = 0.99, L_H ~ 89 is beyond what n = 64 resolves reliably)
+H_MAX_ONSET = 0.98
+L_H_AT_HMAX = 49.1274
+
+
 def onset_length(h: float, n: int = 64, xtol: float = 1e-10):
     """Length L_H(h) above which the straight filament along k (flow h) is unstable.
 
@@ -89,24 +95,31 @@ def onset_length(h: float, n: int = 64, xtol: float = 1e-10):
     from scipy.optimize import brentq
 
     h = _check_h(h)
+    n = integer("n", n, 16, 200)
+    xtol = real("xtol", xtol, 1e-14, 1.0)
     if h == 0.0:
         return critical_length(), 0.0
+    if h > H_MAX_ONSET:
+        raise ValidationError("h", h, f"<= {H_MAX_ONSET} for onset_length",
+                              f"L_H(h) grows without bound as h -> 1 (L_H = {L_H_AT_HMAX} at h = {H_MAX_ONSET}); "
+                              f"beyond, the Chebyshev degree n <= 200 cannot resolve the straight state")
 
     def f(L):
         return float(straight_spectrum(L, n=n, k=1, h=h)[0].real)
 
     # the threshold grows with h (measured: 3.14 at h = 0.01, 14.17 at 0.9); scan up from L_c
+    # (budget: at most 350 steps of 2%, i.e. L up to 1e4 x L_c)
     a = 0.99 * critical_length()
     if f(a) >= 0:
         raise SolverError(f"straight state already unstable at L = {a}: unexpected for h = {h}", None)
-    while True:
+    for _ in range(350):
         b = a * 1.02
         if f(b) >= 0:
             break
         a = b
-        if a > 1e4:
-            raise SolverError(f"no onset found below L = 1e4 for h = {h}", None)
-    L_H = brentq(f, a, b, xtol=xtol)
+    else:
+        raise SolverError(f"no onset found below L = {a:.4g} for h = {h}", None)
+    L_H = brentq(f, a, b, xtol=xtol, maxiter=200)
     return float(L_H), float(abs(straight_spectrum(L_H, n=n, k=1, h=h)[0].imag))
 
 
@@ -116,8 +129,7 @@ def cheb(n: int):
     Returns ``(D, x)`` with ``D`` of shape (n+1, n+1) and ``x`` of shape (n+1,), x[0] = 1
     (Trefethen, Spectral Methods in MATLAB, cheb.m).
     """
-    if n < 1:
-        raise ValueError(f"n must be >= 1, got {n}")
+    n = integer("n", n, 1, 2000)
     x = np.cos(np.pi * np.arange(n + 1) / n)
     c = np.ones(n + 1)
     c[0] = c[-1] = 2.0
@@ -194,6 +206,8 @@ def straight_spectrum(L, n: int = 64, k: int = 8, h: float = 0.0):
     """
     L = _check_L(L)
     h = _check_h(h)
+    n = integer("n", n, 8, 400)
+    k = integer("k", k, 1, n)
     D1, sigma = _cheb_on(L, n)
     D2 = D1 @ D1
     D3 = D2 @ D1
@@ -213,6 +227,8 @@ def curvature_spectrum(L, n: int = 64, k: int = 8, vectors: bool = False):
     ``(sigma, V)`` with V of shape (n+1, k), the eigenfunctions phi on the collocation points.
     """
     L = _check_L(L)
+    n = integer("n", n, 8, 400)
+    k = integer("k", k, 1, n)
     D1, sigma = _cheb_on(L, n)
     D2 = D1 @ D1
     D4 = D2 @ D2
@@ -248,7 +264,7 @@ def onset_function_collocation(L, n: int = 48) -> float:
     The zero of D is L_c: there the generalised eigenvector psi (psi'' = phi, A psi = sigma)
     satisfies all four boundary conditions of Eq. (1).
     """
-    _, _, phi = _phi_lambda0(_check_L(L), n)
+    _, _, phi = _phi_lambda0(_check_L(L), integer("n", n, 4, 400))
     return float(phi[0])
 
 
@@ -353,9 +369,28 @@ def critical_length(method: str = "airy", *, bracket=(2.5, 3.5), xtol: float = 1
     Returns
     -------
     float or OnsetResult
-        L_c = 3.1017... (units of rho0); raises SolverError on failure.
+        L_c = 3.126862813499139 (units of rho0); raises SolverError on failure.
+
+    Every input is validated (wavefamily._validate): method one of the two, bracket two
+    finite reals 0 < lo < hi <= 1000, xtol in [1e-30, 1], dps an integer in [20, 200] (the
+    cost of the Scorer function grows fast with dps), n in [16, 256], maxiter in [1, 10000];
+    the root finder's budget is ``maxiter`` evaluations (a few dozen are used).
     """
-    res = _critical_length(method, tuple(float(b) for b in bracket), float(xtol), int(dps), int(n), int(maxiter))
+    choice("method", method, ("airy", "collocation"))
+    try:
+        lo, hi = bracket
+    except (TypeError, ValueError):
+        raise ValidationError("bracket", bracket, "a pair (lo, hi) of reals with 0 < lo < hi") from None
+    lo = real("bracket[0]", lo, 0.0, 1000.0, lo_open=True)
+    hi = real("bracket[1]", hi, 0.0, 1000.0, lo_open=True)
+    if not lo < hi:
+        raise ValidationError("bracket", bracket, "a pair (lo, hi) of reals with 0 < lo < hi")
+    xtol = real("xtol", xtol, 1e-30, 1.0)
+    dps = integer("dps", dps, 20, 200)
+    n = integer("n", n, 16, 256)
+    maxiter = integer("maxiter", maxiter, 1, 10_000)
+    full_result = boolean("full_result", full_result)
+    res = _critical_length(method, (lo, hi), xtol, dps, n, maxiter)
     return res if full_result else res.L_c
 
 
@@ -435,8 +470,7 @@ def onset_root(k: int = 1) -> float:
     form (``critical_length("airy", bracket=...)``, certified to 5e-15).  Zeros found:
     3.1268628135, 4.7632748275, 6.1220409061, 7.3415928777, 8.4632259917, ...
     """
-    if not (isinstance(k, int) and k >= 1):
-        raise ValueError(f"k must be an int >= 1, got {k!r}")
+    k = integer("k", k, 1, 40)
     if k == 1:
         return critical_length()
     grid = np.arange(2.5, 2.5 + 2.0 * k + 10.0, 0.05)

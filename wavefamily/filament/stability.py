@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from wavefamily._validate import ValidationError, integer
 from wavefamily.filament.onset import _check_L, _cheb_on
 from wavefamily.filament.rotating import PLANAR, RotatingResult, planar_rhs
 
@@ -147,10 +148,12 @@ def planar_stability(result: RotatingResult, n: int | None = None, k: int = 6) -
         Number of leading eigenvalues returned.
     """
     if not isinstance(result, RotatingResult) or not result.ok or result.model != PLANAR:
-        raise ValueError("result must be a converged planar RotatingResult")
+        raise ValidationError("result", getattr(result, "status", result), "a converged planar RotatingResult")
     n = default_degree(result.L) if n is None else n
-    if not (isinstance(n, int) and n >= 24):
-        raise ValueError(f"n must be an int >= 24, got {n!r}")
+    # a dense generalised eigenproblem of size 2 (n + 1): n <= 400 (~2 s); beyond, the rounding
+    # of 4th-order collocation (~n^8 eps) spoils the leading eigenvalues anyway (default_degree)
+    n = integer("n", n, 24, 400)
+    k = integer("k", k, 1, 2 * n)
     L = result.L
     _, sigma = _cheb_on(L, n)
     x = sigma / L
