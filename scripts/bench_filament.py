@@ -1,75 +1,130 @@
-"""Work-precision of the filament solvers: tolerance against error and time, side by side.
+"""Cost of the finite-filament solvers, before/after side by side in one run, and work-precision.
 
-    python scripts/bench_filament.py            # prints markdown tables (docs/filament.md)
+    python scripts/bench_filament.py [--before COMMIT] [--timeout 150] [--quick]
 
-Errors are against a tighter run of the same solver (reference rows marked 'ref'); L_c is
-against the 60-digit closed form.  Times are wall-clock on a shared 2-core machine: compare
-ratios within one table, not absolute numbers.
+Every measurement runs in a fresh subprocess (a cold start: imports, L_c, caches empty) with
+PYTHONPATH pointing either at this checkout ("after") or at COMMIT exported by `git archive`
+into a temporary folder ("before"; default: the commit the `filament` branch started from,
+dfb63d2), alternating before/after so that both see the same machine load.  Times are wall
+clock on a shared machine: compare the ratio within a row, not the absolute numbers.  A run
+that does not finish within --timeout seconds is reported as "> timeout".
+
+The accuracy columns compare Omega and Rc_mid of each run with the independent Chebyshev
+collocation reference of tests/test_rotating.py where one was computed (L = 5, 14, 30) and
+with each other otherwise.
 """
 
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
-import mpmath as mp
+ROOT = Path(__file__).resolve().parents[1]
+BRANCH_START = "dfb63d2"
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without install
+# Chebyshev collocation of Eq. R2 with Newton (tests/test_rotating.py::_planar_reference),
+# n = 40 / 80 / 120, changes < 5e-14 between n and 1.5 n
+CHEB_REF = {5.0: (0.41571765455776855, 1.1488035711389426), 14.0: (0.3677406896774044, 2.7992027500518626),
+            30.0: (0.3672106133984426, 2.726518249815143)}
 
-from wavefamily.filament.continuation import helix_at, planar_at  # noqa: E402
-from wavefamily.filament.onset import critical_length, onset_function_airy  # noqa: E402
-from wavefamily.filament.rotating import RotatingOptions, solve_at  # noqa: E402
+ONE = """
+import json, time, sys
+t0 = time.perf_counter()
+import wavefamily as wf
+r = wf.rotating_filament({L})
+print(json.dumps(dict(t=time.perf_counter() - t0, omega=r.omega, Rc=r.Rc_mid, nodes=r.n_nodes)))
+"""
 
-
-def timed(fn, repeat=1):
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return out, best
-
-
-def onset_table():
-    with mp.workdps(60):
-        ref = mp.findroot(lambda L: onset_function_airy(L, 60), mp.mpf("3.12"))
-    rows = ["| method | setting | L_c | error | time [s] |", "|---|---|---|---|---|"]
-    for dps in (20, 30, 40):
-        r, t = timed(lambda: critical_length("airy", dps=dps, xtol=1e-14, full_result=True), 3)
-        rows.append(f"| Airy/Scorer (mpmath) | dps {dps} | {r.L_c:.16f} | {float(abs(mp.mpf(r.L_c) - ref)):.1e} | {t:.3f} |")
-    for n in (16, 20, 24, 32, 48, 64):
-        r, t = timed(lambda: critical_length("collocation", n=n, full_result=True), 3)
-        rows.append(f"| Chebyshev collocation | n {n} | {r.L_c:.16f} | {float(abs(mp.mpf(r.L_c) - ref)):.1e} | {t:.3f} |")
-    return "\n".join(rows)
+BRANCH = """
+import json, time
+t0 = time.perf_counter()
+import wavefamily as wf
+from wavefamily.filament.continuation import BranchOptions, planar_branch
+from wavefamily.filament.rotating import RotatingOptions
+br = planar_branch({L_end}, RotatingOptions(tol={tol}), BranchOptions(ds_max={ds_max}))
+print(json.dumps(dict(t=time.perf_counter() - t0, n=len(br.points), status=br.status.name,
+                      P=float(br.period[-1]), Rc=float(br.Rc_mid[-1]), nodes=int(br.max_nodes_used))))
+"""
 
 
-def rotating_table(L, h, tols, ref_tol):
-    ref = planar_at(L, RotatingOptions(tol=ref_tol)) if h == 0 else helix_at(
-        planar_at(L, RotatingOptions(tol=ref_tol)), h, RotatingOptions(tol=ref_tol))
-    rows = [f"L = {L}, h = {h}: reference tol {ref_tol:g}: Omega = {ref.omega!r}, Rc_mid = {ref.Rc_mid!r} "
-            f"({ref.n_nodes} nodes)", "",
-            "| tol | rel. error Omega | rel. error Rc_mid | nodes | time from onset [s] | time of one solve from a neighbour [s] |",
-            "|---|---|---|---|---|---|"]
-    for tol in tols:
-        o = RotatingOptions(tol=tol)
-        if h == 0:
-            r, t = timed(lambda: planar_at(L, o))
-        else:
-            r, t = timed(lambda: helix_at(planar_at(L, o), h, o))
-        # one solve at (L, h) from the converged state at L - 0.5 (what a sweep or a warm start costs)
-        nb = planar_at(L - 0.5, o) if h == 0 else helix_at(planar_at(L - 0.5, o), h, o)
-        r1, t1 = timed(lambda: solve_at(L, h, nb, o), 2)
-        rows.append(f"| {tol:g} | {abs(r.omega / ref.omega - 1):.1e} | {abs(r.Rc_mid / ref.Rc_mid - 1):.1e} | "
-                    f"{r.n_nodes} | {t:.2f} | {t1:.3f} |")
-    return "\n".join(rows)
+def run(code: str, tree: Path, timeout: float):
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    t = time.perf_counter()
+    try:
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                             timeout=timeout, cwd=str(tree))
+    except subprocess.TimeoutExpired:
+        return {"t": None, "wall": time.perf_counter() - t}
+    if out.returncode != 0:
+        return {"t": None, "error": out.stderr.strip().splitlines()[-1] if out.stderr else "failed"}
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def main():
-    print("## critical_length\n")
-    print(onset_table())
-    print("\n## rotating_filament, planar (h = 0)\n")
-    print(rotating_table(14.0, 0.0, (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9), 1e-10))
-    print("\n## rotating_filament, helix\n")
-    print(rotating_table(20.0, 0.5, (1e-4, 1e-5, 1e-6, 1e-7, 1e-8), 1e-9))
+def fmt_t(r, timeout):
+    if r.get("t") is None:
+        return f"> {timeout:g}" if "error" not in r else f"error: {r['error'][:40]}"
+    return f"{r['t']:.1f}"
+
+
+def rel(a, b):
+    return f"{abs(a / b - 1):.1e}"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--before", default=BRANCH_START)
+    ap.add_argument("--timeout", type=float, default=150.0)
+    ap.add_argument("--quick", action="store_true", help="only L = 14, 100 and the quick-level branch")
+    a = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="wf-before-") as tmp:
+        before = Path(tmp)
+        arch = subprocess.run(["git", "-C", str(ROOT), "archive", a.before], capture_output=True, check=True)
+        subprocess.run(["tar", "-x", "-C", str(before)], input=arch.stdout, check=True)
+        print(f"before = {a.before} (git archive into a temp dir), after = {ROOT}; "
+              f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {os.cpu_count()} cores, "
+              f"load average {os.getloadavg()[0]:.1f}\n")
+        print("## rotating_filament(L), cold start (fresh interpreter), default tol 1e-8\n")
+        print("| L | before [s] | after [s] | before/after | nodes before / after | "
+              "rel. error Omega before / after | rel. error Rc_mid before / after |")
+        print("|---|---|---|---|---|---|---|")
+        Ls = (14.0, 100.0) if a.quick else (5.0, 14.0, 30.0, 60.0, 100.0, 1000.0)
+        for L in Ls:
+            rb = run(ONE.format(L=L), before, a.timeout)
+            ra = run(ONE.format(L=L), ROOT, a.timeout)
+            ratio = f"{rb['t'] / ra['t']:.1f}" if rb.get("t") and ra.get("t") else (
+                f"> {a.timeout / ra['t']:.1f}" if ra.get("t") else "-")
+            if L in CHEB_REF and rb.get("t") and ra.get("t"):
+                w, R = CHEB_REF[L]
+                ew = f"{rel(rb['omega'], w)} / {rel(ra['omega'], w)}"
+                eR = f"{rel(rb['Rc'], R)} / {rel(ra['Rc'], R)}"
+            elif rb.get("t") and ra.get("t"):
+                ew = f"after vs before: {rel(ra['omega'], rb['omega'])}"
+                eR = f"after vs before: {rel(ra['Rc'], rb['Rc'])}"
+            else:
+                ew = eR = "-"
+            nb = rb.get("nodes", "-")
+            print(f"| {L:g} | {fmt_t(rb, a.timeout)} | {fmt_t(ra, a.timeout)} | {ratio} | {nb} / {ra.get('nodes', '-')} "
+                  f"| {ew} | {eR} |", flush=True)
+        print("\n## Fig. RvsL continuation: planar_branch(60) from onset\n")
+        print("| level | tol | ds_max | before [s] | after [s] | before/after | states before / after | "
+              "P'(60) after vs before | Rc_mid(60) after vs before |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        levels = [("quick", 1e-6, 0.6)] + ([] if a.quick else [("full", 1e-8, 0.2)])
+        for name, tol, ds in levels:
+            code = BRANCH.format(L_end=60.0, tol=tol, ds_max=ds)
+            rb = run(code, before, 4 * a.timeout)
+            ra = run(code, ROOT, 4 * a.timeout)
+            ratio = f"{rb['t'] / ra['t']:.1f}" if rb.get("t") and ra.get("t") else "-"
+            dP = rel(ra["P"], rb["P"]) if rb.get("t") and ra.get("t") else "-"
+            dR = rel(ra["Rc"], rb["Rc"]) if rb.get("t") and ra.get("t") else "-"
+            print(f"| {name} | {tol:g} | {ds:g} | {fmt_t(rb, 4 * a.timeout)} | {fmt_t(ra, 4 * a.timeout)} | {ratio} | "
+                  f"{rb.get('n', '-')} / {ra.get('n', '-')} | {dP} | {dR} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -482,3 +482,17 @@ def test_helix_against_chebyshev_collocation():
     g, gw = np.polynomial.legendre.leggauss(64)
     a_ref = np.sum(gw * C.chebval(0.5 * g, coef)) / 2.0  # x in [-1/2, 1/2] is sigma in [L/4, 3L/4]
     assert abs(r.alpha_mid - a_ref) < 1e-9
+
+
+def test_cli_rotating_checks_the_output_folder_before_computing(capsys, tmp_path):
+    from wavefamily.cli import main
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    # the --shape folder is a file: refused (exit 2) before any computing, with a one-line message
+    t0 = time.perf_counter()
+    assert main(["rotating", "--L", "60", "--shape", str(blocker / "s.csv")]) == 2
+    assert time.perf_counter() - t0 < 5.0  # no continuation to L = 60 was run (it takes > 5 s)
+    err = capsys.readouterr().err
+    assert "--shape folder" in err and "Traceback" not in err
+    assert main(["rotating", "--L", "8", "--max-seconds", "-1"]) == 2 and "max_seconds" in capsys.readouterr().err

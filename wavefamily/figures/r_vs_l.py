@@ -196,7 +196,8 @@ def plot(data: FigureData, stem) -> None:
     b = data.tables["branch"]
     m = data.meta
     chain = data.tables.get("chain")
-    fig, ax = plt.subplots(1, 3, figsize=(14, 4.3))
+    fig, axes = plt.subplots(2, 3, figsize=(14, 8.2))
+    ax = axes[0]
     ax[0].plot(b["L"], b["Rc_mid"], "-", label="primary branch (BVP)")
     ax[0].axhline(m["R_inf"], color="grey", ls=":", lw=0.8, label=f"R_inf = {m['R_inf']:.5f}")
     ax[1].plot(b["L"], b["period"], "-", label="primary branch (BVP)")
@@ -231,6 +232,44 @@ def plot(data: FigureData, stem) -> None:
     ax[2].set_aspect("equal")
     ax[2].set_title("(c) rotating planar shapes (tether at origin)")
     ax[2].legend(fontsize=7)
+    # (d), (e): the primary branch alone, zoomed on its asymptotes, where the paper's features
+    # are: Rc_mid's non-monotonic levelling off (max above R_inf near L = 14, then a damped
+    # oscillation) and the dip of P' (its minimum near L = 5) before it settles below P'_inf
+    zb = axes[1]
+    L = np.asarray(b["L"])
+    Rc = np.asarray(b["Rc_mid"])
+    P = np.asarray(b["period"])
+    sel = L >= 6.0
+    zb[0].plot(L[sel], Rc[sel], "-", color="C0", label="primary branch (BVP)")
+    zb[0].axhline(m["R_inf"], color="grey", ls=":", lw=0.8, label=f"R_inf = {m['R_inf']:.5f}")
+    if chain is not None and len(chain.get("L", [])):
+        ok = np.isfinite(chain["Rc_mid"]) & (np.asarray(chain["L"]) >= 6.0)
+        zb[0].plot(np.asarray(chain["L"])[ok], np.asarray(chain["Rc_mid"])[ok], "k+", ms=7, label="bead chain, b = 1")
+    dev = max(float(np.max(np.abs(Rc[L >= 10.0] - m["R_inf"]))) if np.any(L >= 10.0) else 0.1, 1e-3)
+    zb[0].set_ylim(m["R_inf"] - 1.6 * dev, m["R_inf"] + 1.6 * dev)
+    zb[0].set_xlabel("L / rho0")
+    zb[0].set_ylabel("Rc_mid / rho0")
+    zb[0].set_title("(d) zoom of (a): primary branch near R_inf")
+    zb[0].legend(fontsize=7, loc="lower right")
+    selp = L >= 4.0
+    zb[1].plot(L[selp], P[selp], "-", color="C0", label="primary branch (BVP)")
+    zb[1].axhline(m["P_inf"], color="grey", ls=":", lw=0.8, label=f"P'_inf = {m['P_inf']:.5f}")
+    zb[1].plot([m["L_at_P_min"]], [m["P_min"]], "v", color="C3", ms=6,
+               label=f"min P' = {m['P_min']:.4f} at L = {m['L_at_P_min']:.3g}")
+    lo, hi = float(np.min(P[selp])), float(np.max(P[L >= 8.0])) if np.any(L >= 8.0) else m["P_inf"]
+    pad = 0.08 * (max(hi, m["P_inf"]) - lo)
+    zb[1].set_ylim(lo - pad, max(hi, m["P_inf"]) + pad)
+    zb[1].set_xlabel("L / rho0")
+    zb[1].set_ylabel("P' = P omega0")
+    zb[1].set_title("(e) zoom of (b): the dip of P' and its approach to P'_inf")
+    zb[1].legend(fontsize=7, loc="lower right")
+    # (f): relative approach to the asymptotes on a log scale
+    far = L >= 6.0
+    zb[2].semilogy(L[far], np.abs(Rc[far] / m["R_inf"] - 1), "-", label="|Rc_mid / R_inf - 1|")
+    zb[2].semilogy(L[far], np.abs(P[far] / m["P_inf"] - 1), "-", label="|P' / P'_inf - 1|")
+    zb[2].set_xlabel("L / rho0")
+    zb[2].set_title("(f) approach to the asymptotes (primary branch)")
+    zb[2].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(str(stem) + ".png", dpi=130)
     fig.savefig(str(stem) + ".pdf")
