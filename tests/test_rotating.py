@@ -496,3 +496,32 @@ def test_cli_rotating_checks_the_output_folder_before_computing(capsys, tmp_path
     err = capsys.readouterr().err
     assert "--shape folder" in err and "Traceback" not in err
     assert main(["rotating", "--L", "8", "--max-seconds", "-1"]) == 2 and "max_seconds" in capsys.readouterr().err
+
+
+def test_analytic_jacobians_match_finite_differences():
+    from wavefamily.filament.rotating import planar_jac, planar_rhs, spatial_jac, spatial_rhs
+
+    rng = np.random.default_rng(3)
+    x = np.linspace(0, 1, 7)
+    for n, rhs, jac, args in ((6, planar_rhs, planar_jac, (0.37, 8.0)), (12, spatial_rhs, spatial_jac, (0.41, 8.0, 0.3))):
+        y = rng.normal(size=(n, x.size))
+        J, dw, dL = jac(x, y, *args)[:3]
+        eps = 1e-6
+        for j in range(n):
+            e = np.zeros((n, 1))
+            e[j] = eps
+            fd = (rhs(x, y + e, *args) - rhs(x, y - e, *args)) / (2 * eps)
+            # central differences: O(eps^2 f''') ~ 1e-10 for these O(1..10) right sides
+            np.testing.assert_allclose(J[:, j], fd, atol=1e-7)
+        a = list(args)
+        for k, d in ((0, dw), (1, dL)):
+            ap, am = list(a), list(a)
+            ap[k] += eps
+            am[k] -= eps
+            np.testing.assert_allclose(d, (rhs(x, y, *ap) - rhs(x, y, *am)) / (2 * eps), atol=1e-7)
+        if n == 12:
+            dh = jac(x, y, *args)[3]
+            ap, am = list(a), list(a)
+            ap[2] += eps
+            am[2] -= eps
+            np.testing.assert_allclose(dh, (rhs(x, y, *ap) - rhs(x, y, *am)) / (2 * eps), atol=1e-7)

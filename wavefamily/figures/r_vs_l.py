@@ -264,7 +264,8 @@ def plot(data: FigureData, stem) -> None:
     zb[1].set_title("(e) zoom of (b): the dip of P' and its approach to P'_inf")
     zb[1].legend(fontsize=7, loc="lower right")
     # (f): relative approach to the asymptotes on a log scale
-    far = L >= 6.0
+    # (P'_inf is P'(L_end) and R_inf = P'_inf / 2 pi, so the last 5 of L carry no information)
+    far = (L >= 6.0) & (L <= L[-1] - 5.0)
     zb[2].semilogy(L[far], np.abs(Rc[far] / m["R_inf"] - 1), "-", label="|Rc_mid / R_inf - 1|")
     zb[2].semilogy(L[far], np.abs(P[far] / m["P_inf"] - 1), "-", label="|P' / P'_inf - 1|")
     zb[2].set_xlabel("L / rho0")
