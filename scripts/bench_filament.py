@@ -33,20 +33,22 @@ BRANCH_START = "dfb63d2"
 CHEB_REF = {5.0: (0.41571765455776855, 1.1488035711389426), 14.0: (0.3677406896774044, 2.7992027500518626),
             30.0: (0.3672106133984426, 2.726518249815143)}
 
+# the clock starts after the imports (scipy, mpmath: 1-30 s on a loaded machine, the same for
+# both trees) and includes everything else of a cold start: L_c, the onset mode, all caches
 ONE = """
 import json, time, sys
+import wavefamily as wf, wavefamily.filament, wavefamily.filament.continuation
 t0 = time.perf_counter()
-import wavefamily as wf
 r = wf.rotating_filament({L})
 print(json.dumps(dict(t=time.perf_counter() - t0, omega=r.omega, Rc=r.Rc_mid, nodes=r.n_nodes)))
 """
 
 BRANCH = """
 import json, time
-t0 = time.perf_counter()
 import wavefamily as wf
 from wavefamily.filament.continuation import BranchOptions, planar_branch
 from wavefamily.filament.rotating import RotatingOptions
+t0 = time.perf_counter()
 br = planar_branch({L_end}, RotatingOptions(tol={tol}), BranchOptions(ds_max={ds_max}))
 print(json.dumps(dict(t=time.perf_counter() - t0, n=len(br.points), status=br.status.name,
                       P=float(br.period[-1]), Rc=float(br.Rc_mid[-1]), nodes=int(br.max_nodes_used))))
@@ -76,12 +78,59 @@ def rel(a, b):
     return f"{abs(a / b - 1):.1e}"
 
 
+def work_precision():
+    """The work-precision tables of docs/filament.md (this tree only): L_c by both methods
+    against the independent 50-digit power series of tests/test_onset.py, and the planar state
+    at L = 14 against the Chebyshev reference CHEB_REF over a tolerance sweep."""
+    import mpmath as mp
+
+    sys.path.insert(0, str(ROOT))
+    sys.path.insert(0, str(ROOT / "tests"))
+    from test_onset import _power_series_onset_determinant
+
+    import wavefamily as wf
+    from wavefamily.filament.onset import critical_length
+    from wavefamily.filament.rotating import RotatingOptions, solve_at
+
+    with mp.workdps(50):
+        ref = mp.findroot(_power_series_onset_determinant, mp.mpf("3.1"))
+    print("## critical_length (error against the 50-digit power-series shooting)\n")
+    print("| method | setting | L_c | error | time [s] |\n|---|---|---|---|---|")
+    for dps in (20, 40):
+        t = time.perf_counter()
+        r = critical_length("airy", dps=dps, xtol=1e-14, full_result=True)
+        print(f"| Airy/Scorer (mpmath) | dps {dps} | {r.L_c:.16f} | {float(abs(mp.mpf(r.L_c) - ref)):.1e} | "
+              f"{time.perf_counter() - t:.3f} |")
+    for n in (16, 24, 32, 48):
+        t = time.perf_counter()
+        r = critical_length("collocation", n=n, full_result=True)
+        print(f"| Chebyshev collocation | n {n} | {r.L_c:.16f} | {float(abs(mp.mpf(r.L_c) - ref)):.1e} | "
+              f"{time.perf_counter() - t:.3f} |")
+    w, R = CHEB_REF[14.0]
+    print("\n## rotating_filament(14), against the Chebyshev reference\n")
+    print("| tol | rel. error Omega | rel. error Rc_mid | nodes | time from onset [s] | one solve from L = 13.5 [s] |")
+    print("|---|---|---|---|---|---|")
+    for tol in (1e-4, 1e-6, 1e-8, 1e-9):
+        o = RotatingOptions(tol=tol)
+        t = time.perf_counter()
+        r = wf.rotating_filament(14.0, options=o)
+        t_full = time.perf_counter() - t
+        nb = wf.rotating_filament(13.5, options=o)
+        t = time.perf_counter()
+        solve_at(14.0, 0.0, nb, o)
+        t1 = time.perf_counter() - t
+        print(f"| {tol:g} | {rel(r.omega, w)} | {rel(r.Rc_mid, R)} | {r.n_nodes} | {t_full:.2f} | {t1:.2f} |")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
+    ap.add_argument("--work-precision", action="store_true", help="print the work-precision tables instead")
     ap.add_argument("--before", default=BRANCH_START)
     ap.add_argument("--timeout", type=float, default=150.0)
     ap.add_argument("--quick", action="store_true", help="only L = 14, 100 and the quick-level branch")
     a = ap.parse_args(argv)
+    if a.work_precision:
+        return work_precision()
     with tempfile.TemporaryDirectory(prefix="wf-before-") as tmp:
         before = Path(tmp)
         arch = subprocess.run(["git", "-C", str(ROOT), "archive", a.before], capture_output=True, check=True)
@@ -89,7 +138,7 @@ def main(argv=None):
         print(f"before = {a.before} (git archive into a temp dir), after = {ROOT}; "
               f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {os.cpu_count()} cores, "
               f"load average {os.getloadavg()[0]:.1f}\n")
-        print("## rotating_filament(L), cold start (fresh interpreter), default tol 1e-8\n")
+        print("## rotating_filament(L), cold start (fresh interpreter, clock after the imports), default tol 1e-8\n")
         print("| L | before [s] | after [s] | before/after | nodes before / after | "
               "rel. error Omega before / after | rel. error Rc_mid before / after |")
         print("|---|---|---|---|---|---|---|")

@@ -53,7 +53,10 @@ def test_planar_state_checks(state8):
 
 
 def test_tolerance_sweep_gives_1e6_relative_and_4th_order(state8):
-    # reference: tol 1e-10 (scripts/ref_filament.py): omega 0.3681144085528435, Rc_mid 1.7664313286332933
+    # CONVERGENCE CHECK (not an independent reference): the reference is the same solver at
+    # tol 1e-10 (scripts/ref_filament.py, branch-start code): omega 0.3681144085528435,
+    # Rc_mid 1.7664313286332933.  The accuracy against independent references is asserted by
+    # test_planar_state_against_chebyshev_collocation.
     ref_w, ref_R = 0.3681144085528435, 1.7664313286332933
     errs, nodes = [], []
     for tol in (1e-5, 1e-6, 1e-7, 1e-8):
@@ -71,7 +74,8 @@ def test_tolerance_sweep_gives_1e6_relative_and_4th_order(state8):
 
 
 def test_fresh_mesh_density_does_not_change_the_answer(state8):
-    # re-meshing: a 4x denser starting mesh gives the same state (measured 2e-12)
+    # CONVERGENCE CHECK: a 4x denser starting mesh (of the onset states the continuation starts
+    # from) gives the same state (measured 2e-12)
     r = rotating_filament(8.0, options=RotatingOptions(nodes_per_length=40.0))
     assert r.omega == pytest.approx(state8.omega, rel=1e-10) and r.Rc_mid == pytest.approx(state8.Rc_mid, rel=1e-10)
 

@@ -12,7 +12,6 @@ Omega with L free, from the linear mode Omega psi of the onset analysis.  Every 
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -356,10 +355,21 @@ JUMP = 5.0
 GUESS_TOL = 1e-5
 
 
-@functools.lru_cache(maxsize=8)
-def _far_base(options: RotatingOptions) -> RotatingResult:
-    """The planar state at L_FAR at the guess tolerance (a pure function of options; cached)."""
-    return _planar_near(L_FAR, options, BranchOptions(ds_max=2.0), make_budget())
+_FAR_BASES: dict = {}
+
+
+def _far_base(options: RotatingOptions, budget: Budget) -> RotatingResult:
+    """The planar state at L_FAR at the guess tolerance: a pure function of ``options``, kept
+    per process once converged (failures and budget stops are not kept).  It runs on the
+    caller's budget."""
+    res = _FAR_BASES.get(options)
+    if res is None:
+        res = _planar_near(L_FAR, options, BranchOptions(ds_max=2.0), budget)
+        if res.ok:
+            if len(_FAR_BASES) >= 8:
+                _FAR_BASES.pop(next(iter(_FAR_BASES)))
+            _FAR_BASES[options] = res
+    return res
 
 
 def _planar_near(L, options, bopts, budget):
@@ -412,8 +422,8 @@ def planar_at(L: float, options: RotatingOptions | None = None, bopts: BranchOpt
         if L <= L_FAR or bopts is not None:
             res = _planar_near(L, loose, bopts or BranchOptions(ds_max=2.0), budget)
             return _tighten(res, options, budget)
-        base = _far_base(loose)
-        budget.tick(0, note=f"state at L = {L_FAR} (cached), jumping to L = {L}")
+        base = _far_base(loose, budget)
+        budget.tick(0, note=f"state at L = {L_FAR} ready, jumping to L = {L}")
         if not base.ok:
             return base
         cur = base
