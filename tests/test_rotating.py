@@ -259,7 +259,10 @@ def test_helix_branch_ends_on_the_hopf_point_of_the_straight_state():
 
     h_H = brentq(lambda h: onset_length(h)[0] - 8.0, 0.7, 0.8, xtol=1e-7)
     w_H = onset_length(h_H)[1]
-    o = RotatingOptions(tol=1e-5)
+    # tol 1e-6: with meshes adapted to the residuals (which then sit near tol, not far below it
+    # as after bisection refinement) tol 1e-5 put the end 1.6e-4 beyond h_H; 1e-6 gives
+    # h_end = 0.766744, Omega = 0.4631018 (measured)
+    o = RotatingOptions(tol=1e-6)
     br = cont.helix_branch(rotating_filament(8.0, options=o), 0.99, o,
                            cont.BranchOptions(ds=0.03, ds_max=0.05, ds_min=1e-4, weight=1.0))
     assert br.status in (RotatingStatus.STRAIGHT, RotatingStatus.NOT_CONVERGED, RotatingStatus.SINGULAR)
@@ -475,8 +478,9 @@ def test_helix_against_chebyshev_collocation():
     Y, w, its, r_first = _spatial_reference(L, h, n, seed, 1.01 * r.omega)
     assert r_first > 1e-4 and its >= 2
     Rc = 1 / np.linalg.norm(_bary_mid(Y[6:9], n))
-    # default tol 1e-8: measured agreement printed in docs/filament.md; 1e-9 is the stated bound
-    assert abs(r.omega / w - 1) < 1e-9 and abs(r.Rc_mid / Rc - 1) < 1e-9
+    # default tol 1e-8: measured 2.0e-13 (Omega) and 1.9e-13 (Rc_mid); the reference changes by
+    # 1e-16 from n = 80 to 100.  3e-11 as for the planar states
+    assert abs(r.omega / w - 1) < 3e-11 and abs(r.Rc_mid / Rc - 1) < 3e-11
     # alpha_mid: mean t_z over the middle half, by Clenshaw-Curtis-free Gauss-Legendre on the
     # Chebyshev interpolant of t_z
     from numpy.polynomial import chebyshev as C
@@ -485,7 +489,7 @@ def test_helix_against_chebyshev_collocation():
     coef = C.chebfit(xs, Y[5], n)
     g, gw = np.polynomial.legendre.leggauss(64)
     a_ref = np.sum(gw * C.chebval(0.5 * g, coef)) / 2.0  # x in [-1/2, 1/2] is sigma in [L/4, 3L/4]
-    assert abs(r.alpha_mid - a_ref) < 1e-9
+    assert abs(r.alpha_mid - a_ref) < 1e-9  # (measured alpha_mid = 0.393973; the solver's C1 interpolant)
 
 
 def test_cli_rotating_checks_the_output_folder_before_computing(capsys, tmp_path):
