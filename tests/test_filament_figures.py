@@ -34,7 +34,9 @@ def test_onset_figure(tmp_path):
 
 
 def test_r_vs_l_figure_and_chain_overlay(tmp_path):
-    p = dict(r_vs_l.params("quick"), ds_max=2.0, shapes=[8.0, 60.0])
+    # two chain lengths bracket L_c (one straight, one moving): the chain comparison is still
+    # computed; the quick level's five lengths only add simulation time (chain tests cover them)
+    p = dict(r_vs_l.params("quick"), ds_max=2.0, shapes=[8.0, 60.0], chain_L=[2.32, 4.18])
     d = _run(r_vs_l, p, tmp_path)
     m = d.meta
     # beta = R_inf^-3 with R_inf = P'_inf / 2 pi: 0.049515 (docs/filament.md), error estimate < 1e-5

@@ -407,8 +407,9 @@ def planar_at(L: float, options: RotatingOptions | None = None, bopts: BranchOpt
     * L <= L_FAR: continuation from onset at the guess tolerance GUESS_TOL, a landing at L,
       then one solve at options.tol on the adapted mesh.
     * L > L_FAR: from the (cached) state at L_FAR, jumps in L by factors <= JUMP, each from the
-      previous state with turns of the far-field circle inserted (rotating.stretched_guess);
-      the last jump at options.tol.  Cost: linear in L (mesh sized to the number of turns).
+      previous state with turns of the far-field circle inserted (rotating.stretched_guess),
+      at GUESS_TOL; then one solve at options.tol on the adapted mesh.  Cost: linear in L
+      (mesh sized to the number of turns).
 
     Budget as :func:`planar_branch`; on BUDGET the result has that status."""
     options = options or RotatingOptions()
@@ -429,15 +430,17 @@ def planar_at(L: float, options: RotatingOptions | None = None, bopts: BranchOpt
         cur = base
         while cur.L < L:
             L_next = min(L, JUMP * cur.L)
-            o = options if L_next == L else loose
-            g, x = stretched_guess(cur, L_next, solve_tol(o))
+            g, x = stretched_guess(cur, L_next, solve_tol(loose))
             mode = _Mode(model=PLANAR, L=L_next, h=0.0)
-            sol, status = _bvp(mode, g, [cur.omega], o, x=x, budget=budget)
-            nxt = _result_from(sol, status, mode, o, steps=cur.steps + 1)
+            sol, status = _bvp(mode, g, [cur.omega], loose, x=x, budget=budget)
+            nxt = _result_from(sol, status, mode, loose, steps=cur.steps + 1)
             if not nxt.ok:
                 return _with_steps(nxt, cur.steps + 1)
             cur = nxt
-        return cur
+        # the jumps at the guess tolerance, then one solve at tol on the mesh adapted to the
+        # last one's residuals (measured at L = 100: 0.35 s + 3.0 s and 9217 nodes, against
+        # 10.3 s and 15468 nodes for the last jump made directly at tol)
+        return _tighten(cur, options, budget)
     except BudgetExceeded:
         from wavefamily.filament.rotating import _failed
 
