@@ -636,9 +636,10 @@ def rotating_filament(L, h=0.0, *, options: RotatingOptions | None = None, guess
     progress : callable, "stderr" or None
         Where progress lines go while it runs (every 10 s); None (default): silent.
 
-    Cost (docs/filament.md): continuation from onset up to L = 20 (cached per process), then
-    jumps with inserted turns of the far-field circle: linear in L, e.g. L = 100 ~3 s,
-    L = 1000 ~30 s on a loaded 2-core machine.
+    Cost (docs/filament.md, scripts/bench_filament.py): continuation from onset up to L = 20
+    (kept per process), then jumps with inserted turns of the far-field circle: linear in L.
+    Measured from a cold start on a heavily loaded 2-core machine: L = 100 in 15 s, L = 1000
+    in 31-53 s (before: neither finished in 150 s); with the L = 20 state kept, L = 100 in 3 s.
 
     Returns
     -------
