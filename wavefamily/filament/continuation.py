@@ -430,16 +430,21 @@ def planar_at(L: float, options: RotatingOptions | None = None, bopts: BranchOpt
         cur = base
         while cur.L < L:
             L_next = min(L, JUMP * cur.L)
-            g, x = stretched_guess(cur, L_next, solve_tol(loose))
+            # The last jump: from the state at L_FAR (a continuation point) it is made at the
+            # guess tolerance and then tightened on the adapted mesh (measured at L = 100:
+            # 0.35 s + 3.0 s, 9217 nodes, against 10.3 s and 15468 nodes directly at tol); from a
+            # state that is itself a jump (L >= 100, whose middle is a clean circle) it is made
+            # directly at tol on the repeated middle density (measured at L = 1000: 31 s and
+            # 80761 nodes, against 53 s and 99999 nodes by the tightening).
+            direct = L_next == L and cur.L >= JUMP * L_FAR
+            o = options if direct else loose
+            g, x = stretched_guess(cur, L_next, solve_tol(o))
             mode = _Mode(model=PLANAR, L=L_next, h=0.0)
-            sol, status = _bvp(mode, g, [cur.omega], loose, x=x, budget=budget)
-            nxt = _result_from(sol, status, mode, loose, steps=cur.steps + 1)
+            sol, status = _bvp(mode, g, [cur.omega], o, x=x, budget=budget)
+            nxt = _result_from(sol, status, mode, o, steps=cur.steps + 1)
             if not nxt.ok:
                 return _with_steps(nxt, cur.steps + 1)
             cur = nxt
-        # the jumps at the guess tolerance, then one solve at tol on the mesh adapted to the
-        # last one's residuals (measured at L = 100: 0.35 s + 3.0 s and 9217 nodes, against
-        # 10.3 s and 15468 nodes for the last jump made directly at tol)
         return _tighten(cur, options, budget)
     except BudgetExceeded:
         from wavefamily.filament.rotating import _failed
