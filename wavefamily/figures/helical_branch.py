@@ -15,7 +15,7 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "helical_branch"
 PAPER_LABEL = None
 TITLE = "Helical rotating states at L = 64/rho0, 128/rho0: Rc_mid(h), P'(h), alpha(h) and Eq. PvsRc"
-VERSION = 3
+VERSION = 4  # 4: solver meshes adapted from residuals, sigma-scaled fixed-L solves, far-field start
 
 RHO0 = 10.0 ** (1.0 / 3.0)  # (C/f_k)^(1/3) with C = 20, f_k = 2 (Eq. scaling), in link lengths
 

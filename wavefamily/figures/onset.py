@@ -14,7 +14,7 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "onset"
 PAPER_LABEL = None
 TITLE = "Spectrum of the straight tethered filament, the critical length L_c and the period at onset"
-VERSION = 1
+VERSION = 2  # 2: onset states on meshes adapted from residuals (analytic Jacobians)
 
 # The literature threshold is compared in docs/filament.md (f_c = L_c^3 in f L^3/kappa units,
 # Eq. scaling: rho0^3 = C/f_k so f_k L^3 / C = (L/rho0)^3); no numeric value could be read

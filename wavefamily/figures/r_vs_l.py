@@ -17,7 +17,7 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "r_vs_l"
 PAPER_LABEL = "fig:RvsL"
 TITLE = "Rc_mid(L) and P'(L) of the rotating planar filament (h = 0), continuous in L"
-VERSION = 3
+VERSION = 4  # 4: solver meshes adapted from residuals, sigma-scaled fixed-L solves, far-field start
 
 
 def params(level: str) -> dict:
