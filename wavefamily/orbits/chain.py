@@ -1,0 +1,364 @@
+"""Periodic orbits of the bead chain of a scene (Eq. microtubule discretised, wavefamily.chain).
+
+The flow map is the scene's own integrator (``scene.run.integrator``) run for a fixed number M
+of steps of length T/M, so it is smooth in T and, at T = M dt, is exactly what
+:func:`wavefamily.simulate` does over M steps.  The map acts on the integrator's *whole* state,
+packed into one vector:
+
+* rk4: r (beads 1..N, shape (N, d));
+* imex_euler: r and the link multipliers lam (shape (N,));
+* sbdf2: r, r_old, lam, lam_old (the two-step history; g_old = nonstiff_velocity(r_old)),
+
+so that a fixed point of the map is a periodic state of a long simulation with that step, not of
+a restarted one (a restart would insert a first-order step every period).
+
+Handled so that Newton's system is regular:
+
+* the link constraints |d_i| = b: every step ends with a projection onto them, so the map's
+  image lies on the constraint manifold and a perturbation off it is mapped back (multiplier 0);
+  the fixed point is automatically on the manifold and no constraint rows are needed;
+* the tether: bead 0 is the origin and is not in the state (no translation symmetry);
+* time translation: the phase condition <f(x_k), x - x_k> = 0;
+* rotation about k (3-D scenes without a wall): the steady states are relative equilibria
+  r(t) = R(Omega t) r(0); they are solved in the co-rotating frame, R(-theta) phi^T(x) = x with
+  <J x_k, x - x_k> = 0 for the unknown angle theta (Omega = theta / T).  The wall (normal i) breaks
+  the rotation; 2-D scenes have none.
+
+The straight state of a chain shorter than the critical length is an equilibrium: it is
+recognised (the simulation comes to rest, or the start does not move) and solved as one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from wavefamily._validate import ValidationError, array_real, boolean, choice, integer, real
+from wavefamily.chain.integrators import INTEGRATORS
+from wavefamily.chain.model import ProjectionFailed, WallContact
+from wavefamily.chain.observables import period_from_tangent
+from wavefamily.chain.simulate import ChainStatus, model_of, simulate
+from wavefamily.errors import SolverError
+from wavefamily.orbits.core import FlowFailed, FlowSystem, OrbitKind, OrbitOptions, OrbitStatus, shoot
+from wavefamily.scene import Scene
+
+__all__ = ["ChainSystem", "periodic_orbit"]
+
+_KINDS = ("auto", "periodic", "relative_equilibrium", "equilibrium")
+
+
+class ChainSystem(FlowSystem):
+    """The chain of ``scene`` as a :class:`FlowSystem` (flow map: M steps of the scene's integrator).
+
+    Parameters
+    ----------
+    scene : Scene
+    steps : int
+        M, steps per shooting interval (the step is T / M).
+    integrator : str or None
+        rk4 | imex_euler | sbdf2 (default: the scene's).
+    """
+
+    def __init__(self, scene: Scene, steps: int, integrator: str | None = None):
+        if not isinstance(scene, Scene):
+            raise ValidationError("scene", scene, "a wavefamily.Scene")
+        self.scene = scene
+        self.model = model_of(scene)
+        self.steps = integer("steps", steps, 1, 10_000_000)
+        self.integrator = choice("integrator", integrator or scene.run.integrator, tuple(INTEGRATORS))
+        N, d = self.model.N, self.model.dimension
+        self.N, self.d = N, d
+        self._nr = N * d
+        parts = {"rk4": ("r",), "imex_euler": ("r", "lam"), "sbdf2": ("r", "r_old", "lam", "lam_old")}
+        self.parts = parts[self.integrator]
+        self._sizes = [self._nr if p.startswith("r") else N for p in self.parts]
+        self.n = int(sum(self._sizes))
+        # continuous symmetries: none with a wall; without flow (h = 0) every rotation about the
+        # tether (SO(2) in the plane of a 2-D chain, SO(3) in 3-D); with flow, rotation about k (3-D)
+        e = scene.effects
+        if e.wall is not None or (e.h is not None and d == 2):
+            self.group_dim = 0
+        elif e.h is None:
+            self.group_dim = 1 if d == 2 else 3
+        else:
+            self.group_dim = 1
+        self._axes = (0, 1)  # (x, z) in 2-D, (x, y) about k in 3-D
+        self.has_symmetry = self.group_dim > 0
+        self._cache = {}
+
+    # ---- packing ------------------------------------------------------------------------------
+    def pack(self, state: dict) -> np.ndarray:
+        """The integrator's state dict -> one vector, shape (n,)."""
+        return np.concatenate([np.ravel(state[p]) for p in self.parts])
+
+    def unpack(self, x: np.ndarray) -> dict:
+        out, i = {}, 0
+        for p, s in zip(self.parts, self._sizes):
+            v = x[i:i + s]
+            out[p] = v.reshape(self.N, self.d) if p.startswith("r") else v.copy()
+            i += s
+        if self.integrator == "sbdf2":
+            out["g_old"] = self.model.nonstiff_velocity(out["r_old"])
+        return out
+
+    def physical(self, x):
+        """Bead positions r (beads 1..N), shape (N, d)."""
+        return np.array(x[:self._nr]).reshape(self.N, self.d)
+
+    def _stepper(self, dt: float):
+        integ = self._cache.get(dt)
+        if integ is None:
+            if len(self._cache) > 6:
+                self._cache.clear()
+            integ = self._cache[dt] = INTEGRATORS[self.integrator](self.model, dt)
+        return integ
+
+    def start_vector(self, r: np.ndarray, dt: float, settle_steps: int = 20) -> np.ndarray:
+        """A full integrator state from bead positions: start there and take ``settle_steps`` steps."""
+        integ = self._stepper(dt)
+        st = integ.start(r)
+        try:
+            for _ in range(settle_steps):
+                st = integ.step(st)
+        except (ProjectionFailed, WallContact) as exc:
+            raise FlowFailed(str(exc)) from None
+        return self.pack(st)
+
+    # ---- the flow map -------------------------------------------------------------------------
+    def flow(self, x, T):
+        """phi^T(x): M steps of length T/M of the integrator from the packed state x."""
+        if not (T > 0 and math.isfinite(T)):
+            raise FlowFailed(f"shooting time T = {T!r} is not positive")
+        integ = self._stepper(T / self.steps)
+        st = self.unpack(np.asarray(x, dtype=float))
+        try:
+            for _ in range(self.steps):
+                st = integ.step(st)
+        except (ProjectionFailed, WallContact) as exc:
+            raise FlowFailed(str(exc)) from None
+        y = self.pack(st)
+        if not np.all(np.isfinite(y)):
+            raise FlowFailed("the chain state became non-finite")
+        return y
+
+    def vector_field(self, x):
+        """dx/dt on the position parts (model.velocity), 0 on the multiplier parts."""
+        out = np.zeros(self.n)
+        i = 0
+        for p, s in zip(self.parts, self._sizes):
+            if p.startswith("r"):
+                out[i:i + s] = self.model.velocity(x[i:i + s].reshape(self.N, self.d)).ravel()
+            i += s
+        return out
+
+    # ---- rotations ----------------------------------------------------------------------------
+    def _matrix(self, theta) -> np.ndarray:
+        """The d x d rotation of the group element theta (shape (group_dim,))."""
+        theta = np.ravel(theta)
+        if self.group_dim == 1:
+            c, s = math.cos(theta[0]), math.sin(theta[0])
+            R = np.eye(self.d)
+            a, b = self._axes
+            R[a, a], R[a, b], R[b, a], R[b, b] = c, -s, s, c
+            return R
+        ang = float(np.linalg.norm(theta))  # SO(3): Rodrigues
+        if ang == 0.0:
+            return np.eye(3)
+        k = theta / ang
+        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        return np.eye(3) + math.sin(ang) * K + (1 - math.cos(ang)) * (K @ K)
+
+    def rotate(self, x, theta):
+        """Rotate every position part by the group element theta; multipliers are invariant."""
+        y = np.array(x, dtype=float)
+        R = self._matrix(theta)
+        i = 0
+        for p, sz in zip(self.parts, self._sizes):
+            if p.startswith("r"):
+                y[i:i + sz] = (y[i:i + sz].reshape(self.N, self.d) @ R.T).ravel()
+            i += sz
+        return y
+
+    def generators(self, x):
+        """[J_a x]: the infinitesimal rotations of every position part (zero on multipliers)."""
+        out = []
+        for a in range(self.group_dim):
+            th = np.zeros(self.group_dim)
+            th[a] = 1.0
+            if self.group_dim == 1:
+                G = np.zeros((self.d, self.d))
+                i0, i1 = self._axes
+                G[i0, i1], G[i1, i0] = -1.0, 1.0
+            else:
+                e = np.eye(3)[a]
+                G = np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
+            g = np.zeros(self.n)
+            i = 0
+            for p, sz in zip(self.parts, self._sizes):
+                if p.startswith("r"):
+                    g[i:i + sz] = (np.asarray(x[i:i + sz]).reshape(self.N, self.d) @ G.T).ravel()
+                i += sz
+            out.append(g)
+        return out
+
+    def rotation_estimate(self, r: np.ndarray) -> np.ndarray:
+        """The angular velocity (shape (group_dim,)) that best fits v(r) ~ Omega x r (least squares):
+        exact if r is a relative equilibrium."""
+        v = self.model.velocity(r)
+        gens = self.generators(np.concatenate([r.ravel(), np.zeros(self.n - self._nr)]))
+        A = np.stack([g[:self._nr] for g in gens], axis=1)
+        sol, *_ = np.linalg.lstsq(A, v.ravel(), rcond=None)
+        return sol
+
+
+def _estimate_period(system: ChainSystem, r: np.ndarray, dt: float, t_probe: float):
+    """Run the integrator from r for t_probe and measure the middle tangent's period (period_from_tangent).
+
+    Returns (period or inf, final r, moving: bool)."""
+    integ = system._stepper(dt)
+    st = integ.start(r)
+    n = int(round(t_probe / dt))
+    i = system.N // 2
+    times, tang = [], []
+    try:
+        for k in range(n):
+            st = integ.step(st)
+            rr = st["r"]
+            times.append((k + 1) * dt)
+            tang.append((rr[i] - rr[i - 1]) / system.model.b)
+    except (ProjectionFailed, WallContact) as exc:
+        raise FlowFailed(str(exc)) from None
+    tang = np.array(tang)
+    moving = bool(np.max(np.ptp(tang, axis=0)) > 1e-6)
+    P, _, _, _ = period_from_tangent(np.array(times), tang)
+    return P, st["r"], moving
+
+
+def periodic_orbit(scene: Scene, start=None, *, kind: str = "auto", period: float | None = None,
+                   steps: int | None = None, integrator: str | None = None,
+                   options: OrbitOptions | None = None, equilibrium_tol: float = 1e-6,
+                   raise_on_failure: bool = True, progress=None):
+    """A periodic orbit (relative equilibrium, equilibrium) of the scene's chain by shooting.
+
+    Parameters
+    ----------
+    scene : Scene
+        Its filament, effects, ``run.integrator`` and ``run.dt`` define the flow map; with
+        ``start=None`` its initial condition and run settings define the transient.
+    start : ndarray, shape (N, d), optional
+        Bead positions near the orbit (e.g. ``simulate(scene).final_state``).  None: run
+        :func:`wavefamily.simulate` on the scene until steady, and start from its final state.
+    kind : "auto" | "periodic" | "relative_equilibrium" | "equilibrium"
+        auto: an equilibrium if the start does not move (or the simulation came to rest); else a
+        relative equilibrium (rotation about k) in 3-D without a wall, a periodic orbit otherwise.
+    period : float, optional
+        Period guess in simulation time units (default: the simulation's, or measured from a
+        probe run of ~10 periods from ``start``).
+    steps : int, optional
+        M, steps per shooting interval; default round(period / run.dt), so dt = T/M ~ run.dt
+        (a relative equilibrium is shot over exactly M run.dt).
+    integrator : str, optional
+        Override the scene's integrator.
+    options : OrbitOptions
+        Newton-Krylov and multiplier options (tolerance 1e-9 by default).
+    equilibrium_tol : float
+        The start counts as at rest if |v(r)| / |r| * (1/omega0) <= equilibrium_tol.
+    raise_on_failure : bool
+        Raise :class:`SolverError` (result attached) unless the status is ok.
+    progress : None, callable(str), "stderr"
+
+    Returns
+    -------
+    PeriodicOrbit
+        ``period`` in simulation time units, ``P`` = omega0 period (the paper's P'),
+        ``info`` with ``omega0``, ``rho0``, ``dt`` (= T/M), ``integrator``, ``Rc_mid`` (R_c' of the
+        orbit's start state) and, when a simulation ran, ``simulation`` (its period P', error, t_end).
+    """
+    if not isinstance(scene, Scene):
+        raise ValidationError("scene", scene, "a wavefamily.Scene")
+    kind = choice("kind", kind, _KINDS)
+    boolean("raise_on_failure", raise_on_failure)
+    real("equilibrium_tol", equilibrium_tol, 0.0, 1.0)
+    if period is not None:
+        period = real("period", period, 0.0, lo_open=True)
+    if steps is not None:
+        steps = integer("steps", steps, 1, 10_000_000)
+    opts = options if options is not None else OrbitOptions()
+    N, d = scene.filament.links, scene.effects.dimension
+    dt = scene.run.dt
+    probe = ChainSystem(scene, 1, integrator)
+    model = probe.model
+    info = {"omega0": model.omega0, "rho0": model.rho0, "integrator": probe.integrator, "scene": scene.name}
+
+    at_rest = False
+    if start is None:
+        sim = simulate(scene, raise_on_failure=False, progress=progress if callable(progress) else None)
+        info["simulation"] = {"status": sim.status.code, "P": sim.period, "P_err": sim.period_err,
+                              "t_end": sim.t_end}
+        if sim.status is ChainStatus.NO_OSCILLATION:
+            at_rest = True
+        elif not sim.ok:
+            raise SolverError(f"periodic_orbit({scene.name!r}): the transient run failed: {sim.status.code}: "
+                              f"{sim.status.message}", sim)
+        r = np.array(sim.final_state)
+        if period is None and not at_rest and sim.period is not None and math.isfinite(sim.period):
+            period = sim.period / model.omega0
+    else:
+        r = array_real("start", start, shape=(N, d))
+        r, _, _ = model.project(r, model.links(r), 1.0)
+    v = model.velocity(r)
+    if float(np.linalg.norm(v)) / max(float(np.linalg.norm(r)), 1e-300) / model.omega0 <= equilibrium_tol:
+        at_rest = True
+    if period is None and not at_rest and kind != "equilibrium":
+        # ~10 periods of the paper's chain (P' ~ 17-20, i.e. ~ 20 / omega0)
+        P_est, r, moving = _estimate_period(probe, r, dt, t_probe=200.0 / model.omega0)
+        if not moving:
+            at_rest = True
+        elif not math.isfinite(P_est):
+            raise SolverError(f"periodic_orbit({scene.name!r}): no period could be measured from the start "
+                              "over 200/omega0 (the state moves but does not repeat); pass period=")
+        period = P_est
+    if kind == "auto":
+        if at_rest:
+            kind = "equilibrium"
+        elif probe.has_symmetry:
+            kind = "relative_equilibrium"
+        else:
+            kind = "periodic"
+    okind = OrbitKind(kind)
+    if okind is OrbitKind.EQUILIBRIUM:
+        T0 = period if period is not None else 10.0 / model.omega0
+    else:
+        T0 = period
+    if okind is OrbitKind.RELATIVE_EQUILIBRIUM and steps is None:
+        # a third of the rotation period: the angle ~ 2 pi / 3 keeps SO(3)'s axis well defined
+        # (at |theta| = 2 pi every axis gives the identity and the theta columns degenerate)
+        T0 = T0 / 3.0
+    M = steps if steps is not None else max(1, int(round(T0 / dt)))
+    if okind in (OrbitKind.EQUILIBRIUM, OrbitKind.RELATIVE_EQUILIBRIUM):
+        T0 = M * dt  # the scene's own step exactly
+    system = ChainSystem(scene, M, integrator)
+    x0 = system.start_vector(r, T0 / M)
+    theta0 = 0.0
+    if okind.solves_theta:
+        if not system.has_symmetry:
+            raise ValidationError("kind", kind, "periodic or equilibrium (this scene has no rotation symmetry: "
+                                  "it has a wall or is planar)")
+        theta0 = system.rotation_estimate(system.physical(x0)) * T0
+    info.update({"dt": T0 / M, "steps": M})
+    orbit = shoot(system, x0, T0, kind=okind, theta0=theta0, options=opts, raise_on_failure=False,
+                  progress=progress, info=info)
+    P = orbit.period * model.omega0 if math.isfinite(orbit.period) else math.inf
+    rr = orbit.state
+    from wavefamily.chain.model import circumradius
+    j = N // 2
+    Rc = float(circumradius(rr[j - 2] if j >= 2 else np.zeros(d), rr[j - 1], rr[j])) / model.rho0
+    new_info = dict(orbit.info)
+    new_info.update({"P": P, "Rc_mid": Rc, "dt": orbit.info["T_shoot"] / M})
+    from dataclasses import replace
+    orbit = replace(orbit, info=new_info)
+    if raise_on_failure and not orbit.ok:
+        raise SolverError(f"periodic_orbit({scene.name!r}): {orbit.status.code}: {orbit.status.message} "
+                          f"(residual {orbit.residual:.3g}, {orbit.newton_iterations} Newton iterations)", orbit)
+    return orbit
