@@ -7,9 +7,10 @@
 """
 
 from wavefamily.orbits.core import (FlowFailed, FlowSystem, ODESystem, OrbitKind, OrbitOptions, OrbitStatus,
-                                    PeriodicOrbit, Stability, floquet_multipliers, monodromy_operator, shoot)
+                                    PeriodicOrbit, Stability, find_orbit, floquet_multipliers, monodromy_operator,
+                                    shoot)
 
-__all__ = ["shoot", "periodic_orbit", "PeriodicOrbit", "OrbitKind", "OrbitStatus", "OrbitOptions", "Stability",
+__all__ = ["shoot", "find_orbit", "periodic_orbit", "PeriodicOrbit", "OrbitKind", "OrbitStatus", "OrbitOptions", "Stability",
            "FlowSystem", "ODESystem", "ChainSystem", "FlowFailed", "floquet_multipliers", "monodromy_operator"]
 
 

@@ -40,7 +40,7 @@ from wavefamily.chain.model import ProjectionFailed, WallContact
 from wavefamily.chain.observables import period_from_tangent
 from wavefamily.chain.simulate import ChainStatus, model_of, simulate
 from wavefamily.errors import SolverError
-from wavefamily.orbits.core import FlowFailed, FlowSystem, OrbitKind, OrbitOptions, OrbitStatus, shoot
+from wavefamily.orbits.core import FlowFailed, FlowSystem, OrbitKind, OrbitOptions, OrbitStatus, find_orbit, shoot
 from wavefamily.scene import Scene
 
 __all__ = ["ChainSystem", "periodic_orbit"]
@@ -275,8 +275,14 @@ def periodic_orbit(scene: Scene, start=None, *, kind: str = "auto", period: floa
         ``info`` with ``omega0``, ``rho0``, ``dt`` (= T/M), ``integrator``, ``Rc_mid`` (R_c' of the
         orbit's start state) and, when a simulation ran, ``simulation`` (its period P', error, t_end).
     """
+    if isinstance(scene, FlowSystem):  # the generic core: start is the state, period the guess
+        if start is None or period is None:
+            raise ValidationError("start" if start is None else "period", None,
+                                  "given (a FlowSystem needs a start state and a period guess)")
+        return find_orbit(scene, start, period, kind=kind, options=options, raise_on_failure=raise_on_failure,
+                          progress=progress)
     if not isinstance(scene, Scene):
-        raise ValidationError("scene", scene, "a wavefamily.Scene")
+        raise ValidationError("scene", scene, "a wavefamily.Scene or a wavefamily.orbits.FlowSystem")
     kind = choice("kind", kind, _KINDS)
     boolean("raise_on_failure", raise_on_failure)
     real("equilibrium_tol", equilibrium_tol, 0.0, 1.0)

@@ -50,7 +50,7 @@ from wavefamily._validate import Budget, BudgetExceeded, ValidationError, array_
 from wavefamily.errors import SolverError
 
 __all__ = ["OrbitKind", "OrbitStatus", "Stability", "OrbitOptions", "PeriodicOrbit", "FlowSystem",
-           "ODESystem", "FlowFailed", "shoot", "monodromy_operator", "floquet_multipliers"]
+           "ODESystem", "FlowFailed", "shoot", "find_orbit", "monodromy_operator", "floquet_multipliers"]
 
 
 class FlowFailed(FloatingPointError):
@@ -359,7 +359,12 @@ class _Counted:
     def __call__(self, x, T):
         self.budget.tick(1)
         self.maps += 1
-        y = self.system.flow(x, T)
+        try:
+            y = self.system.flow(x, T)
+        except FlowFailed:
+            raise
+        except (FloatingPointError, OverflowError, ZeroDivisionError) as exc:
+            raise FlowFailed(f"the flow map failed: {exc}") from None
         if not np.all(np.isfinite(y)):
             raise FlowFailed("the flow map produced non-finite values")
         return y
@@ -530,7 +535,15 @@ def shoot(system, x0, T0: float, *, kind=OrbitKind.PERIODIC, theta0=0.0,
     if status is None and opts.n_multipliers > 0:
         try:
             mult = floquet_multipliers(system, x, T, theta if kind.solves_theta else None, opts, flow=flow)
-            triv, triv_err, max_nt, stab = _classify(mult, system.trivial_multipliers(kind, theta), opts)
+            expected = system.trivial_multipliers(kind, theta)
+            if kind is OrbitKind.EQUILIBRIUM and system.has_symmetry:
+                # an equilibrium moved by the group (e.g. the straight chain tilted by SO(3)) comes
+                # in a family: one multiplier 1 per independent infinitesimal rotation J_a x
+                G = np.stack(system.generators(x), axis=1)
+                sv = np.linalg.svd(G, compute_uv=False)
+                rank = int(np.sum(sv > 1e-8 * max(1.0, float(np.linalg.norm(x)))))
+                expected = np.ones(rank, dtype=complex)
+            triv, triv_err, max_nt, stab = _classify(mult, expected, opts)
         except BudgetExceeded:
             status = OrbitStatus.BUDGET
         except FlowFailed:
@@ -642,3 +655,36 @@ def floquet_multipliers(system, x, T, theta=None, options: OrbitOptions | None =
     mu = np.asarray(mu, dtype=complex)
     mu = mu[np.argsort(-np.abs(mu), kind="stable")]
     return mu[:k]
+
+
+def find_orbit(system, x0, period: float, *, kind: str = "auto", theta0=None,
+               options: OrbitOptions | None = None, equilibrium_tol: float = 1e-8,
+               raise_on_failure: bool = True, progress=None) -> PeriodicOrbit:
+    """:func:`shoot` with the kind chosen from the start (the generic ``periodic_orbit``).
+
+    ``kind="auto"``: EQUILIBRIUM if |f(x0)| period / |x0| <= equilibrium_tol (the start does not
+    move on the time scale of the guess), else RELATIVE_EQUILIBRIUM if the system has a
+    continuous symmetry (theta0 then defaults to the least-squares fit of f(x0) by the
+    generators, times ``period``), else PERIODIC.  ``period`` is the period guess (or the
+    shooting time of an equilibrium / relative equilibrium).
+    """
+    kind = choice("kind", kind, ("auto",) + tuple(k.value for k in OrbitKind))
+    real("equilibrium_tol", equilibrium_tol, 0.0, 1.0)
+    x = array_real("x0", x0, shape=(system.n,))
+    T = real("period", period, 0.0, lo_open=True)
+    if kind == "auto":
+        f = system.vector_field(x)
+        if float(np.linalg.norm(f)) * T / max(float(np.linalg.norm(x)), 1e-300) <= equilibrium_tol:
+            kind = "equilibrium"
+        elif system.has_symmetry:
+            kind = "relative_equilibrium"
+        else:
+            kind = "periodic"
+    okind = OrbitKind(kind)
+    if okind.solves_theta and theta0 is None:
+        f = system.vector_field(x)
+        A = np.stack(system.generators(x), axis=1)
+        omega, *_ = np.linalg.lstsq(A, f, rcond=None)
+        theta0 = omega * T
+    return shoot(system, x, T, kind=okind, theta0=0.0 if theta0 is None else theta0, options=options,
+                 raise_on_failure=raise_on_failure, progress=progress)
