@@ -543,7 +543,7 @@ def shoot(system, x0, T0: float, *, kind=OrbitKind.PERIODIC, theta0=0.0,
                 sv = np.linalg.svd(G, compute_uv=False)
                 rank = int(np.sum(sv > 1e-8 * max(1.0, float(np.linalg.norm(x)))))
                 expected = np.ones(rank, dtype=complex)
-            triv, triv_err, max_nt, stab = _classify(mult, expected, opts)
+            triv, triv_err, max_nt, stab, info["nontrivial"] = _classify(mult, expected, opts)
         except BudgetExceeded:
             status = OrbitStatus.BUDGET
         except FlowFailed:
@@ -608,7 +608,7 @@ def _classify(mult, expected, opts):
         stab = Stability.UNSTABLE
     else:
         stab = Stability.CRITICAL
-    return triv, triv_err, max_nt, stab
+    return triv, triv_err, max_nt, stab, rest
 
 
 def monodromy_operator(system, x, T, theta=None, options: OrbitOptions | None = None, *, flow=None):
