@@ -248,7 +248,8 @@ def periodic_orbit(scene: Scene, start=None, *, kind: str = "auto", period: floa
         ``start=None`` its initial condition and run settings define the transient.
     start : ndarray, shape (N, d), optional
         Bead positions near the orbit (e.g. ``simulate(scene).final_state``).  None: run
-        :func:`wavefamily.simulate` on the scene until steady, and start from its final state.
+        :func:`wavefamily.simulate` on the scene until steady (or to run.t_max: a run that is not
+        stationary by then still gives the start), and start from its final state.
     kind : "auto" | "periodic" | "relative_equilibrium" | "equilibrium"
         auto: an equilibrium if the start does not move (or the simulation came to rest); else a
         relative equilibrium (rotation about k) in 3-D without a wall, a periodic orbit otherwise.
@@ -304,7 +305,9 @@ def periodic_orbit(scene: Scene, start=None, *, kind: str = "auto", period: floa
                               "t_end": sim.t_end}
         if sim.status is ChainStatus.NO_OSCILLATION:
             at_rest = True
-        elif not sim.ok:
+        elif not sim.ok and sim.status is not ChainStatus.MAX_TIME:
+            # (MAX_TIME: not stationary by t_max -- a slowly attracting orbit is exactly where
+            # shooting helps, so it starts from the final state anyway)
             raise SolverError(f"periodic_orbit({scene.name!r}): the transient run failed: {sim.status.code}: "
                               f"{sim.status.message}", sim)
         r = np.array(sim.final_state)
