@@ -27,10 +27,28 @@ def _transverse(mu, pair):
     return ODESystem(f, 4 if pair else 3, steps=100)
 
 
-@pytest.mark.parametrize("pair,kind", [(False, "branch_point"), (True, "torus")])
-def test_branch_point_and_torus_located_to_1e5(pair, kind):
-    family = lambda mu: _transverse(mu, pair)
-    x0 = [1.05, 0.0, 0.0] + ([0.0] if pair else [])
+def _mobius(mu):
+    """The unit cycle (phase phi = t, T = 2 pi) with a transverse plane q = (u, w) whose frame turns
+    by phi / 2: q = R(phi/2) p, p' = diag(mu - 1, -1) p, so the monodromy on q is
+    R(pi) diag(e^{2 pi (mu - 1)}, e^{-2 pi}) with multipliers -e^{2 pi (mu - 1)} and -e^{-2 pi}:
+    a period doubling at mu = 1."""
+    a, b = mu - 1.0, -1.0
+
+    def f(x):
+        r2 = x[0] ** 2 + x[1] ** 2
+        r = math.sqrt(r2)
+        c, s = x[0] / r, x[1] / r
+        u, w = x[2], x[3]
+        du = -0.5 * w + 0.5 * (a + b) * u + 0.5 * (a - b) * (c * u + s * w)
+        dw = 0.5 * u + 0.5 * (a + b) * w + 0.5 * (a - b) * (s * u - c * w)
+        return np.array([x[0] * (1 - r2) - x[1], x[1] * (1 - r2) + x[0], du, dw])
+    return ODESystem(f, 4, steps=100)
+
+
+@pytest.mark.parametrize("pair,kind", [(False, "branch_point"), (True, "torus"), (None, "period_doubling")])
+def test_branch_point_torus_period_doubling_located_to_1e5(pair, kind):
+    family = (lambda mu: _transverse(mu, pair)) if pair is not None else _mobius
+    x0 = [1.05, 0.0, 0.0] + ([0.0] if pair is not False else [])
     o0 = shoot(family(0.5), x0, 6.0)
     br = continue_orbits(family, o0, 0.5, 1.3, 0.25)
     assert br.status == "done"

@@ -85,7 +85,8 @@ def _crossings(mu):
 
 
 def _g(orbit, kind):
-    """Test function |mu_c| - 1 for the multiplier class of ``kind`` nearest the unit circle."""
+    """Test function |mu_c| - 1 for the multiplier of the class of ``kind`` nearest the unit circle
+    (in |log |mu||, so that a large multiplier that just crossed beats a tiny one)."""
     mu = np.asarray(orbit.info.get("nontrivial", []), dtype=complex)
     real_ = np.abs(mu.imag) <= 1e-9 * np.maximum(1.0, np.abs(mu))
     sel = {"branch_point": real_ & (mu.real > 0), "period_doubling": real_ & (mu.real < 0),
@@ -93,7 +94,8 @@ def _g(orbit, kind):
     cand = mu[sel]
     if cand.size == 0:
         return math.nan, complex(math.nan)
-    j = int(np.argmin(np.abs(np.abs(cand) - 1.0)))
+    with np.errstate(divide="ignore"):
+        j = int(np.argmin(np.abs(np.log(np.abs(cand)))))  # nearest the circle in log-modulus
     return float(abs(cand[j]) - 1.0), complex(cand[j])
 
 
