@@ -22,7 +22,9 @@ h1 = float(sys.argv[3]) if len(sys.argv) > 3 else 0.45
 dh = float(sys.argv[4]) if len(sys.argv) > 4 else 0.01
 scene = paper_scene(N, h=h0, wall=True)
 t0 = time.perf_counter()
-o0 = periodic_orbit(scene)
+o0 = periodic_orbit(scene, raise_on_failure=False)
+if not (o0.ok or o0.status.code == "trivial_multiplier_off"):
+    sys.exit(f"no orbit at h0: {o0.status.code}")
 print(json.dumps({"h": h0, "start": True, **o0.summary(), "P": o0.P}), flush=True)
 omega0 = o0.info["omega0"]
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from wavefamily._validate import Budget, BudgetExceeded, ValidationError, boolean, integer, real
 from wavefamily.errors import SolverError
-from wavefamily.orbits.core import OrbitKind, OrbitOptions, PeriodicOrbit, shoot
+from wavefamily.orbits.core import OrbitKind, OrbitOptions, OrbitStatus, PeriodicOrbit, shoot
 
 __all__ = ["OrbitBifurcation", "OrbitBranch", "continue_orbits", "chain_family"]
 
@@ -73,6 +73,12 @@ class OrbitBranch:
     @property
     def stable(self) -> np.ndarray:
         return np.array([o.stability.value == "stable" for o in self.orbits])
+
+
+def _usable(o) -> bool:
+    """A continuation point: converged, or converged in the residual with the trivial multiplier
+    off by more than trivial_tol (the flow map's discretisation; flagged in the branch message)."""
+    return o.ok or o.status is OrbitStatus.TRIVIAL_MULTIPLIER
 
 
 def _crossings(mu):
@@ -128,7 +134,7 @@ def continue_orbits(family, orbit0: PeriodicOrbit, lam0: float, lam_end: float, 
     locate_tol = real("locate_tol", locate_tol, 0.0, lo_open=True)
     integer("max_points", max_points, 2)
     boolean("raise_on_failure", raise_on_failure)
-    if not isinstance(orbit0, PeriodicOrbit) or not orbit0.ok:
+    if not isinstance(orbit0, PeriodicOrbit) or not _usable(orbit0):
         raise ValidationError("orbit0", orbit0, "a converged PeriodicOrbit")
     opts = options if options is not None else OrbitOptions()
     kind = orbit0.kind
@@ -138,10 +144,18 @@ def continue_orbits(family, orbit0: PeriodicOrbit, lam0: float, lam_end: float, 
     def T_of(o):
         return o.info["T_shoot"]
 
+    flagged = []
+
     def solve(lam, x, T, theta):
         budget.tick()
-        return shoot(family(lam), x, T, kind=kind, theta0=0.0 if theta is None else theta, options=opts,
-                     raise_on_failure=False)
+        o = shoot(family(lam), x, T, kind=kind, theta0=0.0 if theta is None else theta, options=opts,
+                  raise_on_failure=False)
+        if o.status is OrbitStatus.TRIVIAL_MULTIPLIER:
+            # the residual converged; the flow map's discretisation leaves the trivial multiplier
+            # off by more than trivial_tol: keep the point (its multipliers are still the
+            # monodromy's), and say so in the branch's message
+            flagged.append(lam)
+        return o
 
     lams, orbits, bifs = [lam0], [orbit0], []
     status, message = "done", "reached lam_end"
@@ -160,9 +174,9 @@ def continue_orbits(family, orbit0: PeriodicOrbit, lam0: float, lam_end: float, 
                 if th is not None:
                     th = np.asarray(th) + f * (np.asarray(th) - np.asarray(o0.info.get("theta")))
             o = solve(lam, x, T, th)
-            if not o.ok and len(orbits) >= 2 and step == dlam:  # retry without the secant
+            if not _usable(o) and len(orbits) >= 2 and step == dlam:  # retry without the secant
                 o = solve(lam, o1.vector, T_of(o1), o1.info.get("theta"))
-            if not o.ok:
+            if not _usable(o):
                 if step / 2 >= locate_tol:  # halve the step: close in on a fold
                     step /= 2
                     continue
@@ -184,6 +198,9 @@ def continue_orbits(family, orbit0: PeriodicOrbit, lam0: float, lam_end: float, 
             say(f"  lam = {lam:.8g}: T = {o.period:.10g}, |mu|max = {o.max_nontrivial:.6g}, {o.stability.value}")
     except BudgetExceeded:
         status, message = "budget", f"budget used up ({budget.used} orbit solves)"
+    if flagged:
+        message += (f"; {len(flagged)} point(s) with the trivial multiplier off by more than trivial_tol "
+                    f"(h = {', '.join(f'{v:.6g}' for v in flagged[:5])}): refine the flow map's steps there")
     branch = OrbitBranch(lams=tuple(lams), orbits=tuple(orbits), bifurcations=tuple(bifs), status=status,
                          message=message)
     if raise_on_failure and status != "done":
@@ -208,7 +225,7 @@ def _locate(name, la, oa, lb, ob, solve, T_of, tol):
         lam = min(max(lam, la + 0.02 * w), lb - 0.02 * w) if w > 0 else min(max(lam, lb - 0.02 * w), la + 0.02 * w)
         near = oa if abs(lam - la) < abs(lam - lb) else ob
         o = solve(lam, near.vector, T_of(near), near.info.get("theta"))
-        if not o.ok:
+        if not _usable(o):
             break
         g, m = _g(o, name)
         if not math.isfinite(g):
