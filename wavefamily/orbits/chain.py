@@ -19,10 +19,11 @@ Handled so that Newton's system is regular:
   the fixed point is automatically on the manifold and no constraint rows are needed;
 * the tether: bead 0 is the origin and is not in the state (no translation symmetry);
 * time translation: the phase condition <f(x_k), x - x_k> = 0;
-* rotation about k (3-D scenes without a wall): the steady states are relative equilibria
-  r(t) = R(Omega t) r(0); they are solved in the co-rotating frame, R(-theta) phi^T(x) = x with
-  <J x_k, x - x_k> = 0 for the unknown angle theta (Omega = theta / T).  The wall (normal i) breaks
-  the rotation; 2-D scenes have none.
+* rotations (no wall): about k in 3-D with flow (SO(2)), about the tether in the plane of a 2-D
+  chain without flow (SO(2)), every rotation about the tether in 3-D without flow (SO(3)): the
+  steady states are relative equilibria r(t) = R(Omega t) r(0), solved in the co-rotating frame,
+  R(-theta) phi^T(x) = x with <J_a x_k, x - x_k> = 0 for the unknown rotation theta
+  (Omega = |theta| / T).  The wall (normal i) breaks every rotation; flow in 2-D leaves none.
 
 The straight state of a chain shorter than the critical length is an equilibrium: it is
 recognised (the simulation comes to rest, or the start does not move) and solved as one.
@@ -31,12 +32,13 @@ recognised (the simulation comes to rest, or the start does not move) and solved
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from wavefamily._validate import ValidationError, array_real, boolean, choice, integer, real
 from wavefamily.chain.integrators import INTEGRATORS
-from wavefamily.chain.model import ProjectionFailed, WallContact
+from wavefamily.chain.model import ProjectionFailed, WallContact, circumradius
 from wavefamily.chain.observables import period_from_tangent
 from wavefamily.chain.simulate import ChainStatus, model_of, simulate
 from wavefamily.errors import SolverError
@@ -360,12 +362,10 @@ def periodic_orbit(scene: Scene, start=None, *, kind: str = "auto", period: floa
                   progress=progress, info=info)
     P = orbit.period * model.omega0 if math.isfinite(orbit.period) else math.inf
     rr = orbit.state
-    from wavefamily.chain.model import circumradius
     j = N // 2
     Rc = float(circumradius(rr[j - 2] if j >= 2 else np.zeros(d), rr[j - 1], rr[j])) / model.rho0
     new_info = dict(orbit.info)
     new_info.update({"P": P, "Rc_mid": Rc, "dt": orbit.info["T_shoot"] / M})
-    from dataclasses import replace
     orbit = replace(orbit, info=new_info)
     if raise_on_failure and not orbit.ok:
         raise SolverError(f"periodic_orbit({scene.name!r}): {orbit.status.code}: {orbit.status.message} "
