@@ -4,7 +4,7 @@ For each scene (default: the 16-link chain with the wall at h = 0.3, and without
 in this one process:
 
 1. time-stepping: ``simulate(scene)`` from the straight start until steady (two windows of 100
-   time units agree to rtol; rtol = 1e-4, the package default, and 1e-6);
+   time units agree to rtol; rtol = 1e-4, the package default, and 1e-5; t_max 3000);
 2. shooting: a short run (``--t-start`` time units) from the same straight start, then
    ``periodic_orbit`` from its final state to the residual 1e-9 (Floquet multipliers included).
 
@@ -26,11 +26,11 @@ from wavefamily.orbits import periodic_orbit
 from wavefamily.scene import paper_scene
 
 
-def one(scene, t_start):
+def one(scene, t_start, rtols):
     print(f"\n== {scene.name}", flush=True)
     rows = []
-    for rtol in (1e-4, 1e-6):
-        s = scene.with_(**{"run.steady.rtol": rtol, "run.t_max": 20000.0})
+    for rtol in rtols:
+        s = scene.with_(**{"run.steady.rtol": rtol, "run.t_max": 3000.0})
         t0 = time.perf_counter()
         sim = simulate(s, raise_on_failure=False)
         rows.append((f"simulate rtol={rtol:g}", sim.steps, time.perf_counter() - t0, sim.period, sim.status.code))
@@ -55,9 +55,13 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--N", type=int, default=16)
     ap.add_argument("--t-start", type=float, default=100.0)
+    ap.add_argument("--rtol", type=float, nargs="+", default=[1e-4, 1e-5],
+                    help="stationarity tolerances of the time-stepping runs (t_max 3000)")
+    ap.add_argument("--scenes", default="wall,helix", help="comma list of wall, helix")
     args = ap.parse_args()
-    for scene in (paper_scene(args.N, h=0.3, wall=True), paper_scene(args.N, h=0.5)):
-        one(scene, args.t_start)
+    table = {"wall": paper_scene(args.N, h=0.3, wall=True), "helix": paper_scene(args.N, h=0.5)}
+    for name in args.scenes.split(","):
+        one(table[name], args.t_start, args.rtol)
 
 
 if __name__ == "__main__":
