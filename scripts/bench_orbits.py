@@ -34,8 +34,10 @@ def one(scene, t_start, rtols):
         t0 = time.perf_counter()
         sim = simulate(s, raise_on_failure=False)
         rows.append((f"simulate rtol={rtol:g}", sim.steps, time.perf_counter() - t0, sim.period, sim.status.code))
+        print(rows[-1], flush=True)
     t0 = time.perf_counter()
-    pre = simulate(scene.with_(**{"run.t_max": t_start, "run.window": t_start / 2, "run.steady": None}))
+    pre = simulate(scene.with_(**{"run.t_max": t_start, "run.window": t_start / 2, "run.steady": None}),
+                   raise_on_failure=False)  # a short fixed-time run: its statistics are not used
     orbit = periodic_orbit(scene, start=pre.final_state, raise_on_failure=False)
     secs = time.perf_counter() - t0
     steps_probe = 0 if orbit.info.get("simulation") else int(round(200.0 / pre.omega0 / scene.run.dt))
