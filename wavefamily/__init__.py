@@ -43,6 +43,9 @@ _EXPORTS = {
     "Scene": "wavefamily.scene",
     "paper_scene": "wavefamily.scene",
     "simulate": "wavefamily.chain",
+    # periodic orbits of the chain and their Floquet multipliers (Newton-Krylov shooting)
+    "periodic_orbit": "wavefamily.orbits",
+    "PeriodicOrbit": "wavefamily.orbits",
     # errors shared by every solver
     "SolverError": "wavefamily.errors",
 }

@@ -160,6 +160,16 @@ class SBDF2(_Base):
         s = self._euler.start(r0, lam)
         return {"r": s["r"], "lam": s["lam"], "r_old": None}
 
+    @staticmethod
+    def from_history(m, r: np.ndarray, r_old: np.ndarray, lam: np.ndarray, lam_old: np.ndarray) -> dict:
+        """The full step state from its independent parts (r, r_old shape (N, d); lam, lam_old shape
+        (N,)): the link vectors and the force u_old are derived, as :meth:`step` would have kept them.
+        ``m`` is the ChainModel.  The hook for code that treats the two-step history as one vector
+        (``wavefamily.orbits``)."""
+        d_old = m.links(r_old)
+        return {"r": r, "lam": lam, "r_old": r_old, "lam_old": lam_old,
+                "u_old": m.motor_wall_force(r_old, d_old), "d": m.links(r), "d_old": d_old}
+
     def step(self, state: dict) -> dict:
         m, dt = self.model, self.dt
         if state["r_old"] is None:  # startup: one first-order step (local error O(dt^2))

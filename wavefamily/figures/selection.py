@@ -21,7 +21,6 @@ from wavefamily.figures._framework import Comparison, FigureData
 NAME = "selection"
 PAPER_LABEL = None
 TITLE = "What selects the scale: the tether half-line problem, its spectrum and the approach R(L) -> R_inf"
-VERSION = 2
 
 
 def params(level: str) -> dict:

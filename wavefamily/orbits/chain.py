@@ -7,7 +7,8 @@ packed into one vector:
 
 * rk4: r (beads 1..N, shape (N, d));
 * imex_euler: r and the link multipliers lam (shape (N,));
-* sbdf2: r, r_old, lam, lam_old (the two-step history; g_old = nonstiff_velocity(r_old)),
+* sbdf2: r, r_old, lam, lam_old (the two-step history; the link vectors and u_old are derived by
+  ``SBDF2.from_history``),
 
 so that a fixed point of the map is a periodic state of a long simulation with that step, not of
 a restarted one (a restart would insert a first-order step every period).
@@ -37,7 +38,7 @@ from dataclasses import replace
 import numpy as np
 
 from wavefamily._validate import ValidationError, array_real, boolean, choice, integer, real
-from wavefamily.chain.integrators import INTEGRATORS
+from wavefamily.chain.integrators import INTEGRATORS, SBDF2
 from wavefamily.chain.model import ProjectionFailed, WallContact, circumradius
 from wavefamily.chain.observables import period_from_tangent
 from wavefamily.chain.simulate import ChainStatus, model_of, simulate
@@ -100,8 +101,8 @@ class ChainSystem(FlowSystem):
             v = x[i:i + s]
             out[p] = v.reshape(self.N, self.d) if p.startswith("r") else v.copy()
             i += s
-        if self.integrator == "sbdf2":
-            out["g_old"] = self.model.nonstiff_velocity(out["r_old"])
+        if self.integrator == "sbdf2":  # the derived parts of the step state, from the integrator
+            return SBDF2.from_history(self.model, out["r"], out["r_old"], out["lam"], out["lam_old"])
         return out
 
     def physical(self, x):
