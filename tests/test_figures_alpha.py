@@ -13,7 +13,10 @@ def ctx(tmp_path):
 
 
 def test_alpha_vs_e_compute_and_plot(ctx, tmp_path):
-    p = dict(alpha_vs_e.params("quick"), n_per_branch=60, n_mp_check=6)
+    # the closed-form part of the figure; the BVP overlay (the same quick branches that
+    # tests/test_continuation_waves.py::test_quick_planar_branch checks, a minute of continuation)
+    # is in the slow test below
+    p = dict(alpha_vs_e.params("quick"), n_per_branch=60, n_mp_check=6, bvp_level=None)
     data = alpha_vs_e.compute(p, ctx)
     t = data.tables["closed_form"]
     e, a = t["energy_ratio"], t["alpha"]
@@ -22,15 +25,22 @@ def test_alpha_vs_e_compute_and_plot(ctx, tmp_path):
     # the mpmath check inside the figure: below the accuracy contract of alpha (1e-13)
     assert data.meta["max_error_vs_mpmath"] < 1e-13
     assert data.meta["max_error_naive_formula"] > 1e-9  # the naive form visibly fails on this grid
-    assert "level_note" in data.meta and len(data.comparisons) == 6
-    # the fifth is an erratum (the printed form is -<cos theta>); the sixth is the BVP overlay
-    assert [c.agrees for c in data.comparisons] == [True, True, True, True, False, True]
-    # BVP points by continuation at tol 1e-6 (quick): alpha to 1e-6 of the closed form is what tol
-    # 1e-6 buys (docs/bvp.md work-precision); 1e-5 leaves room for the mesh the driver picks
-    assert data.meta["bvp_max_relative_deviation"] < 1e-5 and data.tables["bvp"]["alpha"].size >= 10
+    assert "level_note" in data.meta and len(data.comparisons) == 5
+    # the fifth is an erratum (the printed form is -<cos theta>)
+    assert [c.agrees for c in data.comparisons] == [True, True, True, True, False]
     stem = tmp_path / "alpha_vs_e"
     alpha_vs_e.plot(data, stem)
     assert stem.with_suffix(".png").stat().st_size > 10_000 and stem.with_suffix(".pdf").exists()
+
+
+@pytest.mark.slow
+def test_alpha_vs_e_bvp_overlay(ctx, tmp_path):
+    p = dict(alpha_vs_e.params("quick"), n_per_branch=60, n_mp_check=6)
+    data = alpha_vs_e.compute(p, ctx)
+    assert len(data.comparisons) == 6 and data.comparisons[5].agrees is True
+    # BVP points by continuation at tol 1e-6 (quick): alpha to 1e-6 of the closed form is what tol
+    # 1e-6 buys (docs/bvp.md work-precision); 1e-5 leaves room for the mesh the driver picks
+    assert data.meta["bvp_max_relative_deviation"] < 1e-5 and data.tables["bvp"]["alpha"].size >= 10
 
 
 def test_alpha_vs_e_plot_accepts_bvp_table(ctx, tmp_path):

@@ -492,17 +492,21 @@ def test_helix_against_chebyshev_collocation():
     assert abs(r.alpha_mid - a_ref) < 1e-9  # (measured alpha_mid = 0.393973; the solver's C1 interpolant)
 
 
-def test_cli_rotating_checks_the_output_folder_before_computing(capsys, tmp_path):
+def test_cli_rotating_checks_the_output_folder_before_computing(capsys, tmp_path, monkeypatch):
+    import wavefamily.filament.rotating as rotating
     from wavefamily.cli import main
 
+    def must_not_run(*a, **k):
+        raise AssertionError("rotating_filament ran before the output folder was checked")
+
+    monkeypatch.setattr(rotating, "rotating_filament", must_not_run)
     blocker = tmp_path / "file"
     blocker.write_text("x")
     # the --shape folder is a file: refused (exit 2) before any computing, with a one-line message
-    t0 = time.perf_counter()
     assert main(["rotating", "--L", "60", "--shape", str(blocker / "s.csv")]) == 2
-    assert time.perf_counter() - t0 < 5.0  # no continuation to L = 60 was run (it takes > 5 s)
     err = capsys.readouterr().err
-    assert "--shape folder" in err and "Traceback" not in err
+    assert "--shape" in err and "folder" in err and "Traceback" not in err
+    monkeypatch.undo()
     assert main(["rotating", "--L", "8", "--max-seconds", "-1"]) == 2 and "max_seconds" in capsys.readouterr().err
 
 

@@ -138,15 +138,16 @@ def test_cli_branch_bad_arguments(argv, match, capsys):
     assert match in err and "Traceback" not in err
 
 
-def test_cli_branch_bad_range_and_out(tmp_path):
+def test_cli_branch_bad_range_and_out(tmp_path, capsys):
     # values argparse cannot judge (a range, an unwritable folder) raise ValidationError before
-    # any computing; the CLI boundary (wavefamily/cli.py) turns it into a one-line message
-    from wavefamily._validate import ValidationError
+    # any computing; the CLI boundary (wavefamily/cli.py) turns it into one line and exit 2
     from wavefamily.cli import main
 
-    with pytest.raises(ValidationError, match="e_min < e_max"):
-        main(["branch", "librating", "--min", "0.5", "--max", "0.2", "--out", str(tmp_path)])
+    assert main(["branch", "librating", "--min", "0.5", "--max", "0.2", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "e_min < e_max" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    with pytest.raises(ValidationError, match="--out"):
-        main(["branch", "helix", "--out", str(blocker / "sub")])
+    assert main(["branch", "helix", "--out", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "Traceback" not in err

@@ -69,7 +69,7 @@ def _usage_errors() -> tuple:
 
 def _top_parser() -> argparse.ArgumentParser:
     lines = "\n".join(f"  {name:<15} {summary}" for name, (_, summary) in COMMANDS.items())
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="wavefamily",
         description="Travelling waves of a tethered filament driven by motors.",
         epilog="commands:\n" + lines + "\n\n`wavefamily COMMAND --help` for each command's options.",
@@ -99,6 +99,13 @@ def _one_line_warnings() -> None:
     warnings.showwarning = show
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line usage error (the boundary's rule: one line, exit 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
@@ -119,10 +126,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     module_name, summary = COMMANDS[name]
     module = import_module(module_name)
-    parser = argparse.ArgumentParser(prog=f"wavefamily {name}", description=summary)
+    parser = _Parser(prog=f"wavefamily {name}", description=summary)
     module.add_arguments(parser)
     parser.add_argument("--debug", action="store_true", help="show Python tracebacks")
-    args = parser.parse_args(rest)  # a usage error exits 2 with argparse's message
+    try:
+        args = parser.parse_args(rest)  # argparse prints its one-line usage error itself
+    except SystemExit as exc:  # returned, not raised, so that main() is the same in process
+        return 0 if exc.code is None else int(exc.code)
     args.debug = debug
     return boundary(name, lambda: (check_outputs(name, args), module.run(args))[1], debug=debug)
 
