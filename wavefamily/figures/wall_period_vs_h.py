@@ -23,6 +23,25 @@ TITLE = "P' vs h with the wall (128 links), swept up and down (hysteresis), with
 FLAT = 0.3  # window-mean x_rms / y_rms below this: "flat" (quick run, N = 64: 0.05-0.15 flat, 0.55 helix)
 
 
+# the paper's non-analytic points (sweep up): verdict key, h, the kind of jump in flatness, label
+TRANSITIONS = (("flat_to_helix", 0.385, "flat -> helix", "flat to flattened helix"),
+               ("helix_to_flat", 0.425, "helix -> flat", "flattened helix to nearly flat, sine-like"))
+H_TOL = 0.01  # "h ~ 0.385": the paper's h is read as +- 0.01, on top of our grid bracket's half width
+
+
+def verdicts(num: dict) -> dict:
+    """The verdicts of the figure's comparisons from their numbers (see ``compute``).
+
+    ``num[key]`` for each key of TRANSITIONS: ``[mid, half]`` of the bracket in h where the
+    flatness jumps, or None where no such jump was found on the grid (no number: does not agree).
+    """
+    v = {}
+    for key, target, _, _ in TRANSITIONS:
+        b = num[key]
+        v[key] = b is not None and bool(abs(b[0] - target) <= b[1] + H_TOL)
+    return v
+
+
 def params(level: str) -> dict:
     if level == "quick":
         return {"links": 64, "h_up": [0.3, 0.38, 0.42, 0.5], "integrator": "sbdf2", "dt": 0.05, "t_max": 800.0,
@@ -55,21 +74,27 @@ def compute(p: dict, ctx) -> FigureData:
     h_up = cols["h"][up]
     jumps = [(h_up[i], h_up[i + 1], "flat -> helix" if flat_up[i] else "helix -> flat")
              for i in range(len(h_up) - 1) if flat_up[i] != flat_up[i + 1]]
-    for target, kind, label in ((0.385, "flat -> helix", "flat to flattened helix"),
-                                (0.425, "helix -> flat", "flattened helix to nearly flat, sine-like")):
+    num = {}  # the numbers, then the verdicts from them (verdicts), then the comparisons
+    for key, target, kind, _ in TRANSITIONS:
         cand = [j for j in jumps if j[2] == kind]
         if cand:
             lo, hi, _ = min(cand, key=lambda j: abs(0.5 * (j[0] + j[1]) - target))
-            mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            num[key] = [float(0.5 * (lo + hi)), float(0.5 * (hi - lo)), float(lo), float(hi)]
+        else:
+            num[key] = None
+    v = verdicts(num)
+    for key, target, kind, label in TRANSITIONS:
+        if num[key] is not None:
+            mid, half, lo, hi = num[key]
             comps.append(Comparison(
                 statement=f"non-analytic point at h ~ {target} ({label}), {N} links, sweep up",
-                paper=f"h ~ {target}", ours=float(mid), uncertainty=float(half),
-                method=f"flatness x_rms/y_rms crosses {FLAT} between h = {lo} and {hi}",
-                agrees=bool(abs(mid - target) <= half + 0.01)))
+                paper=f"h ~ {target}", ours=mid, uncertainty=half,
+                method=f"flatness x_rms/y_rms crosses {FLAT} between h = {lo:g} and {hi:g}",
+                agrees=v[key]))
         else:
             comps.append(Comparison(statement=f"non-analytic point at h ~ {target} ({label}), {N} links",
                                     paper=f"h ~ {target}", ours="not found on this grid", uncertainty=None,
-                                    method=f"flatness threshold {FLAT}", agrees=False))
+                                    method=f"flatness threshold {FLAT}", agrees=v[key]))
     # hysteresis: P' up vs down at the same h, beyond the combined uncertainty
     hyst = []
     for h in p["h_up"][:-1]:
@@ -97,6 +122,7 @@ def compute(p: dict, ctx) -> FigureData:
         "statuses": [f"h={q['h']} ({'up' if d > 0 else 'down'}): {q['status']}" for q, d in
                      zip(pts, cols["direction"])],
         "transitions_up": [f"{a}..{b}: {k}" for a, b, k in jumps],
+        "verdict_numbers": num,
     }
     return FigureData(tables={"points": cols}, meta=meta, comparisons=tuple(comps))
 
