@@ -19,6 +19,30 @@ PAPER_LABEL = None
 TITLE = "bead chain -> continuum: Rc' and P' vs N at fixed L' (h = 0)"
 
 
+ORDER, ORDER_TOL = 2.0, 0.5  # the forces are O(b^2): an observed order within 0.5 of 2
+CHANGE_TOL = 1e-3   # no order fitted: the two finest chains differ by less than 0.1% relative
+CONTINUUM_TOL = 0.01  # the finest chain within 1% of the continuum (rotating-state BVP)
+QUANTITIES = ("Rc_mid", "period")
+
+
+def verdicts(num: dict) -> dict:
+    """The verdicts of the figure's comparisons from their numbers (see ``compute``).
+
+    ``num``: ``failed_links`` (chains that did not run: ``all_ran`` is then False) and, for
+    ``key`` in QUANTITIES, ``key_order`` (observed Richardson order, NaN where none is fitted),
+    ``key_finest_change`` and ``key_error_finest`` (against the continuum BVP).
+    """
+    v = {"all_ran": not num["failed_links"]}
+    for key in QUANTITIES:
+        order = num[f"{key}_order"]
+        if order is not None and np.isfinite(order):
+            v[f"{key}_order"] = bool(abs(order - ORDER) < ORDER_TOL)
+        else:
+            v[f"{key}_converges"] = bool(num[f"{key}_finest_change"] < CHANGE_TOL)
+        v[f"{key}_continuum"] = bool(num[f"{key}_error_finest"] < CONTINUUM_TOL)
+    return v
+
+
 def params(level: str) -> dict:
     if level == "quick":
         return {"L": 7.5, "links": [8, 16, 32], "dimension": 2, "t_max": 1500.0, "window": 100.0, "rtol": 1e-5}
@@ -50,54 +74,65 @@ def compute(p: dict, ctx) -> FigureData:
     ok = np.isfinite(cols["Rc_mid"]) & np.isfinite(cols["period"])
     failed = [int(n) for n in cols["links"][~ok]]
     meta["failed_links"] = failed
-    if failed:
-        comps.append(Comparison(
-            statement=f"chain -> continuum at L' = {p['L']}: every chain of the refinement runs",
-            paper="(not in the paper)", ours=f"failed at N = {failed}", uncertainty=None,
-            method=("SBDF2 treats the tension explicitly; its stability limit shrinks like b^2 "
-                    "(wavefamily.chain.studies.refinement_dt)"),
-            agrees=False))
     cols_ok = {k: v[ok] for k, v in cols.items()}
     N = cols_ok["links"]
     top = int(N.max())
     geometric = [int(n) for n in N if n in (top, top // 2, top // 4)]
     sel = np.isin(N, geometric)
     cols_all, cols = cols, cols_ok
-    for key in ("Rc_mid", "period"):
+    err_sel = {}
+    for key in QUANTITIES:
         order, limit = _richardson(N[sel], cols[key][sel])
         meta[f"{key}_order"], meta[f"{key}_limit"] = order, limit
         y = cols[key][sel]
-        change = float(abs(y[-1] / y[-2] - 1))
-        meta[f"{key}_finest_change"] = change
+        meta[f"{key}_finest_change"] = float(abs(y[-1] / y[-2] - 1))
+    # the continuum limit itself, solved directly: the rotating-state BVP at the same L' (h = 0)
+    from wavefamily.filament import rotating_filament
+
+    cont = rotating_filament(p["L"])
+    for key in QUANTITIES:
+        exact = float(getattr(cont, key))
+        meta[f"{key}_continuum"] = exact
+        err = np.abs(cols[key] / exact - 1)
+        err_sel[key] = err[sel]
+        meta[f"{key}_error_finest"] = float(err[-1])  # cols holds only the chains that ran here
+    # the numbers, then the verdicts from them (verdicts), then the comparisons
+    num = {"failed_links": failed, **{f"{key}_{x}": meta[f"{key}_{x}"] for key in QUANTITIES
+                                      for x in ("order", "finest_change", "error_finest")}}
+    meta["verdict_numbers"] = num
+    v = verdicts(num)
+    if failed:
+        comps.append(Comparison(
+            statement=f"chain -> continuum at L' = {p['L']}: every chain of the refinement runs",
+            paper="(not in the paper)", ours=f"failed at N = {failed}", uncertainty=None,
+            method=("SBDF2 treats the tension explicitly; its stability limit shrinks like b^2 "
+                    "(wavefamily.chain.studies.refinement_dt)"),
+            agrees=v["all_ran"]))
+    for key in QUANTITIES:
+        order, limit = meta[f"{key}_order"], meta[f"{key}_limit"]
         if np.isfinite(order):
             comps.append(Comparison(
                 statement=f"chain -> continuum: observed order of {key} in 1/N at L' = {p['L']} (forces are O(b^2))",
                 paper="(not in the paper)", ours=order, uncertainty=None,
                 method=f"Richardson from N = {geometric}; limit {limit:.6g}",
-                agrees=bool(abs(order - 2) < 0.5)))
+                agrees=v[f"{key}_order"]))
         else:  # differences change sign: no clean power law; say how converged the finest pair is
+            y = cols[key][sel]
             comps.append(Comparison(
                 statement=f"chain -> continuum: {key} converges as N grows at L' = {p['L']} (relative change "
                           "between the two finest chains; the differences change sign, so no order is fitted)",
-                paper="(not in the paper)", ours=change, uncertainty=float(cols[f"{key}_err"][sel][-1] / y[-1]),
-                method=f"N = {geometric}", agrees=bool(change < 1e-3)))
-    # the continuum limit itself, solved directly: the rotating-state BVP at the same L' (h = 0)
-    from wavefamily.filament import rotating_filament
-
-    cont = rotating_filament(p["L"])
-    for key in ("Rc_mid", "period"):
-        exact = float(getattr(cont, key))
-        meta[f"{key}_continuum"] = exact
-        err = np.abs(cols[key] / exact - 1)
-        meta[f"{key}_error_finest"] = float(err[-1])  # cols holds only the chains that ran here
-        slope = float(np.polyfit(np.log(N[sel]), np.log(np.maximum(err[sel], 1e-300)), 1)[0])
+                paper="(not in the paper)", ours=meta[f"{key}_finest_change"],
+                uncertainty=float(cols[f"{key}_err"][sel][-1] / y[-1]),
+                method=f"N = {geometric}", agrees=v[f"{key}_converges"]))
+    for key in QUANTITIES:
+        slope = float(np.polyfit(np.log(N[sel]), np.log(np.maximum(err_sel[key], 1e-300)), 1)[0])
         meta[f"{key}_slope_vs_continuum"] = slope
         comps.append(Comparison(
             statement=f"chain -> continuum at L' = {p['L']}: {key} of the finest chain (N = {int(N[-1])}) against "
                       "the rotating-state BVP",
-            paper="(not in the paper)", ours=float(err[-1]), uncertainty=None,
-            method=f"rotating_filament(L={p['L']}) tol 1e-8: {key} = {exact:.8g}; log-log slope of the error in N: "
-                   f"{slope:.2f}", agrees=bool(err[-1] < 0.01)))
+            paper="(not in the paper)", ours=meta[f"{key}_error_finest"], uncertainty=None,
+            method=f"rotating_filament(L={p['L']}) tol 1e-8: {key} = {meta[f'{key}_continuum']:.8g}; log-log slope "
+                   f"of the error in N: {slope:.2f}", agrees=v[f"{key}_continuum"]))
     cols = dict(cols_all, Rc_mid_continuum=np.full(cols_all["links"].shape, meta["Rc_mid_continuum"]),
                 period_continuum=np.full(cols_all["links"].shape, meta["period_continuum"]))
     return FigureData(tables={"refinement": cols}, meta=meta, comparisons=tuple(comps))

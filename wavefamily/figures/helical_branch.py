@@ -19,6 +19,28 @@ TITLE = "Helical rotating states at L = 64/rho0, 128/rho0: Rc_mid(h), P'(h), alp
 RHO0 = 10.0 ** (1.0 / 3.0)  # (C/f_k)^(1/3) with C = 20, f_k = 2 (Eq. scaling), in link lengths
 
 
+PVSRC_TOL = 0.05   # Eq. PvsRc "excellent agreement within finite-size effects": within 5% relative (h <= 0.7)
+SPREAD_TOL = 0.1   # "R_c nearly constant for h < 0.7": (max - min) / mean below 10%
+LINKS_TOL = 0.05   # "very close" / "good agreement" of 64 and 128 links: within 5% relative (h <= 0.7)
+
+
+def verdicts(num: dict) -> dict:
+    """The verdicts of the figure's comparisons from their numbers (see ``compute``).
+
+    ``num``: ``links`` (chain sizes run), per size n ``PvsRc_dev_n`` (max relative deviation of
+    Eq. PvsRc with the measured alpha) and ``Rc_spread_n``; with two sizes ``Rc_links_rel`` and
+    ``P_links_rel`` (max relative differences, h <= 0.7).
+    """
+    v = {}
+    for n in num["links"]:
+        v[f"PvsRc_{n}"] = bool(num[f"PvsRc_dev_{n}"] < PVSRC_TOL)
+        v[f"Rc_constant_{n}"] = bool(num[f"Rc_spread_{n}"] < SPREAD_TOL)
+    if "Rc_links_rel" in num:
+        v["Rc_links"] = bool(num["Rc_links_rel"] < LINKS_TOL)
+        v["P_links"] = bool(num["P_links_rel"] < LINKS_TOL)
+    return v
+
+
 def params(level: str) -> dict:
     if level == "quick":
         return {"links": [64, 128], "h_end": 0.9, "tol": 1e-6, "ds_max": 0.06, "shape_h": [0.3, 0.6, 0.9]}
@@ -63,6 +85,7 @@ def compute(p: dict, ctx) -> FigureData:
     meta = {"level_note": ("quick: tol 1e-6, h up to 0.9, steps <= 0.06; full: tol 1e-8, h up to 0.995 "
                            "(or the end of the helix), steps <= 0.02"), "rho0": RHO0}
     comps = []
+    num = {"links": [int(n) for n in runs]}  # the numbers; the verdicts from them (verdicts)
     for n, r in runs.items():
         h = np.array(r["h"])
         P = np.array(r["period"])
@@ -97,15 +120,17 @@ def compute(p: dict, ctx) -> FigureData:
                                     f"L_H(h) equals L: L_H(h_last = {h[-1]:.6f})", f"L = {r['L']:.6f}", L_H, 1e-4,
                                     "onset_length (collocation n = 64) at the last converged h", None))
         method = f"continuation in h of the co-rotating BVP (Eq. R3), L = {r['L']:.4f}, tol {p['tol']}"
+        num[f"PvsRc_dev_{n}"], num[f"Rc_spread_{n}"] = dev_P, Rc_spread
+        v = verdicts(dict(num, links=[int(n)]))
         comps += [
             Comparison(f"alpha = h (Sec. Steady State; {n} links, h <= 0.7): max |<t_z>_mid - h|", "alpha = h",
                        dev_alpha, p["tol"] * 10, method, None),
             Comparison(f"Eq. PvsRc, P' = 2 pi Rc sqrt(1 - alpha^2), alpha measured ({n} links, h <= 0.7): max relative deviation",
-                       "excellent agreement within finite-size effects", dev_P, p["tol"] * 10, method, bool(dev_P < 0.05)),
+                       "excellent agreement within finite-size effects", dev_P, p["tol"] * 10, method, v[f"PvsRc_{n}"]),
             Comparison(f"Eq. PvsRc with alpha = h ({n} links, h <= 0.7): max relative deviation", "-", dev_Ph,
                        p["tol"] * 10, method, None),
             Comparison(f"R_c nearly constant for h < 0.7 ({n} links): (max - min)/mean of Rc_mid", "nearly constant",
-                       Rc_spread, p["tol"] * 10, method, bool(Rc_spread < 0.1)),
+                       Rc_spread, p["tol"] * 10, method, v[f"Rc_constant_{n}"]),
         ]
     if len(runs) == 2:
         (n1, r1), (n2, r2) = runs.items()
@@ -118,14 +143,17 @@ def compute(p: dict, ctx) -> FigureData:
         meta["rel_diff_64_128_Rc_h_le_0.7"] = float(dRc.max())
         meta["rel_diff_64_128_P_h_le_0.7"] = float(dP.max())
         meta["rel_diff_64_128_Rc_h_0.7_0.9"] = float(dRc_hi.max())
+        num["Rc_links_rel"], num["P_links_rel"] = float(dRc.max()), float(dP.max())
+        v = verdicts(num)
         comps += [
             Comparison("Fig. RadCurvVSh: Rc for 64 links very close to 128 links except at the highest h (max rel. diff, h <= 0.7)",
-                       "very close", float(dRc.max()), None, "both branches interpolated in h", bool(dRc.max() < 0.05)),
+                       "very close", float(dRc.max()), None, "both branches interpolated in h", v["Rc_links"]),
             Comparison("Fig. RadCurvVSh: ... and at the highest h (max rel. diff, 0.7 <= h <= 0.9)", "differ", float(dRc_hi.max()),
                        None, "both branches interpolated in h", None),
             Comparison("Fig. PeriodVSh(a): periods of 64 and 128 links agree at all h (max rel. diff, h <= 0.7)",
-                       "good agreement", float(dP.max()), None, "both branches interpolated in h", bool(dP.max() < 0.05)),
+                       "good agreement", float(dP.max()), None, "both branches interpolated in h", v["P_links"]),
         ]
+    meta["verdict_numbers"] = num
     meta["seconds"] = time.perf_counter() - t0
     return FigureData(tables=tables, meta=meta, comparisons=tuple(comps))
 
