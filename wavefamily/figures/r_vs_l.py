@@ -19,6 +19,38 @@ PAPER_LABEL = "fig:RvsL"
 TITLE = "Rc_mid(L) and P'(L) of the rotating planar filament (h = 0), continuous in L"
 
 
+R_PAPER = 0.05 ** (-1 / 3)  # Eq. R with the paper's beta = 0.05: R_c' = 2.7144
+BETA, BETA_TOL = 0.05, 0.0005  # the paper's beta = 0.05 +- 0.0005 (its quoted uncertainty)
+R_TOL = R_PAPER * BETA_TOL / BETA / 3  # that uncertainty carried to R = beta^(-1/3): 0.009
+L_LEVEL_R = (10.0, 25.0)  # "levels off at L of about 20": our 1% settling length in 10 .. 25
+L_LEVEL_P = (10.0, 20.0)  # "a constant value at L of about 15": our 0.1% settling length in 10 .. 20
+DEV14_TOL = 0.03  # "L = 14: within 3% of the asymptotic value" (the paper's 3%)
+L_C, L_C_TOL = 3.0, 0.5  # "diverges at finite L of about 3": L_c within 0.5 of 3
+
+
+def verdicts(num: dict) -> dict:
+    """The verdicts of the figure's comparisons from their numbers (see ``compute``).
+
+    ``num``: the settling lengths ``Rc_level_L`` (1%) and ``P_level_L`` (0.1%), ``dev14_R``,
+    ``dev14_P``, ``R_inf`` +- ``R_inf_error``, ``beta`` +- ``beta_error``, ``L_c``, the numbers of
+    local extrema ``n_extrema_R`` and ``n_extrema_P`` for L > 4, and the chain's bracket of the
+    onset, ``chain_straight_max`` and ``chain_moving_min`` (None where the chain runs give none).
+    """
+    lo, hi = num["chain_straight_max"], num["chain_moving_min"]
+    return {
+        "Rc_levels_off": bool(L_LEVEL_R[0] <= num["Rc_level_L"] <= L_LEVEL_R[1]),
+        "P_levels_off": bool(L_LEVEL_P[0] <= num["P_level_L"] <= L_LEVEL_P[1]),
+        "Rc_14": bool(num["dev14_R"] < DEV14_TOL),
+        "P_14": bool(num["dev14_P"] < DEV14_TOL),
+        "R_inf": bool(abs(num["R_inf"] - R_PAPER) <= num["R_inf_error"] + R_TOL),
+        "beta": bool(abs(num["beta"] - BETA) <= BETA_TOL + num["beta_error"]),
+        "L_c": bool(abs(num["L_c"] - L_C) < L_C_TOL),
+        "Rc_non_monotonic": bool(num["n_extrema_R"] >= 1),
+        "P_non_monotonic": bool(num["n_extrema_P"] >= 1),
+        "chain_onset": bool(lo is not None and hi is not None and lo < num["L_c"] < hi),
+    }
+
+
 def params(level: str) -> dict:
     if level == "quick":
         return {"L_end": 60.0, "tol": 1e-6, "tol_check": 1e-5, "shapes": [4.0, 8.0, 14.0, 30.0, 60.0],
@@ -130,29 +162,38 @@ def compute(p: dict, ctx) -> FigureData:
     n_extrema_P = int(np.sum(dP_sign[1:] * dP_sign[:-1] < 0))
     method = (f"pseudo-arclength continuation of the co-rotating BVP (Eq. R2), solve_bvp tol {p['tol']}, "
               f"{len(L)} states, L_c = {L_c:.10f}")
+    moving = np.isfinite(chain["period"])
+    bracket = (~moving).any() and moving.any()
+    # the numbers, then the verdicts from them (verdicts), then the comparisons
+    num = {"Rc_level_L": L_level[0.01], "P_level_L": P_level[0.001], "dev14_R": float(dev14_R),
+           "dev14_P": float(dev14_P), "R_inf": R_inf, "R_inf_error": float(dR), "beta": float(beta),
+           "beta_error": float(dbeta), "L_c": float(L_c), "n_extrema_R": n_extrema_R, "n_extrema_P": n_extrema_P,
+           "chain_straight_max": float(chain["L"][~moving].max()) if bracket else None,
+           "chain_moving_min": float(chain["L"][moving].min()) if bracket else None}
+    v = verdicts(num)
     comps = (
         Comparison("Fig. RvsL(a): Rc_mid(L) levels off at L of about 20 (we: last L with |Rc_mid - R_inf| > 1%)",
                    "L ~ 20", L_level[0.01], float(np.max(np.diff(L))), method,
-                   bool(10.0 <= L_level[0.01] <= 25.0)),
+                   v["Rc_levels_off"]),
         Comparison("Fig. RvsL(b): P'(L) decreases to a constant value at L of about 15 (we: last L with |P' - P'_inf| > 0.1%)",
                    "L ~ 15", P_level[0.001], float(np.max(np.diff(L))), method,
-                   bool(10.0 <= P_level[0.001] <= 20.0)),
+                   v["P_levels_off"]),
         Comparison("L = 14: Rc_mid within 3% of its asymptotic value", "< 3%", dev14_R, dR / R_inf,
-                   "solve at L = 14 vs R_inf = P'_inf / 2 pi", bool(dev14_R < 0.03)),
+                   "solve at L = 14 vs R_inf = P'_inf / 2 pi", v["Rc_14"]),
         Comparison("L = 14: P' within 3% of its asymptotic value", "< 3%", dev14_P, dP / P_inf,
-                   "solve at L = 14 vs P'(L = 60)", bool(dev14_P < 0.03)),
+                   "solve at L = 14 vs P'(L = 60)", v["P_14"]),
         Comparison("asymptotic R_c' = R_c/rho0 at h = 0 (Eq. R: beta^(-1/3))", "0.05^(-1/3) = 2.7144 (+-0.009)",
                    R_inf, dR, "P'(L_end)/2 pi; error: spread of P' over the last 10 of L + |Rc_mid(L_end) - R_inf| + tol change",
-                   bool(abs(R_inf - 0.05 ** (-1 / 3)) <= dR + (0.05 ** (-1 / 3)) * 0.0005 / 0.05 / 3)),
+                   v["R_inf"]),
         Comparison("Eq. R: beta = (R_c'/1)^(-3) from the numerical solution", "0.05 +- 0.0005", beta, dbeta,
-                   "beta = R_inf^-3", bool(abs(beta - 0.05) <= 0.0005 + dbeta)),
+                   "beta = R_inf^-3", v["beta"]),
         Comparison("asymptotic period P'_inf at h = 0", "-", P_inf, dP, method, None),
         Comparison("period diverges at finite L of about 3", "L ~ 3", L_c, 1e-14,
-                   "critical_length() (see figure onset)", bool(abs(L_c - 3.0) < 0.5)),
+                   "critical_length() (see figure onset)", v["L_c"]),
         Comparison("Rc_mid(L) non-monotonic (number of local extrema for L > 4)", "non-monotonic",
-                   n_extrema_R, None, method, bool(n_extrema_R >= 1)),
+                   n_extrema_R, None, method, v["Rc_non_monotonic"]),
         Comparison("P'(L) slightly non-monotonic (number of local extrema for L > 4)", "slightly non-monotonic",
-                   n_extrema_P, None, method, bool(n_extrema_P >= 1)),
+                   n_extrema_P, None, method, v["P_non_monotonic"]),
     )
     meta = {
         "L_c": L_c, "R_inf": R_inf, "R_inf_error": dR, "P_inf": P_inf, "P_inf_error": dP, "beta": beta,
@@ -162,19 +203,18 @@ def compute(p: dict, ctx) -> FigureData:
         "L_at_P_min": float(L[mid][np.argmin(P[mid])]), "L_at_Rc_max": float(L[mid][np.argmax(Rc[mid])]),
         "Rc_max": float(Rc[mid].max()), "folds": b["folds"], "branch_status": b["status"],
         "max_nodes_used": b["max_nodes_used"], "n_points": int(L.size),
-        "tol_change_Rc14": dR_tol,
+        "tol_change_Rc14": dR_tol, "verdict_numbers": num,
         "level_note": ("quick: solve_bvp tol 1e-6 (error check at 1e-5), 5 shapes, primary branch only; full: "
                        "tol 1e-8 (check 1e-7), 8 shapes, and the branches from the 2nd-4th zeros of D; "
                        "both continue to L = 60"),
         "seconds": time.perf_counter() - t0,
     }
-    moving = np.isfinite(chain["period"])
     comps += (
         Comparison("chain simulation (b = 1): straight and static below L of about 3", "L ~ 3",
                    f"straight at L <= {chain['L'][~moving].max():.3g}, moving at L >= {chain['L'][moving].min():.3g}"
                    if (~moving).any() and moving.any() else "no bracket", None,
                    f"SBDF2 dt {p['chain_dt']}, to steady state (rtol {p['chain_rtol']})",
-                   bool((~moving).any() and moving.any() and chain["L"][~moving].max() < L_c < chain["L"][moving].min())),
+                   v["chain_onset"]),
     )
     tables = {"chain": {k: chain[k] for k in ("L", "links", "Rc_mid", "period")},
               "branch": {"L": L, "Rc_mid": Rc, "period": P, "omega": np.array(b["omega"]),

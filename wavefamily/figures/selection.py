@@ -23,6 +23,15 @@ PAPER_LABEL = None
 TITLE = "What selects the scale: the tether half-line problem, its spectrum and the approach R(L) -> R_inf"
 
 
+R_PAPER = 0.05 ** (-1 / 3)  # the selected scale of Eq. R with the paper's beta = 0.05: R = 2.7144
+R_TOL = 0.009 + 1e-6  # the paper's beta +- 0.0005 carried to R (+- 0.009), plus the solve's accuracy
+
+
+def verdicts(num: dict) -> dict:
+    """The verdict of the figure's comparison from its number ``R_inf`` (see ``compute``)."""
+    return {"R_inf": bool(abs(num["R_inf"] - R_PAPER) < R_TOL)}
+
+
 def params(level: str) -> dict:
     if level == "quick":
         # cheap enough for the default test run (reproduce --quick): ~10-15 s on one free core
@@ -117,11 +126,12 @@ def compute(p: dict, ctx) -> FigureData:
         r2 = tether_problem(p["S"] + 20.0, guess=r2)
         meta["R_2"] = r2.R
     meta["seconds"] = time.perf_counter() - t0
+    meta["verdict_numbers"] = {"R_inf": float(R_inf)}
     comps = (
         Comparison("the selected scale (Sec. Selection of Scale): R_inf from the tether half-line problem",
                    "beta = 0.05 +- 0.0005 (R = 2.714 +- 0.009)", R_inf, 1e-10,
                    f"tether half-line BVP, S = {p['S']}, projected far-field conditions (wavefamily.selection)",
-                   bool(abs(R_inf - 0.05 ** (-1 / 3)) < 0.009 + 1e-6)),
+                   verdicts(meta["verdict_numbers"])["R_inf"]),
     )
     return FigureData(tables=tables, meta=meta, comparisons=comps)
 
