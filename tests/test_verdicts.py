@@ -1,17 +1,27 @@
 """Every verdict (`agrees`) is computed from numbers of the run, and a wrong number flips it.
 
-Table-driven over the Comparison-producing code paths of the analytic-core figures: each figure
-keeps the numbers its verdicts come from in ``meta["verdict_numbers"]``; the test recomputes the
-verdicts from them (they must equal the stored ones), then replaces one number by a deliberately
-wrong value and checks that exactly that verdict flips.
+Table-driven over the Comparison-producing code paths of the figures: each figure keeps the
+numbers its verdicts come from in ``meta["verdict_numbers"]`` and computes the verdicts with a
+pure ``verdicts(num)``; the test recomputes the verdicts from the numbers (they must equal the
+stored ones), then replaces one number by a deliberately wrong value and checks that exactly
+that verdict flips.  The analytic figures are run here (seconds); the simulation figures take
+minutes, so their numbers are read from the committed records (paper_figures/data), whose
+comparisons hold them as ``ours`` / ``uncertainty`` (written before ``verdict_numbers`` existed).
 """
 
+import csv
+import json
 import math
+import re
+from pathlib import Path
 
 import pytest
 
 from wavefamily.figures import _framework as fw
-from wavefamily.figures import alpha_vs_e, prolate
+from wavefamily.figures import (alpha_vs_e, chain_convergence, helical_branch, period_vs_h, prolate, r_vs_l,
+                                rad_curv_vs_h, selection, wall_period_vs_h)
+
+DATA = Path(__file__).resolve().parents[1] / "paper_figures" / "data"
 
 
 @pytest.fixture(scope="module")
@@ -84,13 +94,247 @@ def _literal_verdicts():
     return found
 
 
-# a literal False is allowed only where the run produced no number to compare (a failed chain run,
-# a transition not found on the grid): a verdict "does not agree" that the run's outcome earns
-NO_NUMBER_BRANCHES = [("chain_convergence.py", False), ("wall_period_vs_h.py", False)]
-
-
 def test_no_figure_hard_codes_a_verdict():
-    # every Comparison-producing code path of every figure: `agrees` is computed (or None), never True/False
-    found = _literal_verdicts()
-    assert not [f for f in found if f[1] is True]  # a literal True is never earned
-    assert sorted(f for f in found if f not in NO_NUMBER_BRANCHES) == []
+    # every Comparison-producing code path of every figure: `agrees` is computed (or None), never
+    # True/False; the no-number branches (a failed chain run, a transition not found on the grid)
+    # get their "does not agree" from verdicts(num) too
+    assert _literal_verdicts() == []
+
+
+# ---------------------------------------------------------------------------------------------
+# the simulation figures: numbers from the committed records, verdicts(num) only (no compute)
+
+
+def _record(name):
+    return json.loads((DATA / f"{name}.json").read_text())
+
+
+def _table(name):
+    with open(DATA / f"{name}.csv") as f:
+        return [{k: float(x) for k, x in row.items()} for row in csv.DictReader(f)]
+
+
+def _links(statement):
+    return int(re.search(r"(\d+) links", statement).group(1))
+
+
+def _from_rad_curv_vs_h(rec):
+    """(num, verdict key of each comparison with a verdict, in order) from a committed record."""
+    num, keys = {"links": rec["params"]["links"]}, []
+    for c in rec["comparisons"]:
+        st, N = c["statement"], None
+        if st.startswith("Eq. R at h = 0"):
+            N = _links(st)
+            num[f"beta_{N}"], num[f"beta_err_{N}"] = c["ours"], c["uncertainty"]
+            keys.append(f"beta_{N}")
+        elif st.startswith("alpha = h"):
+            N = _links(st)
+            num[f"alpha_minus_h_{N}"] = c["ours"]
+            keys.append(f"alpha_eq_h_{N}")
+        elif st.startswith("Rc is nearly constant"):
+            N = _links(st)
+            num[f"Rc_spread_{N}"] = c["ours"]
+            keys.append(f"Rc_constant_{N}")
+        elif st.startswith("Rc' of"):
+            num["Rc_links_rel"] = c["ours"]
+            keys.append("links_close")
+    return num, keys
+
+
+def _from_period_vs_h(rec):
+    num, keys = {}, []
+    for c in rec["comparisons"]:
+        st = c["statement"]
+        if st.startswith("Eq. PvsRc with the paper's alpha = h"):
+            num["PvsRc_h_dev"] = c["ours"]
+            keys.append("PvsRc_alpha_h")
+        elif st.startswith("Eq. PvsRc"):
+            num["PvsRc_dev"] = c["ours"]
+            keys.append("PvsRc")
+        elif st.startswith("P' agrees for both"):
+            num["P_links_rel"] = c["ours"]
+            keys.append("P_links")
+    if "PvsRc_h_dev" not in num:
+        # the committed record predates this comparison: its number from the committed points
+        # (64 links, the h kept by compute: all but the two highest when more than three)
+        rows = [r for r in _table("period_vs_h__points") if r["links"] == 64 and r["ok"] == 1]
+        hs = sorted({r["h"] for r in rows})
+        keep = hs[:-2] if len(hs) > 3 else hs
+        num["PvsRc_h_dev"] = max(abs(2 * math.pi * r["Rc_mid"] * math.sqrt(1 - r["h"] ** 2) / r["period"] - 1)
+                                 for r in rows if r["h"] in keep)
+    return num, keys
+
+
+def _from_wall_period_vs_h(rec):
+    num, keys = {}, []
+    for c in rec["comparisons"]:
+        for key, target, _, _ in wall_period_vs_h.TRANSITIONS:
+            if c["statement"].startswith(f"non-analytic point at h ~ {target}"):
+                num[key] = None if isinstance(c["ours"], str) else [c["ours"], c["uncertainty"]]
+                keys.append(key)
+    return num, keys
+
+
+R_VS_L_KEYS = {  # statement prefix -> (verdict, number from ``ours``, number from ``uncertainty``)
+    "Fig. RvsL(a)": ("Rc_levels_off", "Rc_level_L", None), "Fig. RvsL(b)": ("P_levels_off", "P_level_L", None),
+    "L = 14: Rc_mid": ("Rc_14", "dev14_R", None), "L = 14: P'": ("P_14", "dev14_P", None),
+    "asymptotic R_c'": ("R_inf", "R_inf", "R_inf_error"), "Eq. R: beta": ("beta", "beta", "beta_error"),
+    "period diverges": ("L_c", "L_c", None), "Rc_mid(L) non-monotonic": ("Rc_non_monotonic", "n_extrema_R", None),
+    "P'(L) slightly": ("P_non_monotonic", "n_extrema_P", None),
+}
+
+
+def _from_r_vs_l(rec):
+    num, keys = {}, []
+    for c in rec["comparisons"]:
+        st = c["statement"]
+        for prefix, (key, x, dx) in R_VS_L_KEYS.items():
+            if st.startswith(prefix):
+                num[x] = c["ours"]
+                if dx:
+                    num[dx] = c["uncertainty"]
+                keys.append(key)
+        if st.startswith("chain simulation"):
+            b = re.fullmatch(r"straight at L <= ([\d.]+), moving at L >= ([\d.]+)", c["ours"])
+            # the bracket as printed (3 digits): enough for L_c = 3.127 against 2.32 .. 4.18
+            num["chain_straight_max"], num["chain_moving_min"] = (float(b[1]), float(b[2])) if b else (None, None)
+            keys.append("chain_onset")
+    return num, keys
+
+
+def _from_helical_branch(rec):
+    num, keys = {"links": []}, []
+    for c in rec["comparisons"]:
+        st = c["statement"]
+        if st.startswith("Eq. PvsRc, P' = 2 pi Rc sqrt(1 - alpha^2), alpha measured"):
+            n = _links(st)
+            num["links"].append(n)
+            num[f"PvsRc_dev_{n}"] = c["ours"]
+            keys.append(f"PvsRc_{n}")
+        elif st.startswith("R_c nearly constant"):
+            n = _links(st)
+            num[f"Rc_spread_{n}"] = c["ours"]
+            keys.append(f"Rc_constant_{n}")
+        elif st.startswith("Fig. RadCurvVSh: Rc for 64"):
+            num["Rc_links_rel"] = c["ours"]
+            keys.append("Rc_links")
+        elif st.startswith("Fig. PeriodVSh(a)"):
+            num["P_links_rel"] = c["ours"]
+            keys.append("P_links")
+    return num, keys
+
+
+def _from_chain_convergence(rec):
+    m = rec["meta"]  # the record's meta holds every number of the verdicts
+    num = {"failed_links": m["failed_links"], **{f"{q}_{x}": m[f"{q}_{x}"] for q in chain_convergence.QUANTITIES
+                                                 for x in ("order", "finest_change", "error_finest")}}
+    keys = []
+    for c in rec["comparisons"]:
+        st = c["statement"]
+        q = next(q for q in chain_convergence.QUANTITIES if f" {q} " in st) if "every chain" not in st else None
+        keys.append("all_ran" if q is None else f"{q}_order" if "observed order" in st else
+                    f"{q}_converges" if "converges as N grows" in st else f"{q}_continuum")
+    return num, keys
+
+
+SIM = {"rad_curv_vs_h": (rad_curv_vs_h, _from_rad_curv_vs_h), "period_vs_h": (period_vs_h, _from_period_vs_h),
+       "wall_period_vs_h": (wall_period_vs_h, _from_wall_period_vs_h), "r_vs_l": (r_vs_l, _from_r_vs_l),
+       "helical_branch": (helical_branch, _from_helical_branch),
+       "chain_convergence": (chain_convergence, _from_chain_convergence)}
+
+
+def _sim_numbers(fig):
+    return SIM[fig][1](_record(fig))
+
+
+@pytest.mark.parametrize("fig", sorted(SIM))
+def test_committed_verdicts_are_those_of_their_numbers(fig):
+    rec = _record(fig)
+    num, keys = _sim_numbers(fig)
+    stored = [c["agrees"] for c in rec["comparisons"] if c["agrees"] is not None]
+    v = SIM[fig][0].verdicts(num)
+    assert len(keys) == len(stored) > 0  # every stored verdict was matched to its number
+    assert [v[k] for k in keys] == stored
+    if "verdict_numbers" in rec["meta"]:  # a record written since the numbers are kept
+        assert SIM[fig][0].verdicts(rec["meta"]["verdict_numbers"]) == v
+
+
+# the selected scale: no committed record; R_1 = 2.72325798451 from the tether half-line problem
+# (docs/selection.md, tether_problem(30.0))
+SELECTION_NUM = {"R_inf": 2.72325798451}
+
+# figure, verdict, number, wrong value (why it is wrong); good values: the committed records
+WRONG_SIM = [
+    ("rad_curv_vs_h", "beta_64", "beta_64", 0.0510),            # 0.001 off: twice the paper's +- 0.0005
+    ("rad_curv_vs_h", "beta_128", "beta_128", 0.0490),          # 0.001 below
+    ("rad_curv_vs_h", "alpha_eq_h_64", "alpha_minus_h_64", 0.005),  # the stored "no" (0.026): 0.005 is within 0.02
+    ("rad_curv_vs_h", "alpha_eq_h_128", "alpha_minus_h_128", 0.05),  # alpha 0.05 off h
+    ("rad_curv_vs_h", "Rc_constant_64", "Rc_spread_64", 0.15),  # Rc varying by 15%
+    ("rad_curv_vs_h", "Rc_constant_128", "Rc_spread_128", 0.2),  # by 20%
+    ("rad_curv_vs_h", "links_close", "Rc_links_rel", 0.05),     # the chain sizes 5% apart
+    ("period_vs_h", "PvsRc", "PvsRc_dev", 0.04),                # Eq. PvsRc 4% off the measured P'
+    ("period_vs_h", "PvsRc_alpha_h", "PvsRc_h_dev", 0.1),       # alpha = h 10% off
+    ("period_vs_h", "P_links", "P_links_rel", 0.03),            # periods of the two sizes 3% apart
+    ("wall_period_vs_h", "flat_to_helix", "flat_to_helix", [0.30, 0.02]),  # a jump at 0.28 .. 0.32: 0.065 too low
+    ("wall_period_vs_h", "flat_to_helix", "flat_to_helix", None),          # no jump found on the grid
+    ("wall_period_vs_h", "helix_to_flat", "helix_to_flat", [0.46, 0.02]),  # 0.035 above 0.425 +- 0.03
+    ("r_vs_l", "Rc_levels_off", "Rc_level_L", 30.0),            # levelling off at 30, not about 20
+    ("r_vs_l", "P_levels_off", "P_level_L", 8.0),               # P' constant already at 8, not about 15
+    ("r_vs_l", "Rc_14", "dev14_R", 0.035),                      # 3.5% off at L = 14
+    ("r_vs_l", "P_14", "dev14_P", 0.05),                        # 5% off
+    ("r_vs_l", "R_inf", "R_inf", 2.74),                         # 0.026 above 2.7144 +- 0.009
+    ("r_vs_l", "beta", "beta", 0.0485),                         # 0.0015 below 0.05 +- 0.0005
+    ("r_vs_l", "L_c", "L_c", 3.6),                              # onset at 3.6 (still in the chain's 2.32 .. 4.18)
+    ("r_vs_l", "Rc_non_monotonic", "n_extrema_R", 0),           # monotonic
+    ("r_vs_l", "P_non_monotonic", "n_extrema_P", 0),            # monotonic
+    ("r_vs_l", "chain_onset", "chain_moving_min", 3.0),         # the chain moving below L_c = 3.127
+    ("r_vs_l", "chain_onset", "chain_straight_max", None),      # no straight chain run: no bracket
+    ("helical_branch", "PvsRc_64", "PvsRc_dev_64", 0.06),       # Eq. PvsRc 6% off
+    ("helical_branch", "PvsRc_128", "PvsRc_dev_128", 0.1),      # 10% off
+    ("helical_branch", "Rc_constant_64", "Rc_spread_64", 0.12),  # Rc varying by 12%
+    ("helical_branch", "Rc_constant_128", "Rc_spread_128", 0.11),  # by 11%
+    ("helical_branch", "Rc_links", "Rc_links_rel", 0.06),       # Rc of the two sizes 6% apart
+    ("helical_branch", "P_links", "P_links_rel", 0.07),         # periods 7% apart
+    ("chain_convergence", "all_ran", "failed_links", [32]),     # the finest chain failed
+    ("chain_convergence", "Rc_mid_order", "Rc_mid_order", 1.0),  # first order, not second
+    ("chain_convergence", "period_converges", "period_finest_change", 2e-3),  # finest pair 0.2% apart
+    ("chain_convergence", "Rc_mid_continuum", "Rc_mid_error_finest", 0.02),  # 2% off the BVP
+    ("chain_convergence", "period_continuum", "period_error_finest", 0.011),  # 1.1% off
+    ("selection", "R_inf", "R_inf", 2.73),                      # 0.016 above 2.7144 +- 0.009
+    ("selection", "R_inf", "R_inf", 2.70),                      # 0.014 below
+]
+
+
+def _numbers(fig):
+    return dict(SELECTION_NUM) if fig == "selection" else dict(_sim_numbers(fig)[0])
+
+
+@pytest.mark.parametrize("fig, verdict, number, wrong", WRONG_SIM)
+def test_a_wrong_number_flips_its_verdict_simulation_figures(fig, verdict, number, wrong):
+    f = selection.verdicts if fig == "selection" else SIM[fig][0].verdicts
+    num = _numbers(fig)
+    assert number in num  # the wrong value replaces a number the verdicts use
+    good = f(num)
+    num[number] = wrong
+    bad = f(num)
+    assert bad[verdict] is (not good[verdict])
+    assert {k: x for k, x in bad.items() if k != verdict} == {k: x for k, x in good.items() if k != verdict}
+
+
+def test_every_verdict_of_the_simulation_figures_has_a_wrong_number():
+    for fig in [*SIM, "selection"]:
+        f = selection.verdicts if fig == "selection" else SIM[fig][0].verdicts
+        assert set(f(_numbers(fig))) == {v for g, v, _, _ in WRONG_SIM if g == fig}, fig
+
+
+def test_selection_verdict_of_the_tether_scale():
+    assert selection.verdicts(SELECTION_NUM) == {"R_inf": True}
+
+
+def test_every_verdict_producing_figure_computes_through_verdicts():
+    import inspect
+
+    for mod in (rad_curv_vs_h, period_vs_h, wall_period_vs_h, r_vs_l, helical_branch, chain_convergence,
+                selection, alpha_vs_e, prolate):
+        assert "verdicts(" in inspect.getsource(mod.compute), mod.NAME
+        assert "verdict_numbers" in inspect.getsource(mod.compute), mod.NAME
