@@ -20,6 +20,14 @@ TITLE = "Spectrum of the straight tethered filament, the critical length L_c and
 # from the sources available, so none is hard-coded here.
 
 
+L_C, L_C_TOL = 3.0, 0.5  # "period diverges at finite L of about 3": L_c within 0.5 of 3
+
+
+def verdicts(num: dict) -> dict:
+    """The verdict of the figure's comparison from its number ``L_c`` (see ``compute``)."""
+    return {"L_c": bool(abs(num["L_c"] - L_C) < L_C_TOL)}
+
+
 def params(level: str) -> dict:
     if level == "quick":
         return {"L": [float(v) for v in np.linspace(1.0, 8.0, 57)], "n": 40, "k": 5,
@@ -74,11 +82,13 @@ def compute(p: dict, ctx) -> FigureData:
     slope = float(np.polyfit(np.log(dL[:3]), np.log(period[:3]), 1)[0])
     c2 = float(np.polyfit(om[:3] ** 2, dL[:3], 1)[0])
     prefactor = 2 * math.pi * math.sqrt(c2)
+    num = {"L_c": float(ra.L_c)}  # the number, then the verdict from it (verdicts)
+    v = verdicts(num)
     comps = (
         Comparison("period diverges at finite L (Fig. RvsL(b)); below it the straight line is static",
                    "L of about 3", ra.L_c, ra.error_bound,
                    "first zero of the Airy/Scorer determinant D(L) (mpmath 40 digits); Chebyshev collocation agrees to "
-                   f"{abs(ra.L_c - rc.L_c):.1e}", bool(abs(ra.L_c - 3.0) < 0.5)),
+                   f"{abs(ra.L_c - rc.L_c):.1e}", v["L_c"]),
         Comparison("period at onset P' ~ (L - L_c)^(-1/2) (drift bifurcation; not stated in the paper)", "-",
                    slope, abs(slope + 0.5), f"log-log fit of P' = 2 pi/Omega on the 3 smallest Omega of {[float(v) for v in om]}", None),
     )
@@ -88,7 +98,7 @@ def compute(p: dict, ctx) -> FigureData:
         "zero_crossings": roots, "onset_c2": c2, "period_prefactor": prefactor, "period_slope": slope,
         "level_note": ("quick: 57 lengths in [1, 8], n = 40, 5 onset states at tol 1e-8; full: 231 lengths in "
                        "[0.5, 12], n = 64, 7 onset states at tol 1e-10"),
-        "seconds": time.perf_counter() - t0,
+        "seconds": time.perf_counter() - t0, "verdict_numbers": num,
     }
     tables = {"spectrum": {"L": Ls, "n_unstable": n_unstable.astype(float), "D": D,
                            **{f"re{j}": spec_re[:, j] for j in range(k)},

@@ -32,8 +32,8 @@ H_TOL = 0.01  # "h ~ 0.385": the paper's h is read as +- 0.01, on top of our gri
 def verdicts(num: dict) -> dict:
     """The verdicts of the figure's comparisons from their numbers (see ``compute``).
 
-    ``num[key]`` for each key of TRANSITIONS: ``[mid, half]`` of the bracket in h where the
-    flatness jumps, or None where no such jump was found on the grid (no number: does not agree).
+    ``num[key]`` for each key of TRANSITIONS: ``[mid, half, lo, hi]`` of the bracket in h where the
+    flatness jumps (and its ends lo, hi), or None where no such jump was found on the grid (no number: does not agree).
     """
     v = {}
     for key, target, _, _ in TRANSITIONS:

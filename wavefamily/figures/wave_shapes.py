@@ -31,6 +31,24 @@ _WAVES = [
 ]
 
 
+S_TOL = 1e-6  # Eq. SRalpha: S = 1 within 1e-6 (the BVP's tolerance is 1e-6 at the quick level)
+PRINTED = ("librating_small", "rotating_fast")  # the waves where the printed Eqs. avecosthetaElliptic(Bounded) are checked
+
+
+def verdicts(num: dict) -> dict:
+    """The verdicts of the figure's comparisons from their numbers (see ``compute``).
+
+    ``num``: ``S_pred`` (Eq. SRalpha's arclength of one turn, 1 for the exact helix), ``tol`` (the
+    BVP tolerance) and, per label of PRINTED, ``printed_label = [paper's alpha, ours]``: they agree
+    within 10 tol (the error of alpha from a solve at tol).
+    """
+    v = {"SRalpha": bool(abs(num["S_pred"] - 1.0) < S_TOL)}
+    for label in PRINTED:
+        pa, alpha = num[f"printed_{label}"]
+        v[f"printed_{label}"] = bool(abs(pa - alpha) < 10 * num["tol"])
+    return v
+
+
 def params(level: str) -> dict:
     if level not in ("quick", "full"):
         raise ValueError(f"level must be 'quick' or 'full', got {level!r}")
@@ -89,17 +107,22 @@ def compute(p: dict, ctx) -> FigureData:
     center = uh[:2].mean(axis=1, keepdims=True)
     R = float(np.mean(np.hypot(*(uh[:2] - center))))
     S_pred = 2 * math.pi * R / math.sqrt(1 - h.alpha**2)
+    # the numbers, then the verdicts from them (verdicts), then the comparisons
+    num = {"S_pred": float(S_pred), "tol": float(tol),
+           **{f"printed_{label}": [float(_paper_alpha(sols[label].energy_ratio)), float(sols[label].alpha)]
+              for label in PRINTED}}
+    v = verdicts(num)
     comps.append(Comparison(statement="Eq. SRalpha: one turn of the helix has arclength S = 2 pi R / sqrt(1 - alpha^2)",
                             paper="S = 2 pi R / sqrt(1 - alpha^2)", ours=S_pred, uncertainty=1e-6,
                             method=f"BVP helix at alpha = {h.alpha}, u(sigma) by Eq. travelling with S = 1, R = mean radius",
-                            agrees=abs(S_pred - 1.0) < 1e-6))
-    for label in ("librating_small", "rotating_fast"):
+                            agrees=v["SRalpha"]))
+    for label in PRINTED:
         s = sols[label]
         pa = _paper_alpha(s.energy_ratio)
         comps.append(Comparison(
             statement=f"Eqs. avecosthetaElliptic(Bounded) at E/g = {s.energy_ratio:g}: the printed expression",
             paper=f"{pa:.10f} (labelled <cos theta>; it equals <w_z> = alpha)", ours=s.alpha,
-            uncertainty=10 * tol, method=f"solve_wave {label}, tol {tol:g}", agrees=abs(pa - s.alpha) < 10 * tol))
+            uncertainty=10 * tol, method=f"solve_wave {label}, tol {tol:g}", agrees=v[f"printed_{label}"]))
     pq = sols["pq_2_3"]
     comps.append(Comparison(
         statement="Eq. alpha_constraint for a non-planar closed (2, 3) orbit: <w> is along k",
@@ -108,7 +131,7 @@ def compute(p: dict, ctx) -> FigureData:
         method="solve_wave 2/3, quadrature states q(1) = <w>", agrees=None))
     meta = {"level_note": "quick: solve_bvp tol 1e-6 (full: 1e-9); same six waves, 3 periods each",
             "labels": [w[0] for w in p["waves"]], "families": [w[1] for w in p["waves"]],
-            "tol": tol, "helix_radius": R}
+            "tol": tol, "helix_radius": R, "verdict_numbers": num}
     return FigureData(tables=tables, meta=meta, comparisons=tuple(comps))
 
 

@@ -32,6 +32,22 @@ PAPER_LABEL = None
 TITLE = "What accuracy costs: error against wall time, every method, one run"
 
 
+COST_RATIO = 3.0  # the issue's bound: the stable alpha(e) costs at most 3x the naive formula
+SPEEDUP = 30.0  # the issue's bound: the chain at 0.5% of RK4 dt 0.001 in >= 30x less time
+
+
+def verdicts(num: dict) -> dict:
+    """The verdicts of the figure's comparisons from their numbers (see ``compute``).
+
+    ``num``: ``alpha_cost_ratio`` (stable / naive time) and ``chain_speedup`` (the fastest chain
+    setting within 0.5%, None where none is).
+    """
+    v = {"alpha_cost": bool(num["alpha_cost_ratio"] <= COST_RATIO)}
+    if num["chain_speedup"] is not None:
+        v["chain_speedup"] = bool(num["chain_speedup"] >= SPEEDUP)
+    return v
+
+
 def params(level: str) -> dict:
     common = {"alpha_points": 200_000, "mp_points": 40, "bvp_e": 0.5,
               "bvp_tols": [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
@@ -197,17 +213,19 @@ def compute(p: dict, ctx) -> FigureData:
     fastest = max(best, key=lambda r: r["speedup"]) if best else None
     alpha_rows = sections["closed form alpha(e)"]
     ratio = alpha_rows[1]["seconds"] / alpha_rows[0]["seconds"]
+    num = {"alpha_cost_ratio": float(ratio), "chain_speedup": None if fastest is None else float(fastest["speedup"])}
+    v = verdicts(num)  # the numbers, then the verdicts from them
     comps = (
         Comparison("stable alpha(e) costs at most 3x the naive formula (issue)", "<= 3x", round(ratio, 2), None,
-                   f"{p['alpha_points']} evaluations each, side by side", ratio <= 3.0),
+                   f"{p['alpha_points']} evaluations each, side by side", v["alpha_cost"]),
     )
     if fastest is not None:
         comps += (Comparison(f"chain N = {p['chain_links']}: 0.5% of RK4 dt 0.001 in >= 30x less time (issue)",
                              ">= 30x", round(fastest["speedup"], 1), None, fastest["setting"],
-                             fastest["speedup"] >= 30.0),)
+                             v["chain_speedup"]),)
     return FigureData(
         tables={"rows": {k: np.asarray(v) for k, v in table.items()}},
-        meta={"report_markdown": "\n".join(md), "report_section": "costs",
+        meta={"report_markdown": "\n".join(md), "report_section": "costs", "verdict_numbers": num,
               "summary": ("Error against wall time for every method, all measured in this one run "
                           f"(chain reference: RK4 dt 0.001, Rc' = {ref.Rc_mid:.6f}, P' = {ref.period:.6f}, "
                           f"{ref.wall_time:.1f} s). Times are on a shared 2-core machine: compare ratios."),
