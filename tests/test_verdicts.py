@@ -18,8 +18,8 @@ from pathlib import Path
 import pytest
 
 from wavefamily.figures import _framework as fw
-from wavefamily.figures import (alpha_vs_e, chain_convergence, helical_branch, period_vs_h, prolate, r_vs_l,
-                                rad_curv_vs_h, selection, wall_period_vs_h)
+from wavefamily.figures import (alpha_vs_e, chain_convergence, helical_branch, onset, period_vs_h, prolate, r_vs_l,
+                                rad_curv_vs_h, selection, wall_period_vs_h, wave_shapes, work_precision)
 
 DATA = Path(__file__).resolve().parents[1] / "paper_figures" / "data"
 
@@ -237,10 +237,38 @@ def _from_chain_convergence(rec):
     return num, keys
 
 
+def _from_onset(rec):
+    (c,) = [c for c in rec["comparisons"] if c["agrees"] is not None]
+    return {"L_c": c["ours"]}, ["L_c"]
+
+
+def _from_wave_shapes(rec):
+    num, keys = {"tol": rec["meta"]["tol"]}, []
+    for c in rec["comparisons"]:
+        st = c["statement"]
+        if st.startswith("Eq. SRalpha"):
+            num["S_pred"] = c["ours"]
+            keys.append("SRalpha")
+        elif st.startswith("Eqs. avecosthetaElliptic"):
+            e = float(re.search(r"E/g = ([-\d.e]+)", st).group(1))
+            label = {-0.5: "librating_small", 5.0: "rotating_fast"}[e]
+            # the paper's alpha as printed in the record (10 decimals: 1e-10, far below 10 tol = 1e-5)
+            num[f"printed_{label}"] = [float(c["paper"].split()[0]), c["ours"]]
+            keys.append(f"printed_{label}")
+    return num, keys
+
+
+def _from_work_precision(rec):
+    # ours as recorded: the ratio rounded to 0.01, the speedup to 0.1 (far from the bounds 3x, 30x)
+    (a, b) = rec["comparisons"]
+    return {"alpha_cost_ratio": a["ours"], "chain_speedup": b["ours"]}, ["alpha_cost", "chain_speedup"]
+
+
 SIM = {"rad_curv_vs_h": (rad_curv_vs_h, _from_rad_curv_vs_h), "period_vs_h": (period_vs_h, _from_period_vs_h),
        "wall_period_vs_h": (wall_period_vs_h, _from_wall_period_vs_h), "r_vs_l": (r_vs_l, _from_r_vs_l),
        "helical_branch": (helical_branch, _from_helical_branch),
-       "chain_convergence": (chain_convergence, _from_chain_convergence)}
+       "chain_convergence": (chain_convergence, _from_chain_convergence), "onset": (onset, _from_onset),
+       "wave_shapes": (wave_shapes, _from_wave_shapes), "work_precision": (work_precision, _from_work_precision)}
 
 
 def _sim_numbers(fig):
@@ -300,6 +328,12 @@ WRONG_SIM = [
     ("chain_convergence", "period_converges", "period_finest_change", 2e-3),  # finest pair 0.2% apart
     ("chain_convergence", "Rc_mid_continuum", "Rc_mid_error_finest", 0.02),  # 2% off the BVP
     ("chain_convergence", "period_continuum", "period_error_finest", 0.011),  # 1.1% off
+    ("onset", "L_c", "L_c", 3.55),                              # onset at 3.55, beyond "about 3" (+- 0.5)
+    ("wave_shapes", "SRalpha", "S_pred", 1.0 + 2e-6),           # a turn 2e-6 longer than S = 1
+    ("wave_shapes", "printed_librating_small", "printed_librating_small", [-0.7410, -0.7410196059]),  # 2e-5 off
+    ("wave_shapes", "printed_rotating_fast", "printed_rotating_fast", [0.0506, 0.0505750213]),  # 2.5e-5 off
+    ("work_precision", "alpha_cost", "alpha_cost_ratio", 3.2),  # stable form 3.2x the naive one
+    ("work_precision", "chain_speedup", "chain_speedup", 25.0),  # only 25x faster
     ("selection", "R_inf", "R_inf", 2.73),                      # 0.016 above 2.7144 +- 0.009
     ("selection", "R_inf", "R_inf", 2.70),                      # 0.014 below
 ]

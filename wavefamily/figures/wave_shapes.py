@@ -31,7 +31,7 @@ _WAVES = [
 ]
 
 
-S_TOL = 1e-6  # Eq. SRalpha: S = 1 within 1e-6 (the BVP's tolerance is 1e-6 at the quick level)
+S_TOL = 1e-6  # Eq. SRalpha: S = 1 within 1e-6, the BVP tolerance of the quick level (the loosest)
 PRINTED = ("librating_small", "rotating_fast")  # the waves where the printed Eqs. avecosthetaElliptic(Bounded) are checked
 
 
