@@ -366,9 +366,20 @@ def test_selection_verdict_of_the_tether_scale():
 
 
 def test_every_verdict_producing_figure_computes_through_verdicts():
+    # every figure module that makes Comparisons computes their verdicts by its verdicts(num)
+    # from the numbers it keeps in meta["verdict_numbers"]
+    import importlib
     import inspect
 
-    for mod in (rad_curv_vs_h, period_vs_h, wall_period_vs_h, r_vs_l, helical_branch, chain_convergence,
-                selection, alpha_vs_e, prolate):
-        assert "verdicts(" in inspect.getsource(mod.compute), mod.NAME
-        assert "verdict_numbers" in inspect.getsource(mod.compute), mod.NAME
+    import wavefamily.figures as figs
+
+    names = [p.stem for p in sorted(Path(figs.__file__).parent.glob("*.py"))
+             if not p.stem.startswith("_") and "Comparison(" in p.read_text()]
+    assert {"rad_curv_vs_h", "period_vs_h", "wall_period_vs_h", "r_vs_l", "helical_branch", "chain_convergence",
+            "selection", "alpha_vs_e", "prolate"} <= set(names)
+    for name in names:
+        mod = importlib.import_module(f"wavefamily.figures.{name}")
+        src = inspect.getsource(mod)
+        assert callable(getattr(mod, "verdicts", None)), name
+        assert "verdicts(" in inspect.getsource(mod.compute) or "verdicts(num)" in src, name
+        assert "verdict_numbers" in src, name
