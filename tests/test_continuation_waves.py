@@ -60,7 +60,7 @@ def test_alpha_monotone_on_branches(quick_branches):
 
 def test_against_wavefamily_alpha(quick_branches):
     # runs once the closed forms (issue 1, wavefamily/pendulum.py) are merged
-    pend = pytest.importorskip("wavefamily.pendulum")
+    import wavefamily.pendulum as pend  # a plain import: an import error must fail, not skip
     for br in quick_branches.values():
         ref = np.array([float(pend.alpha(e)) for e in br.energy_ratio])
         assert np.max(np.abs(br.alpha - ref) / np.abs(ref)) < 1e-6
@@ -214,7 +214,7 @@ def test_default_planar_branches(fam):
 
 @pytest.mark.slow
 def test_default_planar_branches_against_wavefamily_alpha():
-    pend = pytest.importorskip("wavefamily.pendulum")
+    import wavefamily.pendulum as pend  # a plain import: an import error must fail, not skip
     for fam in ("librating", "rotating"):
         br = trace_alpha_branch(fam)
         ref = np.array([float(pend.alpha(e)) for e in br.energy_ratio])

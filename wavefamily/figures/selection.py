@@ -132,6 +132,15 @@ def compute(p: dict, ctx) -> FigureData:
                    "beta = 0.05 +- 0.0005 (R = 2.714 +- 0.009)", R_inf, 1e-10,
                    f"tether half-line BVP, S = {p['S']}, projected far-field conditions (wavefamily.selection)",
                    verdicts(meta["verdict_numbers"])["R_inf"]),
+        # the paper's open question has no value to agree with: the row states what this run found
+        Comparison("the open question (Sec. Conclusion): an analytic model that predicts the precise scale selected",
+                   "open",
+                   f"the tether end selects: R is the eigenvalue of its half-line problem, R_inf = {R_inf:.11f}; "
+                   f"far-field spectrum at R_inf: {int(np.sum(np.real(spatial_eigenvalues(R_inf)) < 0))} decaying, "
+                   f"{int(np.sum(np.real(spatial_eigenvalues(R_inf)) > 0))} growing modes; "
+                   f"P'(L) - P'_inf ~ exp(-{-max(np.real(ex.period)):.4f} L)",
+                   None, "reduced model (docs/selection.md): linearisation about the circle, projected far-field "
+                   "conditions, counting conditions against unknowns", None),
     )
     return FigureData(tables=tables, meta=meta, comparisons=comps)
 
