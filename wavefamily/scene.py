@@ -242,7 +242,8 @@ class Run:
         for name in ("dt", "t_max", "sample_dt", "window"):
             _pos(f"run.{name}", getattr(self, name))
         ratio = self.sample_dt / self.dt
-        _check(ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) < 1e-6,
+        # (a subnormal dt makes the ratio inf, which round() cannot take: refused here by name)
+        _check(math.isfinite(ratio) and ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) < 1e-6,
                f"run.sample_dt = {self.sample_dt} must be a positive integer multiple of run.dt = {self.dt}",
                "run.sample_dt", self.sample_dt)
         _check(self.window >= self.sample_dt * 20,
@@ -340,7 +341,7 @@ class Scene:
         flow = eff.pop("flow", None)
         if flow is not None:
             _keys(flow, {"h"}, "effects.flow")
-            _check("h" in flow, "effects.flow needs h (e.g. flow = { h = 0.3 })", "effects.flow", flow)
+            _check(flow.get("h") is not None, "effects.flow needs h (e.g. flow = { h = 0.3 })", "effects.flow", flow)
         wall = eff.pop("wall", None)
         if wall is not None:
             _keys(wall, {f.name for f in fields(WallSpec)}, "effects.wall")
@@ -431,7 +432,7 @@ def _table(data: dict, key: str, where: str) -> dict:
 
 def _keys(d, allowed: set, where: str) -> None:
     _check(isinstance(d, dict), f"{where} must be a table, got {d!r}", where, d)
-    unknown = sorted(set(d) - allowed)
+    unknown = sorted(set(d) - allowed, key=repr)  # key: from_dict may be given non-string keys
     _check(not unknown, f"unknown key(s) {unknown} in [{where}]; valid keys: {sorted(allowed)}")
 
 

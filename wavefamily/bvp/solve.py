@@ -388,6 +388,21 @@ def _default_guess(fam: WaveFamily, parameter: str, value: float, nodes: int) ->
                             "(p, q) waves need a starting guess")
 
 
+def _check_guess(guess, fam: WaveFamily) -> None:
+    """A Guess or WaveSolution (anything with a mesh x (m,), states y (9, m), g and, for the
+    planar families, energy_ratio): refused before any work with a message naming ``guess``."""
+    valid = "a Guess or WaveSolution (mesh x of shape (m,), states y of shape (9, m), finite g)"
+    if not all(hasattr(guess, a) for a in ("x", "y", "g")):
+        raise V.ValidationError("guess", guess, valid)
+    x = V.array_real("guess.x", guess.x, shape=(-1,))
+    V.array_real("guess.y", guess.y, shape=(9, len(x)))
+    if len(x) < 2:
+        raise V.ValidationError("guess.x", f"<mesh of {len(x)} nodes>", "a mesh of at least 2 nodes")
+    V.real("guess.g", guess.g)
+    if fam.kind in ("librating", "rotating"):
+        V.real("guess.energy_ratio", getattr(guess, "energy_ratio", None), finite=False)
+
+
 def _check_request(fam: WaveFamily, alpha, energy_ratio):
     """Validate the prescribed value; returns (parameter, value)."""
     if (alpha is None) == (energy_ratio is None):
@@ -464,6 +479,12 @@ def solve_wave(family, *, alpha: float | None = None, energy_ratio: float | None
     if not isinstance(options, WaveOptions):
         raise V.ValidationError("options", options, "a WaveOptions")
     parameter, value = _check_request(fam, alpha, energy_ratio)
+    if max_seconds is not None:
+        V.real("max_seconds", max_seconds, 0.0, lo_open=True)
+    if not (progress is None or progress == "stderr" or callable(progress)):
+        raise V.ValidationError("progress", progress, 'None, "stderr" or a callable')
+    if guess is not None:
+        _check_guess(guess, fam)
     budget = V.Budget(max_units=None, unit="right-hand-side evaluations",
                       max_seconds=options.max_seconds if max_seconds is None else max_seconds,
                       progress=options.progress if progress is None else progress)

@@ -345,6 +345,8 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
     if max_steps is not None:
         max_steps = V.integer("max_steps", max_steps, 1)
     V.boolean("raise_on_failure", raise_on_failure)
+    if checkpoint is not None and not isinstance(checkpoint, (str, os.PathLike)):
+        raise V.ValidationError("checkpoint", checkpoint, "a path (str or os.PathLike) or None")
     if progress == "stderr":
         import sys
 
