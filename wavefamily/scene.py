@@ -436,6 +436,9 @@ def _keys(d, allowed: set, where: str) -> None:
     _check(not unknown, f"unknown key(s) {unknown} in [{where}]; valid keys: {sorted(allowed)}")
 
 
+_TOML_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+
+
 def _toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -444,7 +447,10 @@ def _toml_value(v) -> str:
     if isinstance(v, float):
         return repr(v)  # shortest round-trip repr; finite by validation
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        # a TOML basic string: backslash, quote and every control character escaped (a raw
+        # control character, e.g. a newline in the name, is not valid TOML)
+        return '"' + "".join(_TOML_ESCAPES.get(c) or (f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7f else c)
+                             for c in v) + '"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     raise SceneError(f"cannot write {v!r} as TOML")
