@@ -270,6 +270,18 @@ def test_solve_wave_refuses_bad_guess_and_options(bad):
     _raises_naming("options", wf.solve_wave, "librating", energy_ratio=0.3, options=bad)
 
 
+@FAST
+@given(st.integers(1, 12).filter(lambda k: k != 9), st.integers(2, 30))
+def test_solve_wave_refuses_a_guess_of_the_wrong_shape(rows, m):
+    import numpy as np
+
+    from wavefamily.bvp.guesses import Guess
+
+    g = Guess(np.linspace(0.0, 1.0, m), np.zeros((rows, m)), 1.0, 0.0, 0.3)
+    exc = _raises_naming("guess.y", wf.solve_wave, "librating", energy_ratio=0.3, guess=g)
+    assert exc.name == "guess.y"
+
+
 WAVE_OPTION_BAD = {
     "tol": not_positive, "bc_tol": not_positive.filter(lambda x: x is not None),
     "unfold_tol": not_positive, "constraint_tol": not_positive.filter(lambda x: x is not None),
@@ -413,8 +425,9 @@ def test_tiny_budget_stops_rotating_filament_quickly(L, ms):
 @settings(max_examples=3, deadline=None)
 @given(st.floats(-0.9, 0.9))
 def test_librating_solves_are_finite_and_match_the_closed_form(e):
-    # tol 1e-6 (not the default 1e-8) keeps each solve near 0.5 s; alpha is then within ~1e-7 of
-    # the closed form (measured 2e-9 to 3e-8); 1e-6 is the tol itself, a generous bound
+    # tol 1e-6 (not the default 1e-8) keeps each solve near 0.2 s; alpha is then within 5e-8 of
+    # the closed form (measured at e = -0.9 ... 0.9: 1.3e-10 to 4.6e-8, largest at 0.9); the bound
+    # 1e-6 is the collocation tol itself, 20x the largest measured error
     s = wf.solve_wave("librating", energy_ratio=e, options=WaveOptions(tol=1e-6), max_seconds=30.0)
     assert s.status is WaveStatus.SUCCESS
     assert math.isfinite(s.alpha) and -1.0 < s.alpha < 1.0

@@ -394,11 +394,12 @@ def _check_guess(guess, fam: WaveFamily) -> None:
     valid = "a Guess or WaveSolution (mesh x of shape (m,), states y of shape (9, m), finite g)"
     if not all(hasattr(guess, a) for a in ("x", "y", "g")):
         raise V.ValidationError("guess", guess, valid)
-    x = V.array_real("guess.x", guess.x, shape=(-1,))
-    V.array_real("guess.y", guess.y, shape=(9, len(x)))
+    # non-finite entries are not refused here: they are reported as status NONFINITE (test_bvp)
+    x = V.array_real("guess.x", guess.x, shape=(-1,), finite=False)
+    V.array_real("guess.y", guess.y, shape=(9, len(x)), finite=False)
     if len(x) < 2:
         raise V.ValidationError("guess.x", f"<mesh of {len(x)} nodes>", "a mesh of at least 2 nodes")
-    V.real("guess.g", guess.g)
+    V.real("guess.g", guess.g, finite=False)
     if fam.kind in ("librating", "rotating"):
         V.real("guess.energy_ratio", getattr(guess, "energy_ratio", None), finite=False)
 
