@@ -28,7 +28,9 @@ from wavefamily.bvp.solve import WaveOptions, WaveStatus
 from wavefamily.errors import SolverError
 from wavefamily.filament.rotating import RotatingOptions, RotatingStatus
 
-L_C = 3.126862813499139  # wavefamily.critical_length(), docs/filament.md
+# wavefamily.critical_length() = 3.1268628134991387 (the docs' 3.126862813499139 is 1 ulp above:
+# at that L the solver is asked to solve and reports STRAIGHT, found by the property below)
+L_C = wf.critical_length()
 
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -334,8 +336,8 @@ def test_rotating_filament_refuses_non_bool_raise_on_failure(flag):
 @settings(max_examples=20, deadline=None)
 @given(st.floats(min_value=1e-6, max_value=L_C))
 def test_rotating_filament_below_onset_has_no_rotating_state(L):
-    # L <= L_c: a SolverError with status NO_ROTATING_STATE (not a ValidationError: L is a valid
-    # length), decided without solving anything
+    # L <= L_c (the computed one): a SolverError with status NO_ROTATING_STATE (not a
+    # ValidationError: L is a valid length), decided without solving anything
     with pytest.raises(SolverError) as info:
         wf.rotating_filament(L)
     assert info.value.result.status is RotatingStatus.NO_ROTATING_STATE and "L_c" in str(info.value)

@@ -88,6 +88,9 @@ _E_RANGE = "valid: -1 < e < 1 (librating branch) or e > 1 (rotating branch); e =
 def _check_e(e) -> np.ndarray:
     """Validate e = E/g (scalar or array).  Policy: any bad element raises ValueError."""
     try:
+        # strings are refused even when numeric ("0"): numpy would parse them (found by a property test)
+        if np.asarray(e).dtype.kind in "US":
+            raise TypeError
         arr = np.asarray(e, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"e = E/g must be a real number or an array of them, got {e!r}; {_E_RANGE}") from None
