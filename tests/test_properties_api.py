@@ -434,3 +434,21 @@ def test_librating_solves_are_finite_and_match_the_closed_form(e):
     assert s.status is WaveStatus.SUCCESS
     assert math.isfinite(s.alpha) and -1.0 < s.alpha < 1.0
     assert abs(s.alpha - wf.alpha(e)) <= 1e-6
+
+
+# ---- the closed forms refuse strings, even numeric ones (numpy would parse "0.3") ------------
+
+numeric_text = st.floats(-0.99, 0.99).map(repr)
+
+
+@FAST
+@given(st.one_of(numeric_text, st.text(max_size=4)))
+def test_closed_forms_refuse_strings_naming_the_parameter(text):
+    with pytest.raises(ValueError, match="e = E/g"):
+        wf.alpha(text)
+    with pytest.raises(ValueError, match="alpha"):
+        wf.energy_ratio(text, "librating")
+    with pytest.raises(ValueError, match="alpha"):
+        wf.helix_period(1.0, text)
+    with pytest.raises(ValueError, match="Rc"):
+        wf.helix_period(text, 0.3)

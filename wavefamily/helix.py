@@ -49,15 +49,25 @@ __all__ = [
 ]
 
 
+def _real_array(name: str, value) -> np.ndarray:
+    """value as a float array; strings (even numeric) and non-numbers raise ValueError naming it."""
+    try:
+        if np.asarray(value).dtype.kind in "US":  # numpy would parse "0.3"
+            raise TypeError
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number or an array of them, got {value!r}") from None
+
+
 def _check_alpha(alpha) -> np.ndarray:
-    a = np.asarray(alpha, dtype=float)
+    a = _real_array("alpha", alpha)
     if np.any(np.isnan(a)) or np.any(np.abs(a) >= 1.0):
         raise ValueError(f"alpha must lie in (-1, 1) (a helix needs w_perp = sqrt(1 - alpha^2) > 0), got {alpha!r}")
     return a
 
 
 def _check_positive(name: str, value) -> np.ndarray:
-    x = np.asarray(value, dtype=float)
+    x = _real_array(name, value)
     if not np.all(np.isfinite(x)) or np.any(x <= 0):
         raise ValueError(f"{name} must be finite and > 0, got {value!r}")
     return x

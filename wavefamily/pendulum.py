@@ -464,7 +464,12 @@ def energy_ratio(alpha_value, branch: str):
         element raises for the whole array).
     """
     _check_branch(branch)
-    arr = np.asarray(alpha_value, dtype=float)
+    try:  # strings are refused even when numeric ("0.3"), as in alpha()
+        if np.asarray(alpha_value).dtype.kind in "US":
+            raise TypeError
+        arr = np.asarray(alpha_value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"alpha must be a real number or an array of them, got {alpha_value!r}") from None
     if np.any(np.isnan(arr)):
         raise ValueError(f"alpha is NaN at {int(np.isnan(arr).sum())} element(s)")
     if branch == "librating":
