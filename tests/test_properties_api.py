@@ -23,10 +23,9 @@ from hypothesis import strategies as st
 import wavefamily as wf
 from wavefamily import scene as S
 from wavefamily._validate import ValidationError
-from wavefamily.bvp.problem import parse_family
 from wavefamily.bvp.solve import WaveOptions, WaveStatus
 from wavefamily.errors import SolverError
-from wavefamily.filament.rotating import RotatingOptions, RotatingStatus
+from wavefamily.filament.rotating import RotatingStatus
 
 # wavefamily.critical_length() = 3.1268628134991387 (the docs' 3.126862813499139 is 1 ulp above:
 # at that L the solver is asked to solve and reports STRAIGHT, found by the property below)
