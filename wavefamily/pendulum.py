@@ -88,6 +88,9 @@ _E_RANGE = "valid: -1 < e < 1 (librating branch) or e > 1 (rotating branch); e =
 def _check_e(e) -> np.ndarray:
     """Validate e = E/g (scalar or array).  Policy: any bad element raises ValueError."""
     try:
+        # strings are refused even when numeric ("0"): numpy would parse them (found by a property test)
+        if np.asarray(e).dtype.kind in "US":
+            raise TypeError
         arr = np.asarray(e, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"e = E/g must be a real number or an array of them, got {e!r}; {_E_RANGE}") from None
@@ -461,7 +464,12 @@ def energy_ratio(alpha_value, branch: str):
         element raises for the whole array).
     """
     _check_branch(branch)
-    arr = np.asarray(alpha_value, dtype=float)
+    try:  # strings are refused even when numeric ("0.3"), as in alpha()
+        if np.asarray(alpha_value).dtype.kind in "US":
+            raise TypeError
+        arr = np.asarray(alpha_value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"alpha must be a real number or an array of them, got {alpha_value!r}") from None
     if np.any(np.isnan(arr)):
         raise ValueError(f"alpha is NaN at {int(np.isnan(arr).sum())} element(s)")
     if branch == "librating":

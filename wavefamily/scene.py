@@ -242,7 +242,8 @@ class Run:
         for name in ("dt", "t_max", "sample_dt", "window"):
             _pos(f"run.{name}", getattr(self, name))
         ratio = self.sample_dt / self.dt
-        _check(ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) < 1e-6,
+        # (a subnormal dt makes the ratio inf, which round() cannot take: refused here by name)
+        _check(math.isfinite(ratio) and ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) < 1e-6,
                f"run.sample_dt = {self.sample_dt} must be a positive integer multiple of run.dt = {self.dt}",
                "run.sample_dt", self.sample_dt)
         _check(self.window >= self.sample_dt * 20,
@@ -340,7 +341,7 @@ class Scene:
         flow = eff.pop("flow", None)
         if flow is not None:
             _keys(flow, {"h"}, "effects.flow")
-            _check("h" in flow, "effects.flow needs h (e.g. flow = { h = 0.3 })", "effects.flow", flow)
+            _check(flow.get("h") is not None, "effects.flow needs h (e.g. flow = { h = 0.3 })", "effects.flow", flow)
         wall = eff.pop("wall", None)
         if wall is not None:
             _keys(wall, {f.name for f in fields(WallSpec)}, "effects.wall")
@@ -431,8 +432,11 @@ def _table(data: dict, key: str, where: str) -> dict:
 
 def _keys(d, allowed: set, where: str) -> None:
     _check(isinstance(d, dict), f"{where} must be a table, got {d!r}", where, d)
-    unknown = sorted(set(d) - allowed)
+    unknown = sorted(set(d) - allowed, key=repr)  # key: from_dict may be given non-string keys
     _check(not unknown, f"unknown key(s) {unknown} in [{where}]; valid keys: {sorted(allowed)}")
+
+
+_TOML_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
 
 
 def _toml_value(v) -> str:
@@ -443,7 +447,10 @@ def _toml_value(v) -> str:
     if isinstance(v, float):
         return repr(v)  # shortest round-trip repr; finite by validation
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        # a TOML basic string: backslash, quote and every control character escaped (a raw
+        # control character, e.g. a newline in the name, is not valid TOML)
+        return '"' + "".join(_TOML_ESCAPES.get(c) or (f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7f else c)
+                             for c in v) + '"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     raise SceneError(f"cannot write {v!r} as TOML")
