@@ -21,15 +21,8 @@ from wavefamily import units
 librating_e = st.floats(min_value=-1.0, max_value=1.0, exclude_min=True, exclude_max=True)
 rotating_e = st.floats(min_value=-12.0, max_value=300.0).map(lambda t: 1.0 + 10.0**t)
 # +inf is not here: alpha(inf) = 0 is the documented limit of the rotating branch (test_pendulum)
-def _not_a_number(s: str) -> bool:
-    try:
-        float(s)  # numpy reads numeric strings ("0", " 1e3") as numbers: those are valid input
-    except ValueError:
-        return True
-    return False
-
-
-bad_reals = st.one_of(st.just(math.nan), st.just(-math.inf), st.text(max_size=3).filter(_not_a_number), st.none())
+# strings are refused even when numeric ("0"): numpy would parse them
+bad_reals = st.one_of(st.just(math.nan), st.just(-math.inf), st.text(max_size=3), st.none())
 
 
 @settings(max_examples=60, deadline=None)
