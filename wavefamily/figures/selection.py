@@ -73,6 +73,9 @@ def compute(p: dict, ctx) -> FigureData:
     ctx.progress("tether half-line problem")
     teth = tether_problem(p["S"])
     R_inf = teth.R
+    # the truncation error of R(S): the change when the half-line is 6 longer (R(S) converges
+    # exponentially in S, docs/selection.md, so this difference bounds the error of R(S))
+    R_err = abs(tether_problem(p["S"] + 6.0, guess=teth).R - R_inf)
     ctx.progress(f"R_inf = {R_inf:.12f}; free-end half-line problem")
     free = free_end_problem(R_inf, p["S_free"], guess=_circle_guess(R_inf, p["S_free"]))
     ctx.progress("matched half-line prediction of R(L)")
@@ -116,7 +119,7 @@ def compute(p: dict, ctx) -> FigureData:
         "matched": {"L": np.array([r[0] for r in R_m]), "R": np.array([r[1] for r in R_m])},
         "spectrum": {"R": Rg, **{f"re{j}": mus[:, j].real for j in range(5)}, **{f"im{j}": mus[:, j].imag for j in range(5)}},
     }
-    meta = {"R_inf": R_inf, "S": p["S"], "far_deviation": teth.far_deviation,
+    meta = {"R_inf": R_inf, "R_inf_truncation_error": R_err, "S": p["S"], "far_deviation": teth.far_deviation,
             "mu_R_inf": [[m.real, m.imag] for m in spatial_eigenvalues(R_inf)],
             "omega_full": full.omega, "L_full": p["L_full"],
             "fit_rel_rms_P": float(np.sqrt(np.mean(((fit_P - dR_P) / dR_P) ** 2))),
@@ -129,8 +132,9 @@ def compute(p: dict, ctx) -> FigureData:
     meta["verdict_numbers"] = {"R_inf": float(R_inf)}
     comps = (
         Comparison("the selected scale (Sec. Selection of Scale): R_inf from the tether half-line problem",
-                   "beta = 0.05 +- 0.0005 (R = 2.714 +- 0.009)", R_inf, 1e-10,
-                   f"tether half-line BVP, S = {p['S']}, projected far-field conditions (wavefamily.selection)",
+                   "beta = 0.05 +- 0.0005 (R = 2.714 +- 0.009)", R_inf, R_err,
+                   f"tether half-line BVP, S = {p['S']}, projected far-field conditions (wavefamily.selection); "
+                   f"uncertainty = |R(S + 6) - R(S)|",
                    verdicts(meta["verdict_numbers"])["R_inf"]),
         # the paper's open question has no value to agree with: the row states what this run found
         Comparison("the open question (Sec. Conclusion): an analytic model that predicts the precise scale selected",
