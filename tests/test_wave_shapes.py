@@ -131,11 +131,9 @@ def test_cli_branch_bad_arguments(argv, match, capsys):
     # bad arguments are argparse usage errors (exit 2, one line on stderr), never a traceback
     from wavefamily.cli import main
 
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
+    assert main(argv) == 2  # main returns argparse's exit code (in process too)
     err = capsys.readouterr().err
-    assert match in err and "Traceback" not in err
+    assert match in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
 def test_cli_branch_bad_range_and_out(tmp_path, capsys):
