@@ -46,6 +46,8 @@ _EXPORTS = {
     # periodic orbits of the chain and their Floquet multipliers (Newton-Krylov shooting)
     "periodic_orbit": "wavefamily.orbits",
     "PeriodicOrbit": "wavefamily.orbits",
+    # Lyapunov exponents and chaos diagnostics (issue 11)
+    "lyapunov": "wavefamily.dynamics",
     # errors shared by every solver
     "SolverError": "wavefamily.errors",
 }

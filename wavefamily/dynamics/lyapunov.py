@@ -1,0 +1,333 @@
+"""Lyapunov exponents by tangent propagation and QR re-orthonormalisation (the standard method).
+
+For a flow map phi^tau (a :class:`wavefamily.orbits.FlowSystem`: an ODE by fixed-step RK4, or
+the bead chain of a scene as M steps of its own integrator, :class:`wavefamily.orbits.ChainSystem`)
+the k largest exponents are
+
+    lambda_i = lim (1 / (n tau)) sum_{j=1}^{n} log |R^{(j)}_{ii}|,    D phi^tau(x_{j-1}) Q_{j-1} = Q_j R^{(j)}
+
+(Benettin, Galgani, Giorgilli & Strelcyn 1980; Shimada & Nagashima 1979): k orthonormal tangent
+vectors Q (shape (n, k)) are carried by the linearised flow and re-orthonormalised by a QR
+factorisation every tau.  The linearised flow is *not* a second integrator: D phi^tau(x) v is the
+forward finite difference (phi^tau(x + h v) - phi^tau(x)) / h of the same flow map, with
+h = fd_eps max(1, |x|) as in the shooting core (``wavefamily.orbits.core``).  For the chain this
+respects the link constraints automatically: every step ends with the projection onto
+|d_i| = b, so the map's image lies on the constraint manifold and a perturbation off it is mapped
+back onto it (its multiplier is 0); the tangent vectors after the first interval lie in the
+tangent space of the manifold and the exponents are those of the constrained dynamics
+(Eq. microtubule discretised).
+
+Error bars: the time after the transient is cut into ``n_blocks`` equal blocks; the exponent of
+each block is its own average of log |R_ii| / tau, the estimate is their mean (= the overall
+average) and its error is the standard error std(blocks) / sqrt(n_blocks).  The running averages
+(after each re-orthonormalisation) are kept for a convergence plot.  For a zero exponent of a
+symmetry (time translation, rotation) the growth along the direction is bounded, so the
+estimate is O(1 / t) and lies inside its error bar.
+
+Units: for a scene the exponents are given in units of omega0 (the paper's rate, Eq. scaling:
+``exponents`` = lambda / omega0, ``rates`` = lambda in simulation units); times (t_transient,
+t_max, tau) are in the scene's simulation units, like ``run.t_max``.  For a FlowSystem omega0 = 1.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from wavefamily._validate import Budget, BudgetExceeded, ValidationError, array_real, boolean, integer, real
+from wavefamily.errors import SolverError
+from wavefamily.orbits.core import FlowFailed, FlowSystem
+
+__all__ = ["lyapunov", "LyapunovResult", "LyapunovStatus"]
+
+
+class LyapunovStatus(enum.Enum):
+    """Outcome of :func:`lyapunov`; ``.message`` says what happened and what to do."""
+
+    DONE = ("done", "ran to t_max; exponents are block averages with standard errors", True)
+    BUDGET = ("budget", "the budget (max_seconds or max_flow_maps) ran out before t_max: the exponents are "
+              "those of the time reached (fewer blocks, larger error bars); raise the budget", False)
+    FLOW_FAILED = ("flow_failed", "the flow map failed (an integrator step failed, a bead reached an "
+                   "obstacle's core or the wall, or the state became non-finite); the exponents are those "
+                   "of the time reached; reduce run.dt or move the obstacle", False)
+    DEGENERATE = ("degenerate", "a tangent vector collapsed (|R_ii| = 0): k is larger than the dimension "
+                  "of the dynamics (e.g. the chain's constraint manifold) or fd_eps is too small", False)
+
+    def __init__(self, code, message, ok):
+        self.code, self.message, self.ok = code, message, ok
+
+
+@dataclass(frozen=True)
+class LyapunovResult:
+    """Result of :func:`lyapunov`.
+
+    Attributes
+    ----------
+    exponents : ndarray, shape (k,)
+        The k largest exponents, largest first (units of omega0 for a scene; 1/time otherwise).
+    errors : ndarray, shape (k,)
+        Standard errors of the block means (same units).
+    block_exponents : ndarray, shape (n_blocks_done, k)
+    times : ndarray, shape (m,)
+        Time since the end of the transient at each re-orthonormalisation (simulation units).
+    running : ndarray, shape (m, k)
+        Running averages (the estimates after each interval; same units as ``exponents``).
+    rates : ndarray, shape (k,)
+        exponents * omega0 (per simulation time unit).
+    omega0 : float
+    tau : float
+        Re-orthonormalisation interval (simulation time units).
+    t_transient, t_measured : float
+        Transient discarded; time averaged over.
+    flow_maps : int
+        Flow-map evaluations (each over tau): (k + 1) per interval, +1 per transient interval.
+    seconds : float
+    status : LyapunovStatus
+    state : ndarray
+        The system's physical state at the end (for a scene: bead positions, shape (N, d)).
+    vector : ndarray, shape (n,)
+        The full state vector at the end (to continue from).
+    info : dict
+    """
+
+    exponents: np.ndarray
+    errors: np.ndarray
+    block_exponents: np.ndarray
+    times: np.ndarray = field(repr=False)
+    running: np.ndarray = field(repr=False)
+    rates: np.ndarray = field(repr=False)
+    omega0: float
+    tau: float
+    t_transient: float
+    t_measured: float
+    flow_maps: int
+    seconds: float
+    status: LyapunovStatus
+    state: np.ndarray = field(repr=False)
+    vector: np.ndarray = field(repr=False)
+    info: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def ok(self) -> bool:
+        return self.status.ok
+
+    @property
+    def lambda_max(self) -> float:
+        return float(self.exponents[0])
+
+    @property
+    def lambda_max_err(self) -> float:
+        return float(self.errors[0])
+
+    def kaplan_yorke(self) -> float:
+        """Kaplan-Yorke dimension j + sum_{i<=j} lambda_i / |lambda_{j+1}| from the k exponents
+        (nan if the partial sums stay positive through all k: more exponents are needed)."""
+        lam = np.asarray(self.exponents)
+        c = np.cumsum(lam)
+        if c[0] < 0:
+            return 0.0
+        j = int(np.max(np.nonzero(c >= 0)[0])) + 1
+        if j >= lam.size:
+            return math.nan
+        return j + c[j - 1] / abs(lam[j])
+
+    def summary(self) -> dict:
+        return {"status": self.status.code, "exponents": self.exponents.tolist(), "errors": self.errors.tolist(),
+                "omega0": self.omega0, "tau": self.tau, "t_transient": self.t_transient,
+                "t_measured": self.t_measured, "flow_maps": self.flow_maps, "seconds": self.seconds,
+                "n_blocks": int(self.block_exponents.shape[0]), **{k: v for k, v in self.info.items()
+                                                                   if isinstance(v, (int, float, str, bool))}}
+
+
+def chain_system(scene, steps: int, integrator: str | None = None):
+    """The flow map of ``scene``'s chain over ``steps`` steps: :class:`ChainSystem`, or, when the scene
+    names obstacles, :class:`wavefamily.chain.obstacles.ObstacleChainSystem` (contact-checked steps)."""
+    if getattr(scene, "obstacles", None):
+        from wavefamily.chain.obstacles import ObstacleChainSystem
+
+        return ObstacleChainSystem(scene, steps, integrator)
+    from wavefamily.orbits.chain import ChainSystem
+
+    return ChainSystem(scene, steps, integrator)
+
+
+def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, tau: float | None = None,
+             n_blocks: int = 10, start=None, seed: int = 0, fd_eps: float = 1e-7, integrator: str | None = None,
+             vectorized: bool = False, max_seconds: float | None = None, max_flow_maps: int | None = None,
+             progress=None, raise_on_failure: bool = True) -> LyapunovResult:
+    """The k largest Lyapunov exponents, with block-average error bars and running estimates.
+
+    Parameters
+    ----------
+    system_or_scene : FlowSystem or Scene
+        A :class:`wavefamily.orbits.FlowSystem` (e.g. ``ODESystem(f, n, steps)``: its flow over
+        ``tau`` is ``steps`` RK4 steps) or a :class:`wavefamily.Scene` (its chain, its integrator
+        and ``run.dt``; obstacles when it names them).
+    k : int
+        Number of exponents (1 <= k <= n).
+    t_transient : float
+        Time integrated before measuring (the state only, except its last t_max / n_blocks, where
+        the tangent vectors are carried too so that they have aligned when the average starts).
+    t_max : float
+        Time averaged over after the transient (rounded down to whole intervals tau).
+    tau : float, optional
+        Re-orthonormalisation interval; for a scene default 1 / omega0 rounded to whole steps of
+        run.dt; required for a FlowSystem.
+    n_blocks : int
+        Blocks for the error bars (>= 2).
+    start : array, optional
+        Start state: shape (n,) for a FlowSystem (required), bead positions (N, d) for a scene
+        (default: the scene's initial condition).
+    seed : int
+        Seed of the random initial tangent vectors.
+    fd_eps : float
+        Relative finite-difference step of the tangent map.
+    integrator : str, optional
+        Override the scene's integrator.
+    vectorized : bool
+        The system's ``flow`` accepts a stack of states of shape (n, m) and maps each column (true
+        for an :class:`ODESystem` whose f broadcasts over trailing axes): one call per interval.
+    max_seconds, max_flow_maps : budget; when spent the status is ``budget``.
+    progress : callable(str), "stderr" or None
+    raise_on_failure : bool
+        Raise :class:`SolverError` (result attached) unless the status is ``done``.
+
+    Returns
+    -------
+    LyapunovResult
+    """
+    from wavefamily.scene import Scene
+
+    k = integer("k", k, 1)
+    t_transient = real("t_transient", t_transient, 0.0)
+    t_max = real("t_max", t_max, 0.0, lo_open=True)
+    n_blocks = integer("n_blocks", n_blocks, 2, 10_000)
+    seed = integer("seed", seed, 0)
+    fd_eps = real("fd_eps", fd_eps, 1e-13, 1e-2)
+    boolean("vectorized", vectorized)
+    boolean("raise_on_failure", raise_on_failure)
+    if max_seconds is not None:
+        max_seconds = real("max_seconds", max_seconds, 0.0, lo_open=True)
+    if max_flow_maps is not None:
+        max_flow_maps = integer("max_flow_maps", max_flow_maps, 1)
+    if progress is not None and progress != "stderr" and not callable(progress):
+        raise ValidationError("progress", progress, 'a callable taking one string, "stderr" or None')
+    info: dict = {}
+    if isinstance(system_or_scene, Scene):
+        scene = system_or_scene
+        probe = chain_system(scene, 1, integrator)
+        omega0 = probe.model.omega0
+        dt = scene.run.dt
+        if tau is None:
+            tau = 1.0 / omega0
+        tau = real("tau", tau, 0.0, lo_open=True)
+        M = max(1, int(round(tau / dt)))
+        tau = M * dt
+        system = chain_system(scene, M, integrator)
+        if start is None:
+            from wavefamily.chain.simulate import initial_state
+
+            r0 = initial_state(scene)
+        else:
+            r0 = array_real("start", start, shape=(system.N, system.d))
+        try:
+            x = system.start_vector(r0, dt)
+        except FlowFailed as exc:
+            raise SolverError(f"lyapunov({scene.name!r}): the start state cannot be integrated: {exc}") from None
+        info.update(scene=scene.name, integrator=system.integrator, dt=dt, steps_per_interval=M, N=system.N,
+                    dimension=system.d)
+    elif isinstance(system_or_scene, FlowSystem) or (hasattr(system_or_scene, "flow") and hasattr(system_or_scene, "n")):
+        system = system_or_scene
+        omega0 = 1.0
+        if tau is None:
+            raise ValidationError("tau", None, "given for a FlowSystem (the re-orthonormalisation interval)")
+        tau = real("tau", tau, 0.0, lo_open=True)
+        if start is None:
+            raise ValidationError("start", None, "given for a FlowSystem (a state of shape (n,))")
+        x = array_real("start", start, shape=(system.n,))
+    else:
+        raise ValidationError("system_or_scene", system_or_scene, "a wavefamily.Scene or a wavefamily.orbits.FlowSystem")
+    n = int(system.n)
+    if k > n:
+        raise ValidationError("k", k, f"an integer in [1, {n}] (the state has n = {n} components)")
+    n_transient = int(math.floor(t_transient / tau + 1e-9))
+    n_meas = int(math.floor(t_max / tau + 1e-9))
+    if n_meas < n_blocks:
+        raise ValidationError("t_max", t_max, f"at least n_blocks * tau = {n_blocks * tau:g} (one interval per block)")
+    # the tangent vectors are carried through the last block-length of the transient too, so that
+    # the random start vectors have turned into the leading directions before the average begins
+    # (otherwise the first block holds that turning, a bias of O(1 / t_max) with a large error bar)
+    n_align = min(n_transient, max(1, n_meas // n_blocks))
+    info["t_align"] = n_align * tau
+    budget = Budget(max_units=max_flow_maps, max_seconds=max_seconds, unit="flow maps", progress=progress,
+                    progress_every=10.0).start()
+    rng = np.random.default_rng(seed)
+    Q, _ = np.linalg.qr(rng.standard_normal((n, k)))
+    logs = np.zeros((n_meas, k))
+    status = LyapunovStatus.DONE
+    done = 0
+    flows = 0
+    t0 = time.perf_counter()
+    x = np.asarray(x, dtype=float)
+    try:
+        for j in range(-n_transient, n_meas):
+            if j < -n_align:  # the transient: the state only
+                budget.tick(1, "transient")
+                x = system.flow(x, tau)
+                flows += 1
+                continue
+            budget.tick(k + 1, f"t = {j * tau:.4g}/{n_meas * tau:.4g}")
+            h = fd_eps * max(1.0, float(np.linalg.norm(x)))
+            if vectorized:
+                Y = np.asarray(system.flow(np.column_stack([x[:, None], x[:, None] + h * Q]), tau))
+                y, JQ = Y[:, 0], (Y[:, 1:] - Y[:, :1]) / h
+            else:
+                y = system.flow(x, tau)
+                JQ = np.empty((n, k))
+                for i in range(k):
+                    JQ[:, i] = (system.flow(x + h * Q[:, i], tau) - y) / h
+            flows += k + 1
+            if not (np.all(np.isfinite(JQ)) and np.all(np.isfinite(y))):
+                raise FlowFailed("the tangent map became non-finite")
+            Q, R = np.linalg.qr(JQ)
+            d = np.abs(np.diag(R))
+            if np.any(d <= 0.0):
+                status = LyapunovStatus.DEGENERATE
+                break
+            x = y
+            if j >= 0:
+                logs[j] = np.log(d)
+                done = j + 1
+    except BudgetExceeded:
+        status = LyapunovStatus.BUDGET
+    except FlowFailed as exc:
+        status = LyapunovStatus.FLOW_FAILED
+        info["failure"] = str(exc)
+    seconds = time.perf_counter() - t0
+    logs = logs[:done]
+    times = tau * np.arange(1, done + 1)
+    running = (np.cumsum(logs, axis=0) / times[:, None]) / omega0 if done else np.zeros((0, k))
+    nb = min(n_blocks, done)
+    if nb >= 2:
+        per = done // nb
+        used = logs[:per * nb].reshape(nb, per, k)
+        blocks = used.sum(axis=1) / (per * tau) / omega0
+        exps = blocks.mean(axis=0)
+        errs = blocks.std(axis=0, ddof=1) / math.sqrt(nb)
+    else:
+        blocks = np.zeros((0, k))
+        exps = running[-1] if done else np.full(k, math.nan)
+        errs = np.full(k, math.inf)
+    physical = system.physical(x) if hasattr(system, "physical") else x
+    result = LyapunovResult(exponents=np.asarray(exps), errors=np.asarray(errs), block_exponents=blocks,
+                            times=times, running=running, rates=np.asarray(exps) * omega0, omega0=omega0, tau=tau,
+                            t_transient=n_transient * tau, t_measured=done * tau, flow_maps=flows, seconds=seconds,
+                            status=status, state=np.array(physical), vector=np.array(x), info=info)
+    if raise_on_failure and not result.ok:
+        raise SolverError(f"lyapunov: {status.code}: {status.message} (t measured {done * tau:.4g} of "
+                          f"{n_meas * tau:.4g})" + (f": {info['failure']}" if "failure" in info else ""), result)
+    return result
