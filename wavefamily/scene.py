@@ -54,7 +54,7 @@ from wavefamily import _validate as V
 
 __all__ = ["Filament", "WallSpec", "Effects", "Initial", "Steady", "Run", "Observe", "Scene",
            "paper_scene", "SceneError", "PAPER_DT", "DEFAULT_INTEGRATOR", "DEFAULT_DT",
-           "memory_estimate", "END_DRAGS", "MAX_STEPS"]
+           "memory_estimate", "END_DRAGS", "MAX_STEPS", "Obstacle", "ObstacleField", "Repulsion"]
 
 # The paper's explicit Runge-Kutta step (Sec. Comparison With Simulation).
 PAPER_DT = 0.001
@@ -278,6 +278,211 @@ class Observe:
         _pos("observe.snapshot_dt", self.snapshot_dt)
 
 
+# ---- obstacles (issue 11): [[obstacles]] entries and the [obstacle_field] table ------------------
+# Geometry only; the repulsion, the neighbour search and the contact checks are
+# wavefamily.chain.obstacles'.  A scene without them has obstacles == () and obstacle_field ==
+# None, builds no obstacle term and writes no key (its dict, and every store key, is unchanged).
+OBSTACLE_SHAPES = ("disc", "sphere", "cylinder")
+OBSTACLE_LATTICES = ("square", "hexagonal", "random")
+_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+
+
+@dataclass(frozen=True)
+class Repulsion:
+    """Short-range bead-obstacle repulsion f = strength (range / s - 1)^exponent along the outward
+    normal for a gap 0 < s < range to the obstacle's core (zero for s >= range, singular at s = 0).
+
+    exponent = 2 is Eq. wallforce's form with the core's surface as its singular plane, and the
+    defaults (strength 1, range 1 = one link, exponent 2) are the paper's wall (docs/chaos.md).
+    exponent >= 2 keeps the force C^1 at s = range (zero value and slope there)."""
+
+    strength: float = 1.0
+    range: float = 1.0
+    exponent: float = 2.0
+
+    def __post_init__(self):
+        _pos("obstacle_field.repulsion.strength", self.strength)
+        _pos("obstacle_field.repulsion.range", self.range)
+        _v(V.real, "obstacle_field.repulsion.exponent", self.exponent, 2.0, 12.0)
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """One obstacle: a ``disc`` (2-D, ``centre`` = (x, z)), a ``sphere`` (3-D, centre (x, y, z)) or an
+    infinite ``cylinder`` (3-D: ``centre`` a point on its axis, ``axis`` "x" | "y" | "z" or a 3-vector),
+    of core ``radius`` > 0 (simulation length units)."""
+
+    shape: str = "disc"
+    centre: tuple = (0.0, 0.0)
+    radius: float = 1.0
+    axis: object = None
+    where: str = field(default="obstacles[0]", repr=False, compare=False)
+
+    def __post_init__(self):
+        w = self.where
+        _v(V.choice, f"{w}.shape", self.shape, OBSTACLE_SHAPES)
+        want = 2 if self.shape == "disc" else 3
+        c = _v(V.array_real, f"{w}.centre", self.centre, shape=(want,))
+        object.__setattr__(self, "centre", tuple(float(x) for x in c))
+        _pos(f"{w}.radius", self.radius)
+        if self.shape == "cylinder":
+            ax = _AXES.get(self.axis) if isinstance(self.axis, str) else self.axis
+            _check(ax is not None, f"{w}.axis must be \"x\", \"y\", \"z\" or a 3-vector for a cylinder, got "
+                   f"{self.axis!r}", f"{w}.axis", self.axis)
+            a = _v(V.array_real, f"{w}.axis", ax, shape=(3,))
+            n = math.sqrt(float(sum(x * x for x in a)))
+            _check(n > 0, f"{w}.axis must be a non-zero vector, got {self.axis!r}", f"{w}.axis", self.axis)
+        else:
+            _check(self.axis is None, f"{w}.axis is only for a cylinder (shape = {self.shape!r})", f"{w}.axis",
+                   self.axis)
+
+    def unit_axis(self) -> tuple:
+        ax = _AXES[self.axis] if isinstance(self.axis, str) else tuple(float(x) for x in self.axis)
+        n = math.sqrt(sum(x * x for x in ax))
+        return tuple(x / n for x in ax)
+
+    def to_dict(self) -> dict:
+        d = {"shape": self.shape, "centre": list(self.centre), "radius": self.radius}
+        if self.shape == "cylinder":
+            d["axis"] = self.axis if isinstance(self.axis, str) else [float(x) for x in self.axis]
+        return d
+
+
+@dataclass(frozen=True)
+class ObstacleField:
+    """Many posts, and the repulsion every obstacle exerts.
+
+    lattice : None | "square" | "hexagonal" | "random"
+        Posts (discs in 2-D; infinite cylinders along ``axis`` in 3-D) of core ``radius``: on a square
+        or hexagonal lattice of ``spacing`` shifted by ``offset`` (default: the tether at the centre of
+        a cell, (spacing/2, spacing/2)), or ``density`` posts per unit area placed uniformly with
+        ``seed`` (posts whose core would overlap the initial straight filament are dropped, so every
+        seed gives a valid start; see docs/chaos.md).  They fill the square |x|, |z| <= ``extent``
+        around the tether (default: the filament length + spacing (or + 4 / sqrt(density))).
+        None: no posts, only the repulsion settings of the [[obstacles]].
+    repulsion : Repulsion
+    """
+
+    lattice: str | None = None
+    spacing: float | None = None
+    radius: float = 1.0
+    offset: tuple | None = None
+    density: float | None = None
+    seed: int = 0
+    extent: float | None = None
+    axis: str = "y"
+    repulsion: Repulsion = field(default_factory=Repulsion)
+
+    def __post_init__(self):
+        w = "obstacle_field"
+        if self.lattice is not None:
+            _v(V.choice, f"{w}.lattice", self.lattice, OBSTACLE_LATTICES)
+        _pos(f"{w}.radius", self.radius)
+        if self.lattice in ("square", "hexagonal"):
+            _check(self.spacing is not None, f"{w}.spacing is needed for a {self.lattice} lattice", f"{w}.spacing")
+            _pos(f"{w}.spacing", self.spacing)
+            _check(self.spacing > 2 * self.radius, f"{w}.spacing = {self.spacing} must exceed the post diameter "
+                   f"2 radius = {2 * self.radius} (posts may not overlap)", f"{w}.spacing", self.spacing)
+        if self.lattice == "random":
+            _check(self.density is not None, f"{w}.density (posts per unit area) is needed for random posts",
+                   f"{w}.density")
+            _v(V.real, f"{w}.density", self.density, 0.0, 1.0 / (math.pi * self.radius ** 2), lo_open=True)
+        if self.offset is not None:
+            o = _v(V.array_real, f"{w}.offset", self.offset, shape=(2,))
+            object.__setattr__(self, "offset", tuple(float(x) for x in o))
+        _v(V.integer, f"{w}.seed", self.seed, 0, _SEED_MAX)
+        if self.extent is not None:
+            _pos(f"{w}.extent", self.extent)
+        _v(V.choice, f"{w}.axis", self.axis, ("x", "y", "z"))
+        _check(isinstance(self.repulsion, Repulsion), f"{w}.repulsion must be a Repulsion, got {self.repulsion!r}",
+               f"{w}.repulsion", self.repulsion)
+
+    def to_dict(self) -> dict:
+        d = {k: v for k, v in _fields(self).items() if v is not None and k != "repulsion"}
+        if "offset" in d:
+            d["offset"] = list(d["offset"])
+        d["repulsion"] = _fields(self.repulsion)
+        return d
+
+
+def _obstacles_from_dict(data: dict) -> tuple:
+    """(obstacles, obstacle_field) of a scene dict (strict keys)."""
+    raw = data.get("obstacles", [])
+    _check(isinstance(raw, list), f"obstacles must be an array of tables ([[obstacles]]), got {raw!r}", "obstacles")
+    obs = []
+    for i, o in enumerate(raw):
+        _keys(o, {"shape", "centre", "radius", "axis"}, f"obstacles[{i}]")
+        obs.append(Obstacle(**o, where=f"obstacles[{i}]"))
+    fd = data.get("obstacle_field")
+    if fd is None:
+        return tuple(obs), None
+    fd = dict(fd) if isinstance(fd, dict) else fd
+    _keys(fd, {f.name for f in fields(ObstacleField)}, "obstacle_field")
+    rep = fd.pop("repulsion", None)
+    if rep is not None:
+        _keys(rep, {f.name for f in fields(Repulsion)}, "obstacle_field.repulsion")
+        fd["repulsion"] = Repulsion(**rep)
+    return tuple(obs), ObstacleField(**fd)
+
+
+def _obstacles_to_dict(scene) -> dict:
+    out = {}
+    if scene.obstacles:
+        out["obstacles"] = [o.to_dict() for o in scene.obstacles]
+    if scene.obstacle_field is not None:
+        out["obstacle_field"] = scene.obstacle_field.to_dict()
+    return out
+
+
+def _obstacles_to_toml(d: dict) -> list:
+    lines = []
+    for o in d.get("obstacles", []):
+        lines.append("[[obstacles]]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in o.items()]
+        lines.append("")
+    if "obstacle_field" in d:
+        lines.append("[obstacle_field]")
+        for k, v in d["obstacle_field"].items():
+            if isinstance(v, dict):
+                lines.append(f"{k} = {{ " + ", ".join(f"{kk} = {_toml_value(vv)}" for kk, vv in v.items()) + " }")
+            else:
+                lines.append(f"{k} = {_toml_value(v)}")
+        lines.append("")
+    return lines
+
+
+def _check_obstacles(scene) -> None:
+    """Dimension of each obstacle, and the tether and the straight initial filament (beads j b k,
+    j = 0..N) outside every [[obstacles]] core (the posts of a field are checked when the model
+    is built: wavefamily.chain.obstacles)."""
+    d = scene.effects.dimension
+    for o in scene.obstacles:
+        _check(isinstance(o, Obstacle), f"obstacles must hold Obstacle entries, got {o!r}", "obstacles", o)
+        ok = (o.shape == "disc") == (d == 2)
+        _check(ok, f"{o.where}.shape = {o.shape!r} needs effects.dimension = {2 if o.shape == 'disc' else 3}, the "
+               f"scene has {d} (2-D: disc; 3-D: sphere or cylinder)", f"{o.where}.shape", o.shape)
+        L = scene.filament.links * scene.filament.b
+        c = o.centre
+        # nearest point of the segment from the tether (origin) to L k
+        if o.shape == "cylinder":
+            import numpy as _np
+
+            a = _np.array(o.unit_axis())
+            # distance between the segment and the axis line, sampled at the beads (exact enough:
+            # the check is on the beads, which are what the repulsion acts on)
+            z = _np.arange(scene.filament.links + 1) * scene.filament.b
+            p = _np.stack([_np.zeros_like(z), _np.zeros_like(z), z], axis=1) - _np.array(c)
+            gap = _np.sqrt(_np.maximum((p * p).sum(1) - (p @ a) ** 2, 0.0)).min() - o.radius
+        else:
+            zc = c[-1]
+            zn = min(max(zc, 0.0), L)
+            rest = sum(x * x for x in c[:-1])
+            gap = math.sqrt(rest + (zc - zn) ** 2) - o.radius
+        _check(gap > 0.0, f"{o.where}: the tether or the initial (straight, along k) filament lies inside the "
+               f"obstacle's core (clearance {gap:.4g} <= 0): move its centre or shrink its radius",
+               f"{o.where}.centre", o.centre)
+
+
 @dataclass(frozen=True)
 class Scene:
     """A complete, validated simulation description (see the module docstring for the TOML)."""
@@ -288,8 +493,14 @@ class Scene:
     initial: Initial = field(default_factory=Initial)
     run: Run = field(default_factory=Run)
     observe: Observe = field(default_factory=Observe)
+    obstacles: tuple = ()
+    obstacle_field: ObstacleField | None = None
 
     def __post_init__(self):
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        _check(self.obstacle_field is None or isinstance(self.obstacle_field, ObstacleField),
+               f"obstacle_field must be an ObstacleField or None, got {self.obstacle_field!r}", "obstacle_field")
+        _check_obstacles(self)
         _check(isinstance(self.name, str) and self.name != "", f"name must be a non-empty string, got {self.name!r}",
                "name", self.name)
         for f, cls in (("filament", Filament), ("effects", Effects), ("initial", Initial), ("run", Run),
@@ -330,12 +541,13 @@ class Scene:
         if fil["end_drag"] == "half":  # the default is left out, so that scenes (and the keys of
             del fil["end_drag"]         # every stored result) made before the option existed stand
         return {"name": self.name, "filament": fil, "effects": eff,
-                "initial": _fields(self.initial), "run": run, "observe": obs}
+                "initial": _fields(self.initial), "run": run, "observe": obs, **_obstacles_to_dict(self)}
 
     @classmethod
     def from_dict(cls, data: dict) -> "Scene":
         """Build from the nested dict of :meth:`to_dict` (or a parsed TOML file); strict keys and types."""
-        _keys(data, {"name", "filament", "effects", "initial", "run", "observe"}, "scene")
+        _keys(data, {"name", "filament", "effects", "initial", "run", "observe", "obstacles", "obstacle_field"},
+              "scene")
         eff = dict(_table(data, "effects", "effects"))
         _keys(eff, {"dimension", "flow", "wall"}, "effects")
         flow = eff.pop("flow", None)
@@ -364,7 +576,8 @@ class Scene:
         return cls(name=data.get("name", "scene"), filament=sections["filament"],
                    effects=Effects(dimension=eff.get("dimension", 3), h=None if flow is None else flow["h"],
                                    wall=None if wall is None else WallSpec(**wall)),
-                   initial=sections["initial"], run=Run(**run), observe=sections["observe"])
+                   initial=sections["initial"], run=Run(**run), observe=sections["observe"],
+                   **dict(zip(("obstacles", "obstacle_field"), _obstacles_from_dict(data))))
 
     @classmethod
     def from_toml(cls, path) -> "Scene":
@@ -404,6 +617,7 @@ class Scene:
                 else:
                     lines.append(f"{k} = {_toml_value(v)}")
             lines.append("")
+        lines += _obstacles_to_toml(d)
         return "\n".join(lines)
 
     def with_(self, **changes) -> "Scene":

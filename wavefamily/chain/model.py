@@ -517,13 +517,15 @@ def _tridiag_solve(sub, diag, sup, rhs):
 
 def build_model(*, links: int, b: float, C: float, f_k: float, nu: float, dimension: int,
                 v_s: float | None = None, wall: tuple[float, float] | None = None,
-                kappa: float = 1.0, end_drag: str = "half") -> ChainModel:
+                kappa: float = 1.0, end_drag: str = "half", obstacles=None) -> ChainModel:
     """Compose the chain RHS from the named effects only.
 
     Bending, motor and drag are always present (they define the filament).  The flow term is
     built only if ``v_s`` is not None and non-zero, the wall only if ``wall`` is given as
     (strength, width) -- and a wall needs the x coordinate, which both 2-D (x, z) and 3-D have.
     ``end_drag`` is the free end bead's drag, "half" (nu b / 2, default) or "full" (nu b).
+    ``obstacles`` is an :class:`wavefamily.chain.obstacles.ObstacleSet` (appended as a force term) or
+    None (nothing is built).
     """
     if dimension not in (2, 3):
         raise ValueError(f"dimension must be 2 or 3, got {dimension!r}")
@@ -532,6 +534,8 @@ def build_model(*, links: int, b: float, C: float, f_k: float, nu: float, dimens
         terms.append(Flow(v_s=v_s))
     if wall is not None:
         terms.append(Wall(strength=wall[0], width=wall[1]))
+    if obstacles is not None:
+        terms.append(obstacles)
     return ChainModel(N=links, b=b, C=C, f_k=f_k, nu=nu, dimension=dimension,
                       bending=Bending.build(links, b, C), terms=tuple(terms), kappa=kappa,
                       end_drag=end_drag)

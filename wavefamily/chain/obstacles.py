@@ -1,0 +1,457 @@
+"""Obstacles for the bead chain: discs, spheres, infinite cylinders, post lattices and random posts.
+
+Geometry comes from the scene's ``[[obstacles]]`` entries and ``[obstacle_field]`` table
+(:class:`wavefamily.scene.Obstacle`, :class:`wavefamily.scene.ObstacleField`); this module builds
+
+* :class:`ObstacleSet` -- the force term of the chain (``add_force(r, out)``, like
+  :class:`wavefamily.chain.model.Wall`): every bead at a gap 0 < s < l from an obstacle's core
+  (s = distance to the centre (disc, sphere) or to the axis (cylinder) minus the core radius R)
+  feels
+
+      f = A (l / s - 1)^p   along the outward normal,
+
+  zero for s >= l and singular at s = 0.  p = 2 is Eq. wallforce, A (x/l)^2 / (x/l + 1)^2 with
+  x = s - l: the paper's wall law with the core's surface as its singular plane; the default
+  A = 1, l = 1, p = 2 is the paper's wall (docs/chaos.md).  The force is C^1 at s = l (value and
+  slope 0), so a trajectory that stays out of range is integrated with the scheme's full order.
+* The neighbour search: obstacles are static, so their centres (projected onto the plane
+  normal to a cylinder's axis) go once into a :class:`scipy.spatial.cKDTree` per group (discs;
+  spheres; cylinders of one axis); each force evaluation is one vectorised ``query`` of the N
+  beads for their K nearest centres within max R + l (K bounded a priori: the obstacles within
+  the cutoff of a point are pairwise within 2 cutoff, so K = the largest such neighbourhood).
+  Cost per evaluation O(N log M), i.e. O(N) in the beads and independent of the far obstacles
+  (tested against :meth:`ObstacleSet.force_brute`).
+* Contact: a bead inside a core (s <= 0) raises :class:`ObstacleContact`.  The steppers of
+  :class:`ObstacleChainSystem` (:class:`ContactCheckedStepper`) check every step's result too:
+  a step that would put a bead inside a core is refused and redone as 4 substeps (recursively
+  down to dt / 64); if that still fails the flow map fails with a message naming the bead, the
+  obstacle and the gap, and :func:`wavefamily.lyapunov` reports status ``flow_failed``.  The
+  number of reduced steps is counted (``n_reduced``).
+
+A scene without obstacles builds none of this (the model's terms are unchanged: no extra work
+per step).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from wavefamily.chain.model import ProjectionFailed, WallContact
+from wavefamily.scene import Obstacle, ObstacleField, Repulsion, Scene, SceneError
+
+__all__ = ["ObstacleContact", "ObstacleSet", "obstacle_term", "obstacle_model", "field_posts",
+           "ContactCheckedStepper", "ObstacleChainSystem"]
+
+
+class ObstacleContact(WallContact, ProjectionFailed):
+    """A bead reached an obstacle's core (gap s <= 0), where the repulsion is singular.
+
+    A :class:`WallContact` (so ``simulate`` reports it as a contact, not as a diverged run) and a
+    :class:`ProjectionFailed` (so an implicit step that meets it is retried with substeps)."""
+
+
+_MAX_CELLS = 2_000_000
+
+
+@dataclass(frozen=True)
+class _Group:
+    """Obstacles that share a metric: projector P (p, d) onto the space the distance is taken in,
+    and their cell list (cells of side ``cutoff``; ``cand[c]`` = the obstacles whose centre lies in
+    cell c or one of its neighbours, i.e. every obstacle within the cutoff of a point of c, padded
+    with the sentinel M).  ``cand`` is None when the cells would be too many (obstacles spread far
+    apart); then the KD-tree is queried instead."""
+
+    kind: str
+    P: np.ndarray
+    centres: np.ndarray  # (M, p), projected
+    radii: np.ndarray  # (M,)
+    index: np.ndarray  # (M,) positions in the ObstacleSet's list
+    tree: object
+    K: int
+    cutoff: float
+    lo: np.ndarray = None
+    shape: tuple = ()
+    cand: np.ndarray = None
+    padded: np.ndarray = None  # centres with a far sentinel row, (M + 1, p)
+
+    @staticmethod
+    def build(kind, P, C, R, idx, cutoff):
+        tree = cKDTree(C)
+        # obstacles within the cutoff of one point are pairwise within 2 cutoff of each other
+        nb = tree.query_ball_point(C, 2.0 * cutoff, return_length=True)
+        K = int(min(len(idx), max(1, int(np.max(nb)))))
+        M, p = C.shape
+        lo = C.min(axis=0) - cutoff
+        shape = tuple(int(x) for x in np.maximum(1, np.ceil((C.max(axis=0) + cutoff - lo) / cutoff)))
+        cand = padded = None
+        if math.prod(shape) <= _MAX_CELLS:
+            cell = np.minimum(np.floor((C - lo) / cutoff).astype(np.int64), np.array(shape) - 1)
+            lists = {}
+            for off in np.array(np.meshgrid(*([[-1, 0, 1]] * p), indexing="ij")).reshape(p, -1).T:
+                c = cell + off
+                ok = np.all((c >= 0) & (c < np.array(shape)), axis=1)
+                flat = np.ravel_multi_index(tuple(c[ok].T), shape)
+                for f, m in zip(flat, np.nonzero(ok)[0]):
+                    lists.setdefault(int(f), []).append(int(m))
+            Kc = max(len(v) for v in lists.values())
+            cand = np.full((math.prod(shape) + 1, Kc), M, dtype=np.int64)  # last row: outside the grid
+            for f, v in lists.items():
+                cand[f, :len(v)] = v
+            padded = np.vstack([C, np.full((1, p), 1e150)])
+        return _Group(kind, P, C, R, np.asarray(idx), tree, K, cutoff, lo, shape, cand, padded)
+
+
+@dataclass(frozen=True)
+class ObstacleSet:
+    """The obstacle force term (static obstacles, one :class:`Repulsion` law).
+
+    Attributes
+    ----------
+    obstacles : tuple of wavefamily.scene.Obstacle
+    repulsion : wavefamily.scene.Repulsion
+    dimension : int
+    """
+
+    obstacles: tuple
+    repulsion: Repulsion
+    dimension: int
+    linear = False
+    _groups: tuple = field(default=(), repr=False)
+    _memo: dict = field(default=None, repr=False, compare=False)
+    search: str = field(default="cells", compare=False)  # "cells" | "tree" (the tests compare both)
+
+    def __post_init__(self):
+        d = self.dimension
+        groups = {}
+        for i, o in enumerate(self.obstacles):
+            if o.shape == "cylinder":
+                a = np.array(o.unit_axis())
+                key = ("cylinder", tuple(np.round(a, 12)))
+            else:
+                key = (o.shape, None)
+            groups.setdefault(key, []).append(i)
+        out = []
+        ell = self.repulsion.range
+        for (kind, ax), idx in groups.items():
+            if kind == "cylinder":
+                a = np.array(ax)
+                # two unit vectors normal to the axis
+                helper = np.eye(3)[int(np.argmin(np.abs(a)))]
+                u = np.cross(a, helper)
+                u /= np.linalg.norm(u)
+                v = np.cross(a, u)
+                P = np.stack([u, v])
+            else:
+                P = np.eye(d)
+            C = np.array([self.obstacles[i].centre for i in idx], dtype=float) @ P.T
+            R = np.array([self.obstacles[i].radius for i in idx], dtype=float)
+            out.append(_Group.build(kind, P, C, R, idx, float(R.max() + ell)))
+        object.__setattr__(self, "_groups", tuple(out))
+        object.__setattr__(self, "_memo", {})
+
+    @property
+    def n_obstacles(self) -> int:
+        return len(self.obstacles)
+
+    # ---- geometry ----------------------------------------------------------------------------
+    def _pairs(self, g: _Group, r: np.ndarray):
+        """(bead rows, obstacle rows in g, distance, projected offset) of the pairs within g.cutoff.
+
+        Cell list (vectorised: each bead's cell, its candidate obstacles, their distances; O(N K_c))
+        or, without cells or with ``search="tree"``, one KD-tree query for the K nearest."""
+        q = r @ g.P.T
+        if g.cand is not None and self.search == "cells":
+            c = np.floor((q - g.lo) / g.cutoff).astype(np.int64)
+            inside = np.all((c >= 0) & (c < np.array(g.shape)), axis=1)
+            flat = np.full(r.shape[0], g.cand.shape[0] - 1, dtype=np.int64)
+            if np.any(inside):
+                flat[inside] = np.ravel_multi_index(tuple(c[inside].T), g.shape)
+            j = g.cand[flat]  # (N, Kc)
+            off = q[:, None, :] - g.padded[j]
+            dist = np.sqrt((off * off).sum(-1))
+            rows, cols = np.nonzero(dist < g.cutoff)
+            jj = j[rows, cols]
+            return rows, jj, dist[rows, cols], off[rows, cols]
+        dist, j = g.tree.query(q, k=g.K, distance_upper_bound=g.cutoff)
+        dist = np.asarray(dist).reshape(r.shape[0], -1)
+        j = np.asarray(j).reshape(r.shape[0], -1)
+        ok = j < g.centres.shape[0]
+        rows, cols = np.nonzero(ok)
+        jj = j[rows, cols]
+        return rows, jj, dist[rows, cols], q[rows] - g.centres[jj]
+
+    def _all_pairs(self, r: np.ndarray):
+        """The pairs of every group, memoised for the last few states (a step's result is checked and
+        then evaluated again by the next step, and SBDF2 evaluates r_old once more)."""
+        key = r.tobytes()
+        got = self._memo.get(key)
+        if got is None:
+            if len(self._memo) >= 4:
+                self._memo.pop(next(iter(self._memo)))
+            got = self._memo[key] = [self._pairs(g, r) for g in self._groups]
+        return got
+
+    def gaps(self, r: np.ndarray) -> np.ndarray:
+        """Gap s of every bead to every obstacle's core, shape (N, M) (brute force; for tests and checks)."""
+        r = np.asarray(r, dtype=float)
+        out = np.empty((r.shape[0], self.n_obstacles))
+        for g in self._groups:
+            q = r @ g.P.T
+            D = np.sqrt(((q[:, None, :] - g.centres[None]) ** 2).sum(-1))
+            out[:, g.index] = D - g.radii[None]
+        return out
+
+    def min_gap(self, r: np.ndarray):
+        """(smallest gap, bead index (0-based in r), obstacle index) by the neighbour search."""
+        best = (math.inf, -1, -1)
+        for g, (rows, jj, dist, _) in zip(self._groups, self._all_pairs(np.asarray(r, dtype=float))):
+            if rows.size:
+                s = dist - g.radii[jj]
+                i = int(np.argmin(s))
+                if s[i] < best[0]:
+                    best = (float(s[i]), int(rows[i]), int(g.index[jj[i]]))
+        return best
+
+    def _contact(self, s, bead, obstacle):
+        o = self.obstacles[obstacle]
+        return ObstacleContact(
+            f"bead {bead + 1} reached the core of obstacle {obstacle} ({o.shape}, centre {list(o.centre)}, "
+            f"radius {o.radius}): gap {s:.4g} <= 0; the step is refused: reduce run.dt, or weaken the "
+            "drive/strengthen obstacle_field.repulsion")
+
+    def check(self, r: np.ndarray) -> None:
+        """Raise :class:`ObstacleContact` if a bead of ``r`` (shape (N, d)) is inside a core."""
+        s, bead, ob = self.min_gap(r)
+        if s <= 0.0:
+            raise self._contact(s, bead, ob)
+
+    # ---- the force -----------------------------------------------------------------------------
+    def _magnitude(self, s: np.ndarray) -> np.ndarray:
+        rep = self.repulsion
+        y = np.clip(rep.range / s - 1.0, 0.0, None)  # s >= range: 0
+        return rep.strength * y ** rep.exponent
+
+    def add_force(self, r, out):
+        """Add the repulsion of every obstacle to ``out`` (shape (N, d)); raise on contact."""
+        for g, (rows, jj, dist, off) in zip(self._groups, self._all_pairs(r)):
+            if rows.size == 0:
+                continue
+            s = dist - g.radii[jj]
+            if np.any(s <= 0.0):
+                i = int(np.argmin(s))
+                raise self._contact(float(s[i]), int(rows[i]), int(g.index[jj[i]]))
+            act = s < self.repulsion.range
+            if not np.any(act):
+                continue
+            f = self._magnitude(s[act]) / dist[act]
+            F = (off[act] * f[:, None]) @ g.P
+            np.add.at(out, rows[act], F)
+
+    def force(self, r: np.ndarray) -> np.ndarray:
+        out = np.zeros_like(np.asarray(r, dtype=float))
+        self.add_force(r, out)
+        return out
+
+    def force_brute(self, r: np.ndarray) -> np.ndarray:
+        """The same force by all N x M pairs (the reference of the neighbour-search test)."""
+        r = np.asarray(r, dtype=float)
+        out = np.zeros_like(r)
+        for g in self._groups:
+            q = r @ g.P.T
+            off = q[:, None, :] - g.centres[None]
+            D = np.sqrt((off ** 2).sum(-1))
+            s = D - g.radii[None]
+            if np.any(s <= 0):
+                raise ObstacleContact("contact (brute force)")
+            mag = np.where(s < self.repulsion.range, self._magnitude(s), 0.0) / D
+            out += ((off * mag[..., None]).sum(1)) @ g.P
+        return out
+
+
+# ---- fields of posts --------------------------------------------------------------------------
+def field_posts(scene: Scene) -> tuple:
+    """The posts of ``scene.obstacle_field`` as :class:`Obstacle` entries (discs in 2-D, cylinders
+    along the field's axis in 3-D), in the (x, z) plane around the tether.
+
+    Square lattice: offset + a (i, j); hexagonal: offset + i (0, a) + j (a sqrt(3)/2, a/2) (one
+    lattice vector along k, the initial filament's direction), default offsets (a/2, a/2) and
+    (a sqrt(3)/4, 0), which leave a straight channel along k through the tether.  Random:
+    round(density (2 extent)^2) posts, uniform, seeded; a post that would overlap an earlier one or
+    come within radius + range of the initial straight filament is dropped.
+
+    Raises
+    ------
+    SceneError
+        A lattice post's core holds the tether or a bead of the straight initial filament.
+    """
+    fd: ObstacleField | None = scene.obstacle_field
+    if fd is None or fd.lattice is None:
+        return ()
+    d = scene.effects.dimension
+    L = scene.filament.links * scene.filament.b
+    R = fd.radius
+    if fd.lattice in ("square", "hexagonal"):
+        a = fd.spacing
+        ext = fd.extent if fd.extent is not None else L + a
+        if fd.lattice == "square":
+            off = fd.offset if fd.offset is not None else (a / 2, a / 2)
+            e1, e2 = np.array([a, 0.0]), np.array([0.0, a])
+        else:
+            off = fd.offset if fd.offset is not None else (a * math.sqrt(3) / 4, 0.0)
+            e1, e2 = np.array([0.0, a]), np.array([a * math.sqrt(3) / 2, a / 2])
+        n = int(math.ceil(2 * ext / min(a, a * math.sqrt(3) / 2))) + 2
+        i, j = np.meshgrid(np.arange(-n, n + 1), np.arange(-n, n + 1), indexing="ij")
+        pts = np.array(off)[None] + i.reshape(-1, 1) * e1 + j.reshape(-1, 1) * e2
+        pts = pts[(np.abs(pts[:, 0]) <= ext) & (np.abs(pts[:, 1]) <= ext)]
+        # clearance of the straight initial filament (x = 0, 0 <= z <= L)
+        zc = np.clip(pts[:, 1], 0.0, L)
+        clear = np.hypot(pts[:, 0], pts[:, 1] - zc) - R
+        if np.any(clear <= 0):
+            p = pts[int(np.argmin(clear))]
+            raise SceneError(f"obstacle_field: the {fd.lattice} lattice has a post (centre (x, z) = ({p[0]:.4g}, "
+                             f"{p[1]:.4g}), radius {R}) on the tether or the initial straight filament; change "
+                             "obstacle_field.offset or spacing", name="obstacle_field.offset", value=fd.offset)
+    else:
+        ext = fd.extent if fd.extent is not None else L + 4.0 / math.sqrt(fd.density)
+        rng = np.random.default_rng(fd.seed)
+        n = int(round(fd.density * (2 * ext) ** 2))
+        cand = rng.uniform(-ext, ext, size=(n, 2))
+        keep = []
+        rng_range = fd.repulsion.range
+        for p in cand:
+            zc = min(max(p[1], 0.0), L)
+            if math.hypot(p[0], p[1] - zc) - R < rng_range:
+                continue
+            if keep and np.min(np.hypot(*(np.array(keep) - p).T)) < 2 * R:
+                continue
+            keep.append(p)
+        pts = np.array(keep).reshape(-1, 2)
+    out = []
+    for k, (x, z) in enumerate(pts):
+        if d == 2:
+            out.append(Obstacle("disc", (float(x), float(z)), R, where=f"obstacle_field[{k}]"))
+        else:
+            c = [0.0, 0.0, 0.0]
+            plane = [ax for ax in (0, 1, 2) if ax != "xyz".index(fd.axis)]
+            # the posts stand in the plane normal to the axis: (x, z) for axis y
+            c[plane[0]], c[plane[1]] = float(x), float(z)
+            out.append(Obstacle("cylinder", tuple(c), R, axis=fd.axis, where=f"obstacle_field[{k}]"))
+    return tuple(out)
+
+
+def obstacle_term(scene: Scene) -> ObstacleSet | None:
+    """The :class:`ObstacleSet` of the scene's ``[[obstacles]]`` and ``[obstacle_field]``, or None."""
+    obs = tuple(scene.obstacles) + field_posts(scene)
+    if not obs:
+        return None
+    rep = scene.obstacle_field.repulsion if scene.obstacle_field is not None else Repulsion()
+    return ObstacleSet(obstacles=obs, repulsion=rep, dimension=scene.effects.dimension)
+
+
+def obstacle_model(scene: Scene, kappa: float = 1.0, term: ObstacleSet | None = None):
+    """The scene's chain model with its obstacle term (``term``, default :func:`obstacle_term`)
+    appended (``build_model(obstacles=...)``)."""
+    from wavefamily.chain.model import build_model
+
+    f, e = scene.filament, scene.effects
+    v_s = None if e.h is None else e.h * f.f_k / f.nu
+    wall = None if e.wall is None else (e.wall.strength, e.wall.width)
+    return build_model(links=f.links, b=f.b, C=f.C, f_k=f.f_k, nu=f.nu, dimension=e.dimension, v_s=v_s,
+                       wall=wall, kappa=kappa, end_drag=f.end_drag,
+                       obstacles=term if term is not None else obstacle_term(scene))
+
+
+# ---- contact-checked steps ----------------------------------------------------------------------
+class ContactCheckedStepper:
+    """An integrator (``INTEGRATORS[name](model, dt)``) whose steps never end with a bead in a core.
+
+    A step whose result has a bead inside a core, or that meets one in a stage, is refused and redone
+    as 4 substeps of dt / 4 (each checked the same way, down to ``max_depth`` = 3 levels, dt / 64);
+    the multistep history is then rebuilt at spacing dt (SBDF2: r_old = the state before the step).
+    ``n_reduced`` counts the reduced steps.
+    """
+
+    def __init__(self, name: str, model, dt: float, obstacles: ObstacleSet, max_depth: int = 3, _depth: int = 0):
+        from wavefamily.chain.integrators import INTEGRATORS
+
+        self._cls = INTEGRATORS[name]
+        self.inner = self._cls(model, dt)
+        self.name, self.model, self.dt, self.obstacles = name, model, self.inner.dt, obstacles
+        self.explicit, self.order = self.inner.explicit, self.inner.order
+        self.max_depth, self._depth = max_depth, _depth
+        self._sub = None
+        self.n_reduced = 0
+
+    @property
+    def n_steps(self):
+        return self.inner.n_steps + (self._sub.n_steps if self._sub else 0)
+
+    def start(self, r0, lam=None):
+        self.obstacles.check(np.asarray(r0))
+        return self.inner.start(r0) if self.name == "rk4" else self.inner.start(r0, lam)
+
+    def step(self, st: dict) -> dict:
+        try:
+            new = self.inner.step(st)
+            self.obstacles.check(new["r"])
+            return new
+        except ObstacleContact:
+            if self._depth >= self.max_depth:
+                raise
+        if self._sub is None:
+            self._sub = ContactCheckedStepper(self.name, self.model, self.dt / 4, self.obstacles, self.max_depth,
+                                              self._depth + 1)
+        s = self._sub.start(st["r"], st.get("lam"))
+        for _ in range(4):
+            s = self._sub.step(s)
+        self.n_reduced += 1
+        if self.name == "rk4":
+            return {"r": s["r"]}
+        if self.name == "imex_euler":
+            return {"r": s["r"], "lam": s["lam"]}
+        from wavefamily.chain.integrators import SBDF2
+
+        return SBDF2.from_history(self.model, s["r"], st["r"], s["lam"], st["lam"])
+
+    def counters(self) -> dict:
+        c = self.inner.counters()
+        c["reduced_steps"] = self.n_reduced
+        return c
+
+
+def _orbit_chain_system():
+    from wavefamily.orbits.chain import ChainSystem
+
+    return ChainSystem
+
+
+class ObstacleChainSystem(_orbit_chain_system()):
+    """:class:`wavefamily.orbits.ChainSystem` of a scene with obstacles: the model has the
+    obstacle term, every step is contact-checked (:class:`ContactCheckedStepper`), and there is no
+    continuous symmetry (the obstacles break the rotations)."""
+
+    def __init__(self, scene: Scene, steps: int, integrator: str | None = None):
+        super().__init__(scene, steps, integrator)
+        self.obstacle_set = obstacle_term(scene)
+        if self.obstacle_set is None:
+            raise SceneError(f"scene {scene.name!r} names no obstacles", name="obstacles")
+        self.model = obstacle_model(scene, term=self.obstacle_set)
+        self.group_dim = 0
+        self.has_symmetry = False
+        self._cache = {}
+
+    @property
+    def n_reduced(self) -> int:
+        return sum(s.n_reduced for s in self._cache.values())
+
+    def _stepper(self, dt: float):
+        integ = self._cache.get(dt)
+        if integ is None:
+            if len(self._cache) > 6:
+                self._cache.clear()
+            integ = self._cache[dt] = ContactCheckedStepper(self.integrator, self.model, dt, self.obstacle_set)
+        return integ
