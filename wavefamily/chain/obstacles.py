@@ -369,7 +369,8 @@ def obstacle_model(scene: Scene, kappa: float = 1.0, term: ObstacleSet | None = 
 class ContactCheckedStepper:
     """An integrator (``INTEGRATORS[name](model, dt)``) whose steps never end with a bead in a core.
 
-    A step whose result has a bead inside a core, or that meets one in a stage, is refused and redone
+    A step whose result has a bead inside a core, or that meets one in a stage, or whose constraint
+    projection fails (the repulsion is stiff near contact), is refused and redone
     as 4 substeps of dt / 4 (each checked the same way, down to ``max_depth`` = 3 levels, dt / 64);
     the multistep history is then rebuilt at spacing dt (SBDF2: r_old = the state before the step).
     ``n_reduced`` counts the reduced steps.
@@ -399,8 +400,8 @@ class ContactCheckedStepper:
             new = self.inner.step(st)
             self.obstacles.check(new["r"])
             return new
-        except ObstacleContact:
-            if self._depth >= self.max_depth:
+        except ProjectionFailed:  # ObstacleContact included; a projection that fails near contact
+            if self._depth >= self.max_depth:  # (the repulsion is stiff there) is reduced alike
                 raise
         if self._sub is None:
             self._sub = ContactCheckedStepper(self.name, self.model, self.dt / 4, self.obstacles, self.max_depth,
