@@ -55,7 +55,7 @@ def tip_series(scene, *, t_transient: float, t_max: float, sample_dt: float | No
     """Sample the free end of ``scene``'s chain every ``sample_dt`` (default run.sample_dt) for t_max
     after a transient t_transient (simulation time units).  ``start``: bead positions (N, d)."""
     from wavefamily.chain.simulate import initial_state
-    from wavefamily.dynamics.lyapunov import chain_system
+    from wavefamily.dynamics.lyapunov import chain_system, start_vector
     from wavefamily.scene import Scene
 
     if not isinstance(scene, Scene):
@@ -75,7 +75,7 @@ def tip_series(scene, *, t_transient: float, t_max: float, sample_dt: float | No
     ang = np.empty(n)
     status, info, k = "done", {}, 0
     try:
-        x = system.start_vector(r0, dt)
+        x = start_vector(system, scene, r0)
         for i in range(n_tr + n):
             budget.tick(1)
             x = system.flow(x, sample_dt)

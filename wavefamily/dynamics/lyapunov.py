@@ -155,6 +155,21 @@ def chain_system(scene, steps: int, integrator: str | None = None):
     return ChainSystem(scene, steps, integrator)
 
 
+def start_vector(system, scene, r0, t_settle: float = 10.0):
+    """The packed state of ``system`` (a chain system of ``scene``) from bead positions r0.
+
+    ``system.start_vector(r0, run.dt)`` (20 steps at run.dt); if that fails (the violent buckling
+    of a straight start at a large dt, where simulate's own steps are rescued by substeps), the
+    start is first integrated for ``t_settle`` at run.dt / 8 and then packed."""
+    dt = scene.run.dt
+    try:
+        return system.start_vector(r0, dt)
+    except FlowFailed:
+        fine = chain_system(scene, max(1, int(round(8 * t_settle / dt))), system.integrator)
+        x = fine.flow(fine.start_vector(r0, dt / 8), t_settle)
+        return system.start_vector(fine.physical(x), dt)
+
+
 def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, tau: float | None = None,
              n_blocks: int = 10, start=None, seed: int = 0, fd_eps: float = 1e-7, integrator: str | None = None,
              vectorized: bool = False, max_seconds: float | None = None, max_flow_maps: int | None = None,
@@ -235,7 +250,7 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
         else:
             r0 = array_real("start", start, shape=(system.N, system.d))
         try:
-            x = system.start_vector(r0, dt)
+            x = start_vector(system, scene, r0)
         except FlowFailed as exc:
             raise SolverError(f"lyapunov({scene.name!r}): the start state cannot be integrated: {exc}") from None
         info.update(scene=scene.name, integrator=system.integrator, dt=dt, steps_per_interval=M, N=system.N,
