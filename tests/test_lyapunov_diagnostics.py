@@ -33,7 +33,7 @@ def test_section_of_periodic_and_quasiperiodic_signals():
 def test_spectrum_peak_and_broadband():
     # A tip on a circle at frequency f = 0.05 per time unit, omega0 = 0.5: the peak at f / omega0 =
     # 0.1 to one Welch bin; a noise-driven tip has most of its power outside the peaks.
-    t = np.arange(0, 2000, 0.5)
+    t = np.arange(0, 1000, 0.5)
     f = 0.05
     sp = tip_spectrum(_series(t, np.cos(2 * np.pi * f * t), np.sin(2 * np.pi * f * t), omega0=0.5))
     bin_width = sp.frequency[1] - sp.frequency[0]

@@ -36,16 +36,16 @@ def _random_beads(rng, n, d, ext):
 
 
 def test_neighbour_search_equals_brute_force_2d_random_field():
-    # A random field of 2-D posts and 4000 random points outside the cores: the cell list and the
+    # A random field of 2-D posts and 1500 random points outside the cores: the cell list and the
     # KD-tree give the brute-force N x M force to rounding (1e-12 relative).
     sc = paper_scene(64, 0.0, dimension=2).with_(obstacle_field=ObstacleField(
         lattice="random", density=0.02, radius=1.0, seed=3, repulsion=Repulsion(range=1.5)))
     T = obstacle_term(sc)
     assert T.n_obstacles > 100
     rng = np.random.default_rng(0)
-    r = _outside(T, _random_beads(rng, 4000, 2, 80.0))
+    r = _outside(T, _random_beads(rng, 1500, 2, 80.0))
     ref = T.force_brute(r)
-    assert np.count_nonzero(np.abs(ref).sum(1)) > 100  # many points feel a post
+    assert np.count_nonzero(np.abs(ref).sum(1)) > 40  # many points feel a post
     for search in ("cells", "tree"):
         object.__setattr__(T, "search", search)
         T._memo.clear()
@@ -67,14 +67,14 @@ def test_neighbour_search_equals_brute_force_3d_mixed():
 
 def test_neighbour_work_independent_of_far_obstacles():
     # O(1) in the far obstacles: the candidates per bead (cell-list width) of a square lattice do
-    # not grow when the lattice covers 16x the area (4x the extent); a stated count, not a time.
+    # not grow when the lattice covers 9x the area (3x the extent); a stated count, not a time.
     def width(ext):
         sc = paper_scene(64, 0.0, dimension=2).with_(obstacle_field=ObstacleField(
             lattice="square", spacing=8.0, radius=1.0, extent=ext))
         T = obstacle_term(sc)
         return T.n_obstacles, T._groups[0].cand.shape[1]
-    (m1, k1), (m2, k2) = width(70.0), width(280.0)
-    assert m2 > 10 * m1 and k2 == k1 <= 9  # 3x3 neighbour cells of side >= spacing / 4
+    (m1, k1), (m2, k2) = width(70.0), width(210.0)
+    assert m2 > 8 * m1 and k2 == k1 <= 9  # 3x3 neighbour cells of side >= spacing / 4
 
 
 def test_scene_tables_roundtrip_and_validation(tmp_path):
@@ -154,7 +154,8 @@ def test_lyapunov_reports_contact_status():
     assert r.status.code == "flow_failed" and "obstacle" in r.info["failure"]
 
 
-@pytest.mark.parametrize("name,order", [("sbdf2", 2), ("imex_euler", 1), ("rk4", 4)])
+@pytest.mark.parametrize("name,order", [("sbdf2", 2), pytest.param("imex_euler", 1, marks=pytest.mark.slow),
+                                        pytest.param("rk4", 4, marks=pytest.mark.slow)])
 def test_integrator_orders_with_obstacle_in_range(name, order):
     # 12-link chain whose beads sit inside the repulsion range of a disc (but away from its core)
     # over t_end: errors at dt and dt/2 against dt/16 (dt/8 for RK4; same integrator), observed

@@ -19,6 +19,7 @@ FIGURES = [
     "wavefamily.figures.chain_convergence",  # chain -> continuum as N grows
     "wavefamily.figures.selection",          # what selects the scale: the tether half-line problem
     "wavefamily.figures.work_precision",     # error against wall time, every method, one run
+    "wavefamily.figures.obstacles_chaos",    # lambda_max near a post / among posts (issue 11)
 ]
 
 GROUPS = {
