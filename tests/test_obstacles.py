@@ -129,6 +129,21 @@ def _weak_post_scene():
         obstacle_field=ObstacleField(repulsion=Repulsion(strength=1e-3, range=0.05)))
 
 
+def test_chain_system_of_obstacle_scenes():
+    # Every scene that names obstacles -- entries or only a field of posts -- gets the obstacle
+    # flow map (the force term in its model); a scene without gets the plain ChainSystem.
+    from wavefamily.dynamics.lyapunov import chain_system
+    from wavefamily.orbits.chain import ChainSystem
+    base = paper_scene(64, 0.0, dimension=2)
+    for sc in (base.with_(obstacles=(Obstacle("disc", (5.0, 0.0), 1.0),)),
+               base.with_(obstacle_field=ObstacleField(lattice="square", spacing=8.0)),
+               base.with_(obstacle_field=ObstacleField(lattice="random", density=0.02))):
+        s = chain_system(sc, 1)
+        assert isinstance(s, ObstacleChainSystem) and "ObstacleSet" in s.model.term_names()
+    s = chain_system(base, 1)
+    assert type(s) is ChainSystem and s.model.term_names() == ("Bending", "Motor")
+
+
 def test_contact_refused_or_reduced():
     # Driven into the post: every accepted state has every bead outside the core; the steps that
     # would enter are refused and reduced (n_reduced >= 1) until even dt/64 enters, and then

@@ -146,7 +146,8 @@ class LyapunovResult:
 def chain_system(scene, steps: int, integrator: str | None = None):
     """The flow map of ``scene``'s chain over ``steps`` steps: :class:`ChainSystem`, or, when the scene
     names obstacles, :class:`wavefamily.chain.obstacles.ObstacleChainSystem` (contact-checked steps)."""
-    if getattr(scene, "obstacles", None):
+    fd = getattr(scene, "obstacle_field", None)
+    if getattr(scene, "obstacles", None) or (fd is not None and fd.lattice is not None):
         from wavefamily.chain.obstacles import ObstacleChainSystem
 
         return ObstacleChainSystem(scene, steps, integrator)
