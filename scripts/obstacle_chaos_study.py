@@ -19,6 +19,11 @@ LEVELS = {
     # (geometry, value) lists; per-point settings
     "quick": dict(points=[("free", None), ("post", 5.0), ("post", 7.0), ("square", 8.0), ("random", 0.02)],
                   settings=dict(k=2, t_transient=300.0, t_max=200.0, t_series=200.0, dt=0.05)),
+    # more geometries at the quick settings (what this session could afford on a shared machine)
+    "medium": dict(points=[("post", d) for d in (2.5, 3.5, 4.0, 6.0)]
+                   + [("square", a) for a in (6.0, 7.0, 10.0)] + [("hexagonal", a) for a in (7.0, 9.0)]
+                   + [("random", 0.04)],
+                   settings=dict(k=2, t_transient=300.0, t_max=200.0, t_series=200.0, dt=0.05)),
     "full": dict(points=[("free", None)] + [("post", d) for d in (3.0, 4.0, 5.0, 6.0, 7.0, 8.0)]
                  + [("square", a) for a in (6.0, 7.0, 8.0, 10.0, 12.0)] + [("hexagonal", a) for a in (7.0, 9.0)]
                  + [("random", 0.02), ("random", 0.04)],

@@ -92,6 +92,9 @@ class LyapunovResult:
     vector : ndarray, shape (n,)
         The full state vector at the end (to continue from).
     info : dict
+        For a scene: scene, integrator, dt, steps_per_interval, N, dimension, t_align; with
+        obstacles ``reduced_steps`` (steps refused at a core and redone as substeps); after a
+        failure ``failure`` (the flow map's message).
     """
 
     exponents: np.ndarray
@@ -324,6 +327,8 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
         status = LyapunovStatus.FLOW_FAILED
         info["failure"] = str(exc)
     seconds = time.perf_counter() - t0
+    if hasattr(system, "n_reduced"):  # obstacle scenes: steps refused at a core and redone as substeps
+        info["reduced_steps"] = int(system.n_reduced)
     logs = logs[:done]
     times = tau * np.arange(1, done + 1)
     running = (np.cumsum(logs, axis=0) / times[:, None]) / omega0 if done else np.zeros((0, k))
