@@ -198,3 +198,22 @@ def test_integrator_orders_with_obstacle_in_range(name, order):
     e2 = np.abs(run(dt0 / 2) - ref).max()
     slope = math.log2(e1 / e2)
     assert abs(slope - order) < 0.35, (e1, e2, slope)
+
+
+def test_3d_field_posts_are_cylinders_and_hexagonal_channel():
+    # 3-D: lattice posts are infinite cylinders along the field's axis (default y) standing in the
+    # x-z plane; the hexagonal lattice's default offset leaves the channel x = 0 clear by
+    # a sqrt(3)/4 - R (computed here from the posts themselves).
+    a, R = 9.0, 1.0
+    sc = paper_scene(32, 0.0, dimension=3).with_(obstacle_field=ObstacleField(lattice="hexagonal", spacing=a, radius=R))
+    posts = field_posts(sc)
+    assert posts and all(p.shape == "cylinder" and p.axis == "y" and p.centre[1] == 0.0 for p in posts)
+    clear = min(abs(p.centre[0]) for p in posts) - R
+    assert clear == pytest.approx(a * math.sqrt(3) / 4 - R, rel=1e-12)
+    T = obstacle_term(sc)
+    r = initial_state(sc)
+    assert T.min_gap(r)[0] > 0 and np.allclose(T.force(r), T.force_brute(r), rtol=1e-12, atol=1e-14)
+    # posts are a^2 sqrt(3)/2 apart in area: nearest neighbours at distance a
+    c = np.array([[p.centre[0], p.centre[2]] for p in posts])
+    d = np.sqrt(((c[:, None] - c[None]) ** 2).sum(-1)) + np.eye(len(c)) * 1e9
+    assert d.min() == pytest.approx(a, rel=1e-12)
