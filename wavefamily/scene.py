@@ -332,6 +332,8 @@ class Obstacle:
             a = _v(V.array_real, f"{w}.axis", ax, shape=(3,))
             n = math.sqrt(float(sum(x * x for x in a)))
             _check(n > 0, f"{w}.axis must be a non-zero vector, got {self.axis!r}", f"{w}.axis", self.axis)
+            if not isinstance(self.axis, str):  # a tuple, so that the scene stays hashable
+                object.__setattr__(self, "axis", tuple(float(x) for x in a))
         else:
             _check(self.axis is None, f"{w}.axis is only for a cylinder (shape = {self.shape!r})", f"{w}.axis",
                    self.axis)
