@@ -23,6 +23,20 @@ VERDICT_CODE = {"equilibrium": 0, "periodic": 1, "quasi-periodic": 2, "chaotic":
                 "failed": -2, "unknown": -3}
 
 
+ZERO_TOL, NSIGMA = 5e-3, 4.0  # classify_motion's thresholds: chaotic if lambda_1 > max(4 sigma, 0.005 omega0)
+
+
+def verdicts(num: dict) -> dict:
+    """The REPORT row's yes/no from its numbers: ``num["lambda_max"]``, ``num["lambda_err"]`` (one per
+    point, units of omega0; NaN for a failed point).  {"chaos": True} if some point has
+    lambda_max > max(NSIGMA sigma, ZERO_TOL).  The paper asks but does not answer, so the
+    Comparison's ``agrees`` stays None; this is the answer, not an agreement."""
+    lam = np.asarray(num["lambda_max"], float)
+    err = np.asarray(num["lambda_err"], float)
+    ok = np.isfinite(lam) & np.isfinite(err)
+    return {"chaos": bool(np.any(lam[ok] > np.maximum(NSIGMA * err[ok], ZERO_TOL)))}
+
+
 def params(level: str) -> dict:
     if level == "quick":
         # a few points, dt 0.05 (SBDF2), short averages: a coarse look in well under a minute of CPU
@@ -64,11 +78,14 @@ def compute(p: dict, ctx) -> FigureData:
             spectra["point"].append(i), spectra["f"].append(f), spectra["psd"].append(s)
     tables = {"points": cols, "paths": {c: np.array(v, float) for c, v in paths.items()},
               "spectra": {c: np.array(v, float) for c, v in spectra.items()}}
-    chaotic = [r for r in recs if r.get("verdict") == "chaotic"]
+    num = {"lambda_max": [r["lambda"][0] for r in recs], "lambda_err": [r["lambda_err"][0] for r in recs]}
+    v = verdicts(num)
+    chaotic = [r for r in recs if r["lambda"][0] > max(NSIGMA * r["lambda_err"][0], ZERO_TOL)]
     where = "; ".join(f"{r['geometry']} {r['value']}: lambda_max = {r['lambda'][0]:.4f} +- {r['lambda_err'][0]:.4f}"
                       for r in chaotic)
-    best = max(recs, key=lambda r: r["lambda"][0])
-    ours = (f"yes: {where}" if chaotic else
+    done = [r for r in recs if np.isfinite(r["lambda"][0])]
+    best = max(done, key=lambda r: r["lambda"][0]) if done else None
+    ours = (f"yes: {where}" if v["chaos"] else "no point completed" if best is None else
             f"no chaos at these points (largest lambda_max = {best['lambda'][0]:.4f} +- {best['lambda_err'][0]:.4f} "
             f"omega0 at {best['geometry']} {best['value']})")
     verdicts = ", ".join(f"{r['geometry']} {r['value']}: {r.get('verdict')}" for r in recs)
@@ -82,6 +99,7 @@ def compute(p: dict, ctx) -> FigureData:
     meta = {"level_note": "quick: 2 points, k = 1, short averages (dt 0.05)" if len(recs) < 5 else
             "full: posts d = 3..8, square a = 6..12, hexagonal a = 7, 9, two random fields, k = 3",
             "geometry_codes": GEO_CODE, "verdict_codes": VERDICT_CODE,
+            "verdict_numbers": num,
             "statuses": [f"{r['geometry']} {r['value']}: {r['status']} {r.get('failure', '')}".strip() for r in recs]}
     return FigureData(tables=tables, meta=meta, comparisons=comps)
 
