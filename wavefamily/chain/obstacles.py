@@ -400,9 +400,14 @@ class ContactCheckedStepper:
             new = self.inner.step(st)
             self.obstacles.check(new["r"])
             return new
-        except ProjectionFailed:  # ObstacleContact included; a projection that fails near contact
-            if self._depth >= self.max_depth:  # (the repulsion is stiff there) is reduced alike
-                raise
+        except ProjectionFailed as exc:  # ObstacleContact included; a projection that fails near
+            if self._depth >= self.max_depth:  # contact (the repulsion is stiff there) is reduced alike
+                if isinstance(exc, ObstacleContact):
+                    raise
+                gap, bead, ob = self.obstacles.min_gap(np.asarray(st["r"]))
+                raise ProjectionFailed(f"{exc} (even at dt / {4 ** self.max_depth:g}; nearest obstacle: bead "
+                                       f"{bead + 1} at gap {gap:.3g} from obstacle {ob}: the explicit repulsion "
+                                       "is stiff near contact)") from None
         if self._sub is None:
             self._sub = ContactCheckedStepper(self.name, self.model, self.dt / 4, self.obstacles, self.max_depth,
                                               self._depth + 1)
