@@ -52,6 +52,7 @@ def test_classify_motion():
     assert classify_motion([-0.1, -0.2], [0.001, 0.01]) == "equilibrium"
 
 
+@pytest.mark.slow
 def test_tip_series_of_rotating_chain():
     # The 8-link planar chain at h = 0 rotates rigidly about its tether: the tip's distance from
     # the tether is constant (section: one cluster in (|r_N|, end angle)) and the spectrum's peak is
