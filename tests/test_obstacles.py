@@ -217,3 +217,17 @@ def test_3d_field_posts_are_cylinders_and_hexagonal_channel():
     c = np.array([[p.centre[0], p.centre[2]] for p in posts])
     d = np.sqrt(((c[:, None] - c[None]) ** 2).sum(-1)) + np.eye(len(c)) * 1e9
     assert d.min() == pytest.approx(a, rel=1e-12)
+
+
+def test_simulate_builds_the_obstacle_term_the_scene_names():
+    """simulate() goes through model_of: a scene with [[obstacles]] must get the ObstacleSet term
+    (it was silently ignored before the merge), and a scene without keeps exactly its old terms."""
+    from wavefamily.chain.simulate import model_of
+    from wavefamily.scene import Scene, paper_scene
+
+    plain = paper_scene(16, h=0.0, dimension=2)
+    d = plain.to_dict()
+    d["obstacles"] = [{"shape": "disc", "centre": [1.0, 3.0], "radius": 0.3}]
+    names = [type(t).__name__ for t in model_of(Scene.from_dict(d)).terms]
+    assert "ObstacleSet" in names
+    assert "ObstacleSet" not in [type(t).__name__ for t in model_of(plain).terms]

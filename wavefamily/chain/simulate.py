@@ -147,7 +147,10 @@ class ChainResult:
 
 
 def model_of(scene: Scene, kappa: float = 1.0) -> ChainModel:
-    """The chain model with exactly the terms the scene names."""
+    """The chain model with exactly the terms the scene names (obstacles only when it names them)."""
+    if scene.obstacles or scene.obstacle_field is not None:
+        from wavefamily.chain.obstacles import obstacle_model  # built only for an obstacle scene
+        return obstacle_model(scene, kappa=kappa)
     f, e = scene.filament, scene.effects
     v_s = None if e.h is None else e.h * f.f_k / f.nu  # h = nu v_s / f_k (Eq. rescale)
     wall = None if e.wall is None else (e.wall.strength, e.wall.width)
