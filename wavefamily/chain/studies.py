@@ -1,6 +1,15 @@
 """The paper's chain studies as functions: h-sweeps, Rc'/P' against L (Fig. RvsL), beta (Eq. R),
 and the chain -> continuum refinement.  Each point goes through ``memo`` (a figure Context's
 ``memo`` or any callable ``memo(key, fn) -> dict``) so that a long study resumes without loss.
+
+Independent points (every study but a continuation h-sweep) run in parallel through
+:func:`wavefamily.chain.sweep.map_points`: pass ``executor`` (any ``concurrent.futures.Executor``)
+or ``max_workers``; by default the worker count is :func:`wavefamily.chain.sweep.point_jobs`
+(the ``WAVEFAMILY_POINT_JOBS`` environment variable that ``wavefamily reproduce --jobs N`` sets,
+else 1: serial).  Points already in ``memo`` are read, not recomputed; each computed point is
+stored through ``memo`` as soon as it finishes (in the calling process), so a kill loses only
+the points in progress.  The values do not depend on the worker count: every point is its own
+deterministic run from the seeded straight start.
 """
 
 from __future__ import annotations
@@ -11,10 +20,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from wavefamily.chain.simulate import simulate
+from wavefamily.chain.sweep import map_points
 from wavefamily.scene import Effects, Filament, Initial, Observe, Run, Scene, Steady, WallSpec
 from wavefamily.units import rho0 as _rho0
 
-__all__ = ["StudySettings", "chain_scene", "run_point", "h_sweep", "rc_period_vs_length", "beta_from_point",
+__all__ = ["StudySettings", "chain_scene", "run_point", "run_points", "h_sweep", "rc_period_vs_length", "beta_from_point",
            "refinement", "no_memo", "RHO0"]
 
 POINT_FIELDS = ("Rc_mid", "Rc_mid_err", "period", "period_err", "alpha", "alpha_err", "extent", "t_end",
@@ -85,23 +95,100 @@ def run_point(scene: Scene, memo=no_memo, initial=None, key_extra=None) -> dict:
     return memo(key, fn)
 
 
+class _Miss(Exception):
+    """Raised inside ``memo`` to ask whether a point is stored without computing it."""
+
+
+def _probe(memo, key: dict):
+    """The stored value of ``key`` in ``memo``, or None (nothing is computed or written)."""
+
+    def miss():
+        raise _Miss
+
+    try:
+        return memo(key, miss)
+    except _Miss:
+        return None
+
+
+def _simulate_point(scene_dict: dict) -> dict:
+    # top level, so that a process pool can pickle it
+    return _point_dict(simulate(Scene.from_dict(scene_dict), raise_on_failure=False))
+
+
+def _cost(scene: Scene) -> float:
+    """Rough relative cost of a point (links x steps), to start the longest first."""
+    return scene.filament.links * scene.run.t_max / scene.run.dt
+
+
+def run_points(scenes, memo=no_memo, *, executor=None, max_workers: int | None = None, on_point=None) -> list[dict]:
+    """:func:`run_point` for independent scenes (each from its own initial condition), in parallel.
+
+    Stored points are read from ``memo``; the others run through
+    :func:`wavefamily.chain.sweep.map_points` (``executor``, or ``max_workers`` processes, default
+    :func:`wavefamily.chain.sweep.point_jobs`), longest first, each stored as it finishes.
+    ``on_point(i, point)`` is called once per point as it becomes available (completion order).
+    The keys are those of :func:`run_point` (a point is the same record whichever path made it).
+
+    Returns
+    -------
+    list of dict (as :func:`run_point`), in the order of ``scenes``.
+    """
+    scenes = list(scenes)
+    keys = [{"scene": sc.to_dict(), "extra": None} for sc in scenes]
+    out: list = [None] * len(scenes)
+    todo = []
+    for i, key in enumerate(keys):
+        out[i] = None if memo is no_memo else _probe(memo, key)
+        if out[i] is None:
+            todo.append(i)
+        elif on_point is not None:
+            on_point(i, out[i])
+    todo.sort(key=lambda i: -_cost(scenes[i]))
+
+    def done(i, value):
+        out[i] = memo(keys[i], lambda: value)
+        if on_point is not None:
+            on_point(i, out[i])
+
+    map_points(_simulate_point, [(i, (scenes[i].to_dict(),)) for i in todo], done, executor=executor,
+               max_workers=max_workers)
+    return out
+
+
 def h_sweep(h_values, *, links: int, wall: bool = False, continuation: bool = False,
-            settings: StudySettings = StudySettings(), memo=no_memo, progress=None) -> list[dict]:
+            settings: StudySettings = StudySettings(), memo=no_memo, progress=None, executor=None,
+            max_workers: int | None = None) -> list[dict]:
     """Steady states at each h.  ``continuation``: each point starts from the previous final
-    state (for hysteresis sweep h up, then down), else every point from the straight start."""
+    state (for hysteresis sweep h up, then down; serial), else every point from the straight
+    start (independent: in parallel, see :func:`run_points`)."""
+    h_values = list(h_values)
+    label = lambda h: f"N={links} h={h:g}{' wall' if wall else ''}"  # noqa: E731
+
+    def say(pt, h, n_done):
+        if progress is not None:
+            progress(f"{label(h)}: {pt['status']} Rc'={_fmt(pt['Rc_mid'])} P'={_fmt(pt['period'])} "
+                     f"alpha={_fmt(pt['alpha'])}", n_done, len(h_values))
+
+    if not continuation:
+        scenes = [chain_scene(links=links, h=h, wall=wall, settings=settings) for h in h_values]
+        count = [0]
+
+        def on_point(i, pt):
+            count[0] += 1
+            say(pt, h_values[i], count[0])
+
+        pts = run_points(scenes, memo, executor=executor, max_workers=max_workers, on_point=on_point)
+        return [dict(pt, h=float(h), links=links) for pt, h in zip(pts, h_values)]
     out, prev, past = [], None, []
     for i, h in enumerate(h_values):
         sc = chain_scene(links=links, h=h, wall=wall, settings=settings)
-        extra = {"after": past} if continuation else None
-        pt = run_point(sc, memo, initial=None if (prev is None or not continuation) else np.array(prev),
-                       key_extra=extra)
+        pt = run_point(sc, memo, initial=None if prev is None else np.array(prev), key_extra={"after": past})
         pt = dict(pt, h=float(h), links=links)
         out.append(pt)
         prev = pt["final_state"]
         past = past + [float(h)]
-        if progress is not None:
-            progress(f"N={links} h={h:g}{' wall' if wall else ''}: {pt['status']} Rc'={_fmt(pt['Rc_mid'])} "
-                     f"P'={_fmt(pt['period'])} alpha={_fmt(pt['alpha'])}", i + 1, len(h_values))
+        say(pt, h, i + 1)
     return out
 
 
@@ -112,18 +199,31 @@ def _fmt(x):
 _COLUMNS = ("Rc_mid", "Rc_mid_err", "period", "period_err", "alpha")
 
 
-def _collect(cols: dict, pt: dict, progress, label: str, i: int, n: int) -> None:
-    for k in _COLUMNS:
-        cols.setdefault(k, []).append(math.inf if pt[k] is None else pt[k])
-    if progress is not None:
-        progress(f"{label}: {pt['status']} Rc'={_fmt(pt['Rc_mid'])} P'={_fmt(pt['period'])}", i + 1, n)
+def _collect(cols: dict, pts: list[dict]) -> None:
+    for pt in pts:
+        for k in _COLUMNS:
+            cols.setdefault(k, []).append(math.inf if pt[k] is None else pt[k])
+
+
+def _reporter(progress, labels):
+    """on_point for :func:`run_points`: one progress line per point as it becomes available."""
+    count = [0]
+
+    def on_point(i, pt):
+        count[0] += 1
+        if progress is not None:
+            progress(f"{labels[i]}: {pt['status']} Rc'={_fmt(pt['Rc_mid'])} P'={_fmt(pt['period'])}",
+                     count[0], len(labels))
+
+    return on_point
 
 
 def rc_period_vs_length(L_values, *, h: float = 0.0, b: float = 1.0, settings: StudySettings = StudySettings(),
-                        memo=no_memo, progress=None) -> dict:
+                        memo=no_memo, progress=None, executor=None, max_workers: int | None = None) -> dict:
     """Fig. RvsL from simulation: Rc' at the middle link and P' against L' = N b / rho0, at h = 0.
 
-    N = round(L' rho0 / b) (at least 4); the L' actually simulated is returned.
+    N = round(L' rho0 / b) (at least 4); the L' actually simulated is returned.  The points are
+    independent (in parallel, see :func:`run_points`).
 
     Returns
     -------
@@ -131,13 +231,12 @@ def rc_period_vs_length(L_values, *, h: float = 0.0, b: float = 1.0, settings: S
     alpha (period = inf and Rc_mid = inf below the critical length, where the chain is straight
     and static).
     """
-    cols = {"L": [], "links": []}
-    for i, L in enumerate(L_values):
-        N = max(4, int(round(L * RHO0 / b)))
-        pt = run_point(chain_scene(links=N, h=h, b=b, settings=settings), memo)
-        cols["L"].append(N * b / RHO0)
-        cols["links"].append(N)
-        _collect(cols, pt, progress, f"L'={N * b / RHO0:.3g} (N={N})", i, len(L_values))
+    links = [max(4, int(round(L * RHO0 / b))) for L in L_values]
+    cols = {"L": [N * b / RHO0 for N in links], "links": links}
+    scenes = [chain_scene(links=N, h=h, b=b, settings=settings) for N in links]
+    labels = [f"L'={N * b / RHO0:.3g} (N={N})" for N in links]
+    _collect(cols, run_points(scenes, memo, executor=executor, max_workers=max_workers,
+                              on_point=_reporter(progress, labels)))
     return {k: np.array(v, dtype=float) for k, v in cols.items()}
 
 
@@ -161,18 +260,21 @@ def refinement_dt(b: float, dt_per_b: float = 0.02) -> float:
 
 
 def refinement(L: float, N_values, *, h: float = 0.0, settings: StudySettings = StudySettings(),
-               dt_per_b: float = 0.02, memo=no_memo, progress=None) -> dict:
+               dt_per_b: float = 0.02, memo=no_memo, progress=None, executor=None,
+               max_workers: int | None = None) -> dict:
     """Chain -> continuum at fixed L' = N b / rho0: Rc' and P' for each N with b = L' rho0 / N.
 
     The step is :func:`refinement_dt` (``settings.dt`` is ignored): the time error then shrinks with
     the space error, and below ``B_TENSION`` the step also respects the explicit tension term's
     limit ~ b^2 (the tension stiffness ~ abs(T) / (nu b^2) enters SBDF2's extrapolation explicitly).
+    The points are independent (in parallel, see :func:`run_points`).
     """
-    cols = {"links": [], "b": []}
-    for i, N in enumerate(N_values):
-        b = L * RHO0 / N
-        pt = run_point(chain_scene(links=N, h=h, b=b, settings=replace(settings, dt=refinement_dt(b, dt_per_b))), memo)
-        cols["links"].append(N)
-        cols["b"].append(b)
-        _collect(cols, pt, progress, f"L'={L:g} N={N} b={b:.4g}", i, len(N_values))
+    N_values = list(N_values)
+    bs = [L * RHO0 / N for N in N_values]
+    cols = {"links": list(N_values), "b": bs}
+    scenes = [chain_scene(links=N, h=h, b=b, settings=replace(settings, dt=refinement_dt(b, dt_per_b)))
+              for N, b in zip(N_values, bs)]
+    labels = [f"L'={L:g} N={N} b={b:.4g}" for N, b in zip(N_values, bs)]
+    _collect(cols, run_points(scenes, memo, executor=executor, max_workers=max_workers,
+                              on_point=_reporter(progress, labels)))
     return {k: np.array(v, dtype=float) for k, v in cols.items()}

@@ -18,6 +18,7 @@ record is recomputed with a :class:`wavefamily.store.StoreWarning` naming the fi
 
 from __future__ import annotations
 
+import os
 import time
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -28,7 +29,12 @@ import numpy as np
 from wavefamily import store
 from wavefamily.scene import Scene
 
-__all__ = ["sweep", "continuation_sweep", "SweepPoint", "point_path", "SOURCES"]
+__all__ = ["sweep", "continuation_sweep", "map_points", "point_jobs", "SweepPoint", "point_path", "SOURCES",
+           "JOBS_ENV"]
+
+#: environment variable naming the worker processes for independent points when a caller passes
+#: no executor (``wavefamily reproduce --jobs N`` sets it for its figures); unset: 1 (serial)
+JOBS_ENV = "WAVEFAMILY_POINT_JOBS"
 
 #: the modules whose source (with everything they import) keys a point
 SOURCES = ("wavefamily.chain.simulate", "wavefamily.chain.sweep")
@@ -92,6 +98,50 @@ def _run_point(scene_dict: dict, path: str, initial: list | None, tag: str = "",
     return {"summary": res.summary(), "final_state": res.final_state.tolist()}
 
 
+def point_jobs(max_workers: int | None = None) -> int:
+    """Worker processes for independent points: ``max_workers`` if given, else the integer in the
+    environment variable :data:`JOBS_ENV` (``reproduce --jobs N`` sets it), else 1 (serial)."""
+    if max_workers is not None:
+        return max(1, int(max_workers))
+    raw = os.environ.get(JOBS_ENV, "").strip()
+    try:
+        return max(1, int(raw)) if raw else 1
+    except ValueError:
+        return 1
+
+
+def map_points(fn, tasks, on_done, *, executor: Executor | None = None, max_workers: int | None = None) -> None:
+    """Run ``fn(*args)`` for each ``(tag, args)`` of ``tasks`` and call ``on_done(tag, value)`` as
+    each finishes, in the calling process (where the results are stored, one at a time).
+
+    The one parallel driver of the chain studies: ``executor`` (any ``concurrent.futures.Executor``;
+    ``fn`` must then be a top-level function with picklable arguments) or, without one, a local
+    ``ProcessPoolExecutor`` of :func:`point_jobs` (``max_workers``) workers, created and shut down
+    here; one worker (or one task) runs serially in this process, in the order given.  Tasks are
+    submitted in the order given (put the longest first).  An exception of ``fn`` propagates.
+    """
+    tasks = list(tasks)
+    jobs = point_jobs(max_workers)
+    if executor is None and (jobs <= 1 or len(tasks) <= 1):
+        for tag, args in tasks:
+            on_done(tag, fn(*args))
+        return
+    own = executor is None
+    ex = ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) if own else executor
+    try:
+        futures = {ex.submit(fn, *args): tag for tag, args in tasks}
+        for fut in as_completed(futures):
+            on_done(futures[fut], fut.result())
+    except BaseException:
+        if own:  # an interrupt or a failed point: do not wait for the others
+            ex.shutdown(wait=False, cancel_futures=True)
+            own = False
+        raise
+    finally:
+        if own:
+            ex.shutdown()
+
+
 class _Progress:
     def __init__(self, total, progress):
         self.total, self.progress, self.t0, self.done, self.computed = total, progress, time.perf_counter(), 0, 0
@@ -142,20 +192,14 @@ def sweep(scenes, out_dir, *, executor: Executor | None = None, max_workers: int
             todo.append(i)
         else:
             bar.tick(points[i])
-    if todo:
-        own = executor is None
-        ex = ProcessPoolExecutor(max_workers=max_workers) if own else executor
-        try:
-            futures = {ex.submit(_run_point, scenes[i].to_dict(), str(point_path(out_dir, scenes[i])), None, "", run): i
-                       for i in todo}
-            for fut in as_completed(futures):
-                i = futures[fut]
-                out = fut.result()
-                points[i] = SweepPoint(scenes[i], out["summary"], np.array(out["final_state"]), True)
-                bar.tick(points[i])
-        finally:
-            if own:
-                ex.shutdown()
+
+    def done(i, out):
+        points[i] = SweepPoint(scenes[i], out["summary"], np.array(out["final_state"]), True)
+        bar.tick(points[i])
+
+    map_points(_run_point, [(i, (scenes[i].to_dict(), str(point_path(out_dir, scenes[i])), None, "", run))
+                            for i in todo], done, executor=executor,
+               max_workers=(os.cpu_count() or 1) if max_workers is None else max_workers)
     return points
 
 

@@ -215,7 +215,8 @@ def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = Fal
     """Run figures; failures are caught, logged and returned, never raised.
 
     ``jobs`` > 1 (or an ``executor``, any ``concurrent.futures.Executor``) runs independent
-    figures in parallel worker processes, longest first; a figure whose source imports another
+    figures in parallel worker processes, longest first, and the independent simulation points
+    inside a chain figure on ``jobs`` processes too (:func:`wavefamily.chain.studies.run_points`); a figure whose source imports another
     of the list runs after it in the same worker (it reuses its points); figures in
     :data:`EXCLUSIVE` (they time methods) run alone afterwards.  Progress lines go to stderr,
     each prefixed by the figure's name.  Results come back in the order of ``modules``.
@@ -223,6 +224,22 @@ def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = Fal
     level = choice("level", level, LEVELS)
     jobs = integer("jobs", jobs, 1, 256)
     out_dir = path_writable("out", out_dir)
+    # independent points inside a figure (wavefamily.chain.studies) use the same number of worker
+    # processes (wavefamily.chain.sweep.point_jobs reads it; forked workers inherit it); a value the
+    # user set is kept
+    from wavefamily.chain.sweep import JOBS_ENV
+
+    saved_env = os.environ.get(JOBS_ENV)
+    if saved_env is None:
+        os.environ[JOBS_ENV] = str(jobs)
+    try:
+        return _run_figures(modules, level, out_dir, force, stream, jobs, executor)
+    finally:
+        if saved_env is None:
+            os.environ.pop(JOBS_ENV, None)
+
+
+def _run_figures(modules, level, out_dir, force, stream, jobs, executor) -> list[dict]:
     run_id = store.new_run_id()
     by_name: dict[str, dict] = {}
     total = len(modules)
