@@ -452,28 +452,38 @@ class ChainModel:
         """:meth:`project`, also returning the links of the result (reused by the next step).
 
         Few numpy calls per Newton iteration (the per-call overhead, not the arithmetic, is the
-        cost at N <= 1000): the tridiagonal G(r) W^{-1} G(e)^T is assembled from three row dots.
+        cost at N <= 1000): the three diagonals of the tridiagonal G(r) W^{-1} G(e)^T come out of
+        one contraction of the links d with the stacked, pre-scaled directions E (built once per
+        projection: e does not change during the iteration).
         """
         neg_diag_w, off_w, c_w = self._scaled_inv_w(c)
         b2 = self.b * self.b
         lim = tol * b2
-        lam = np.zeros(self.N)
+        N = self.N
+        # E[0] = e_i * (-2c (1/w_i + 1/w_{i-1}))  -> diag_i = d_i . E[0, i]
+        # E[1, i] = e_{i+1} * 2c / w_i (i < N-1) -> sup_i = d_i . e_{i+1} 2c / w_i
+        # E[2, i+1] = e_i * 2c / w_i (i < N-1)   -> sub_i = d_{i+1} . e_i 2c / w_i
+        E = np.empty((3,) + e.shape)
+        np.multiply(e, neg_diag_w[:, None], out=E[0])
+        np.multiply(e[1:], off_w[:, None], out=E[1, :-1])
+        np.multiply(e[:-1], off_w[:, None], out=E[2, 1:])
+        E[1, -1] = 0.0
+        E[2, 0] = 0.0
+        lam = np.zeros(N)
         r = r_star
         d = np.empty_like(r)
         for it in range(1, max_iter + 2):
             d[0] = r[0]
             np.subtract(r[1:], r[:-1], out=d[1:])
-            g = np.einsum("ij,ij->i", d, d)
+            g = _rowdot("ij,ij->i", d, d)
             g -= b2
             if it > 1 and np.abs(g).max() <= lim:
                 return r, lam, it - 1, d
             if it > max_iter:
                 break
-            diag = np.einsum("ij,ij->i", d, e) * neg_diag_w
-            sup = np.einsum("ij,ij->i", d[:-1], e[1:]) * off_w
-            sub = np.einsum("ij,ij->i", d[1:], e[:-1]) * off_w
+            M = _rowdot("kij,ij->ki", E, d)
             np.negative(g, out=g)
-            _, _, _, dlam, info = lapack.dgtsv(sub, diag, sup, g, overwrite_dl=1, overwrite_d=1,
+            _, _, _, dlam, info = lapack.dgtsv(M[2, 1:], M[0], M[1, :-1], g, overwrite_dl=1, overwrite_d=1,
                                                overwrite_du=1, overwrite_b=1)
             if info != 0 or not math.isfinite(dlam.sum()):
                 raise ProjectionFailed(f"tension system singular (LAPACK dgtsv info={info}); the chain "
@@ -499,6 +509,15 @@ class ChainModel:
         if self._wall is not None:
             self._wall.add_force(r, F)
         return F
+
+
+try:  # numpy's C einsum without the Python dispatch layer (half the call cost on (N, 3) arrays)
+    from numpy._core.multiarray import c_einsum as _rowdot
+except ImportError:  # pragma: no cover - numpy < 2 or a future layout: the public einsum, same kernel
+    try:
+        from numpy.core.multiarray import c_einsum as _rowdot
+    except ImportError:
+        _rowdot = np.einsum
 
 
 class ProjectionFailed(FloatingPointError):

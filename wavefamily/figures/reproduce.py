@@ -191,11 +191,31 @@ EXCLUSIVE = {"work_precision"}
 COST_DEFAULT = 30.0
 
 
-def _order(tasks: list[list[str]], level: str) -> list[list[str]]:
-    """Longest tasks first (the makespan of greedy scheduling on a few workers)."""
+def measured_costs(out_dir: Path, level: str) -> dict:
+    """Seconds each figure took when the last run at ``level`` computed it (``logs/last_run.json``
+    of ``out_dir``): the scheduling hint of the next run, fresher than :data:`COST_HINT`.  Empty if
+    there is no such record (or it cannot be read)."""
+    try:
+        rec = json.loads((Path(out_dir) / "logs" / "last_run.json").read_text())
+        if rec.get("level") != level:
+            return {}
+        return {r["name"]: float(r["seconds"]) for r in rec.get("figures", [])
+                if r.get("status") == "computed" and isinstance(r.get("seconds"), (int, float))}
+    except (OSError, ValueError, TypeError, KeyError, AttributeError):
+        return {}
+
+
+def _order(tasks: list[list[str]], level: str, measured: dict | None = None) -> list[list[str]]:
+    """Longest tasks first (the makespan of greedy scheduling on a few workers): a figure's cost is
+    its time in the last run of this level (``measured``, :func:`measured_costs`), else COST_HINT."""
+    measured = measured or {}
     scale = 1.0 if level == "quick" else 10.0
-    cost = lambda t: sum(COST_HINT.get(short_name(m), COST_DEFAULT) * scale for m in t)  # noqa: E731
-    return sorted(tasks, key=cost, reverse=True)
+
+    def one(m):
+        n = short_name(m)
+        return measured[n] if n in measured else COST_HINT.get(n, COST_DEFAULT) * scale
+
+    return sorted(tasks, key=lambda t: sum(one(m) for m in t), reverse=True)
 
 
 def _run_task(task: list[str], level: str, out_dir: str, force: bool, run_id: str, quiet: bool) -> list[dict]:
@@ -285,7 +305,7 @@ def _run_figures(modules, level, out_dir, force, stream, jobs, executor) -> list
                  f"{min(jobs, len(pooled)) if own else 'the given executor'} workers"
                  + (f", then {', '.join(short_name(m) for t in alone for m in t)} alone" if alone else ""))
             futures = {ex.submit(_run_task, t, level, str(out_dir), force, run_id, stream is None): t
-                       for t in _order(pooled, level)}
+                       for t in _order(pooled, level, measured_costs(out_dir, level))}
             for fut in as_completed(futures):
                 try:
                     results = fut.result()
@@ -334,15 +354,31 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-report", action="store_true", help="do not write REPORT.md")
 
 
+def _cpu_seconds() -> float:
+    """CPU seconds of this process and of its finished (reaped) worker processes."""
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def run(args) -> int:
     modules = resolve(args.only)
     out = path_writable("--out", args.out)  # checked (and created) before any computing
     jobs = jobs_of(args)
+    from wavefamily._threads import limit_blas_threads
+
+    # one BLAS thread per process: the figures run one process per core already (forked
+    # workers inherit the limit); OPENBLAS_NUM_THREADS etc. set by the user win
+    blas = limit_blas_threads(1)
     t0 = time.perf_counter()
+    cpu0 = _cpu_seconds()
     results = run_figures(modules, args.level, out, force=args.force, jobs=jobs)
     seconds = time.perf_counter() - t0
+    cpu = _cpu_seconds() - cpu0
     store.write_json(out / "logs" / "last_run.json",
-                     {"kind": "run", "level": args.level, "seconds": seconds, "jobs": jobs, "force": args.force,
+                     {"kind": "run", "level": args.level, "seconds": seconds, "cpu_seconds": cpu, "jobs": jobs,
+                      "blas_threads": blas, "force": args.force,
                       "finished_at": store.utc_now(), "environment": store.environment(),
                       "figures": results}, indent=2)
     if not args.no_report:
@@ -354,5 +390,6 @@ def run(args) -> int:
     if bad:
         print(f"wavefamily reproduce: {len(bad)} figure(s) not made: {', '.join(bad)}", file=sys.stderr)
         return 1
-    print(f"wavefamily reproduce: {len(results)} figures in {seconds:.0f} s", file=sys.stderr)
+    print(f"wavefamily reproduce: {len(results)} figures in {seconds:.0f} s ({cpu:.0f} CPU s on {jobs} "
+          f"worker(s))", file=sys.stderr)
     return 0
