@@ -147,13 +147,31 @@ class SBDF2(_Base):
     name = "sbdf2"
     order = 2
 
-    def __init__(self, model, dt: float):
+    def __init__(self, model, dt: float, kernel: str | None = None):
+        """``kernel``: "numpy" (the reference) or "c" (the optional compiled step,
+        :mod:`wavefamily.chain.accel`; agrees with numpy to rounding); default: the environment
+        variable WAVEFAMILY_CHAIN_KERNEL, else "numpy".  "c" falls back to numpy (``self.kernel``
+        says which runs) when the kernel cannot be built or the model has terms it does not know."""
         super().__init__(model, dt)
         self._solve = _LinearSolve(model, 3.0, 2.0 * self.dt)
         self._euler = IMEXEuler(model, dt)
         w = model.w[:, None]
         self._w4, self._w1, self._two_dt, self._c = 4.0 * w, w.copy(), 2.0 * self.dt, 2.0 * self.dt / 3.0
         self._flow = (2.0 * self.dt * model._v_s) * model.w if model._v_s != 0.0 else None
+        from wavefamily.chain import accel
+
+        self._cstep = None
+        self.kernel = "numpy"
+        self.kernel_note = ""
+        if accel.requested(kernel) == "c":
+            if not model._fast_ok:
+                self.kernel_note = "the model has terms the compiled step does not know"
+            else:
+                try:
+                    self._cstep = accel.CStep(self)
+                    self.kernel = "c"
+                except OSError as exc:
+                    self.kernel_note = str(exc)
 
     def start(self, r0: np.ndarray, lam: np.ndarray | None = None) -> dict:
         """Initial state (the first step will be IMEX Euler); ``lam`` as in IMEXEuler.start."""
@@ -184,6 +202,15 @@ class SBDF2(_Base):
                     "u_old": m.motor_wall_force(r, d_old), "d": m.links(new["r"]), "d_old": d_old}
         if not m._fast_ok:
             return self._step_general(state)
+        if self._cstep is not None:
+            got = self._cstep(state)
+            if got is not None:  # else (projection failed, wall reached) numpy redoes it and raises
+                r_new, lam_new, u, d_new, it = got
+                self.n_steps += 1
+                self.n_rhs += 1
+                self.n_newton += it
+                return {"r": r_new, "lam": lam_new, "r_old": state["r"], "lam_old": state["lam"], "u_old": u,
+                        "d": d_new, "d_old": state["d"]}
         # W rhs = W (4 r_n - r_{n-1}) + 2 dt (2 u_n - u_{n-1} + G(e_hat)^T lam_hat) + 2 dt W v_s k,
         # u = motor + wall force; then (3 W + 2 dt K) r* = W rhs; then the projection
         r, d = state["r"], state["d"]

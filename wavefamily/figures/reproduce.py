@@ -371,6 +371,16 @@ def run(args) -> int:
     # one BLAS thread per process: the figures run one process per core already (forked
     # workers inherit the limit); OPENBLAS_NUM_THREADS etc. set by the user win
     blas = limit_blas_threads(1)
+    # the compiled chain step where it can be built (wavefamily.chain.accel; agrees with the
+    # numpy reference to rounding), unless the user chose WAVEFAMILY_CHAIN_KERNEL
+    from wavefamily.chain import accel
+
+    if not os.environ.get(accel.KERNEL_ENV):
+        usable, why = accel.available()
+        os.environ[accel.KERNEL_ENV] = "c" if usable else "numpy"
+        if not usable:
+            print(f"wavefamily reproduce: compiled chain step unavailable ({why}); using numpy", file=sys.stderr)
+    kernel = os.environ[accel.KERNEL_ENV]
     t0 = time.perf_counter()
     cpu0 = _cpu_seconds()
     results = run_figures(modules, args.level, out, force=args.force, jobs=jobs)
@@ -378,7 +388,7 @@ def run(args) -> int:
     cpu = _cpu_seconds() - cpu0
     store.write_json(out / "logs" / "last_run.json",
                      {"kind": "run", "level": args.level, "seconds": seconds, "cpu_seconds": cpu, "jobs": jobs,
-                      "blas_threads": blas, "force": args.force,
+                      "blas_threads": blas, "chain_kernel": kernel, "force": args.force,
                       "finished_at": store.utc_now(), "environment": store.environment(),
                       "figures": results}, indent=2)
     if not args.no_report:
