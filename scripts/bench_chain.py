@@ -133,7 +133,7 @@ def part2(N=64, steps=3000):
 # over 2000 steps from a converged state (no start transient, no rescued steps; imports and a first
 # call outside the timing), at the scene's sampling (sample_dt = max(0.1, dt)), and reports CPU
 # (process time: all threads) and wall microseconds per step.
-BEFORE = "dfb63d2"
+BEFORE = "8635350"  # the branch start of issue 14's second session (numpy step, serial points)
 _MEASURE = r"""
 import json, sys, time
 import numpy as np
@@ -154,6 +154,8 @@ print(json.dumps({"cpu_us": 1e6 * (c1 - c0) / res.steps, "wall_us": 1e6 * (w1 - 
 
 
 def part3(Ns=(64, 128), dts=(0.005, 0.02, 0.05, 0.1), repeats=3, steps=2000):
+    """Per-step CPU of simulate(): the branch start (BEFORE), this tree's numpy step and its
+    compiled step (WAVEFAMILY_CHAIN_KERNEL=c), alternating subprocesses, min of ``repeats``."""
     import json
     import os
     import subprocess
@@ -162,33 +164,33 @@ def part3(Ns=(64, 128), dts=(0.005, 0.02, 0.05, 0.1), repeats=3, steps=2000):
 
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run(f"git -C {ROOT} archive {BEFORE} | tar -x -C {tmp}", shell=True, check=True)
-        trees = {"before": tmp, "after": str(ROOT)}
+        configs = {"before": (tmp, "numpy"), "numpy": (str(ROOT), "numpy"), "c": (str(ROOT), "c")}
         warm = {}
-        for N in Ns:  # a converged state to start from (this tree; both trees start from it)
+        for N in Ns:  # a converged state to start from (this tree; every config starts from it)
             base = Scene(name="warm", filament=Filament(links=N), effects=Effects(dimension=3),
                          run=Run(dt=0.02, t_max=200.0, window=100.0, steady=None))
             warm[N] = str(Path(tmp) / f"warm{N}.npy")
             np.save(warm[N], simulate(base, raise_on_failure=False).final_state)
-        print(f"per-step cost of simulate() (us per step, min of {repeats}; CPU and wall; {steps} steps per run); "
-              f"before = {BEFORE}")
-        print("| N | dt | before CPU | before wall | after CPU | after wall | CPU ratio before/after |")
-        print("|---|---|---|---|---|---|---|")
+        print(f"per-step cost of simulate() (us per step, min of {repeats}; CPU and wall; {steps} steps per run; "
+              f"3-D, h = 0, from a converged state); before = {BEFORE}")
+        print("| N | dt | before CPU | numpy CPU | C CPU | before wall | numpy wall | C wall | CPU before/C |")
+        print("|---|---|---|---|---|---|---|---|---|")
         rows = []
         for N in Ns:
             for dt in dts:
-                best = {k: None for k in trees}
+                best = {k: None for k in configs}
                 for _ in range(repeats):
-                    for label, tree in trees.items():
-                        env = dict(os.environ, PYTHONPATH=tree)
+                    for label, (tree, kernel) in configs.items():
+                        env = dict(os.environ, PYTHONPATH=tree, WAVEFAMILY_CHAIN_KERNEL=kernel)
                         out = subprocess.run([sys.executable, "-c", _MEASURE, str(N), str(dt), str(steps), warm[N]],
                                              env=env, capture_output=True, text=True, check=True, cwd=tree)
                         m = json.loads(out.stdout.strip().splitlines()[-1])
                         if best[label] is None or m["cpu_us"] < best[label]["cpu_us"]:
                             best[label] = m
-                b, a = best["before"], best["after"]
-                rows.append((N, dt, b, a))
-                print(f"| {N} | {dt:g} | {b['cpu_us']:.1f} | {b['wall_us']:.1f} | {a['cpu_us']:.1f} | {a['wall_us']:.1f} | "
-                      f"{b['cpu_us'] / a['cpu_us']:.2f}x |", flush=True)
+                b, a, c = best["before"], best["numpy"], best["c"]
+                rows.append((N, dt, b, a, c))
+                print(f"| {N} | {dt:g} | {b['cpu_us']:.1f} | {a['cpu_us']:.1f} | {c['cpu_us']:.1f} | {b['wall_us']:.1f} | "
+                      f"{a['wall_us']:.1f} | {c['wall_us']:.1f} | {b['cpu_us'] / c['cpu_us']:.2f}x |", flush=True)
     return rows
 
 

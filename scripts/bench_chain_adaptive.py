@@ -1,0 +1,76 @@
+"""What accuracy costs on the bead chain (issue 14, priority 3): CPU seconds to reach the
+64-link steady state (h = 0, 3-D, straight start) within 0.5%, 0.05% and 0.005% of the converged
+value, asking for a step (fixed-step SBDF2, the user picks dt) or for an accuracy
+(:func:`wavefamily.chain.simulate_to_accuracy`: step halving on the steady observables, the
+O(dt^2) error model fitted to the last two runs), with the numpy step and with the compiled step
+(WAVEFAMILY_CHAIN_KERNEL=c), side by side in this one process.
+
+The converged value is the paper's scheme (RK4 at dt = 0.001) on the same model:
+Rc' = 2.70958728, P' = 17.06870418 (docs/chain_work_precision.csv, scripts/bench_chain.py part 1);
+error = max relative error of Rc' and P'.
+
+    PYTHONPATH=$PWD python3 scripts/bench_chain_adaptive.py [--N 64] [--kernels numpy c]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+from wavefamily.chain.simulate import simulate, simulate_to_accuracy
+from wavefamily.scene import Effects, Filament, Observe, Run, Scene, Steady
+
+REF = {64: {"Rc_mid": 2.70958728, "period": 17.06870418}}
+TOLS = (5e-3, 5e-4, 5e-5)
+FIXED_DT = (0.1, 0.05, 0.02, 0.01, 0.005)
+
+
+def scene(N, dt):
+    return Scene(name=f"adaptive_N{N}_{dt}", filament=Filament(links=N), effects=Effects(dimension=3),
+                 run=Run(integrator="sbdf2", dt=dt, t_max=3000.0, sample_dt=0.1 if dt <= 0.1 else dt,
+                         window=100.0, steady=Steady(rtol=1e-4)),
+                 observe=Observe(quantities=("Rc_mid", "period", "alpha")))
+
+
+def main(N=64, kernels=("numpy", "c")):
+    ref = REF[N]
+
+    def err(res):
+        return max(abs(res.Rc_mid / ref["Rc_mid"] - 1), abs(res.period / ref["period"] - 1))
+
+    print(f"N = {N}, h = 0, 3-D, straight start; error = max relative error of Rc', P' against RK4 dt = 0.001; "
+          f"CPU = time.process_time of this process")
+    print("| kernel | run | dt | steps | CPU s | error | cheapest fixed step meeting the accuracy |")
+    print("|---|---|---|---|---|---|---|")
+    rows = []
+    for kernel in kernels:
+        os.environ["WAVEFAMILY_CHAIN_KERNEL"] = kernel
+        fixed = []
+        for dt in FIXED_DT:
+            c0 = time.process_time()
+            res = simulate(scene(N, dt))
+            c = time.process_time() - c0
+            fixed.append((dt, c, err(res)))
+            rows.append({"kernel": kernel, "run": "fixed", "dt": dt, "steps": res.steps, "cpu": c, "error": err(res)})
+            print(f"| {kernel} | fixed sbdf2 | {dt:g} | {res.steps} | {c:.2f} | {err(res):.1e} | |", flush=True)
+        for tol in TOLS:
+            c0 = time.process_time()
+            a = simulate_to_accuracy(scene(N, 0.1), tol)
+            c = time.process_time() - c0
+            best = min((x for x in fixed if x[2] <= tol), key=lambda x: x[1], default=None)
+            note = f"dt = {best[0]:g}: {best[1]:.2f} s" if best else "none"
+            rows.append({"kernel": kernel, "run": f"accuracy {tol:g}", "dt": a.dts[-1], "steps": a.steps, "cpu": c,
+                         "error": err(a.result), "estimate": a.error, "ok": a.ok})
+            print(f"| {kernel} | accuracy {tol:g} (estimate {a.error:.1e}, ok={a.ok}) | "
+                  f"{' -> '.join(f'{d:.3g}' for d in a.dts)} | {a.steps} | {c:.2f} | {err(a.result):.1e} | {note} |",
+                  flush=True)
+    return rows
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--N", type=int, default=64, choices=sorted(REF))
+    ap.add_argument("--kernels", nargs="+", default=["numpy", "c"], choices=["numpy", "c"])
+    args = ap.parse_args()
+    main(args.N, tuple(args.kernels))
