@@ -114,3 +114,22 @@ def test_second_run_reuses_everything(quick_run):
     assert proc.returncode == 0, proc.stderr[-3000:]
     runs = json.loads((out / "logs" / "last_run.json").read_text())["figures"]
     assert {r["status"] for r in runs} == {"reused"}
+
+
+def test_order_prefers_the_last_runs_measured_seconds(tmp_path):
+    """Longest first: from logs/last_run.json of the same level when there is one, else COST_HINT."""
+    from wavefamily import store
+    from wavefamily.figures.reproduce import COST_HINT, _order, measured_costs
+
+    tasks = [["wavefamily.figures.prolate"], ["wavefamily.figures.alpha_vs_e"]]
+    assert COST_HINT["alpha_vs_e"] > COST_HINT["prolate"]
+    assert _order(tasks, "quick", measured_costs(tmp_path, "quick")) == tasks[::-1]  # no record: the hint
+    store.write_json(tmp_path / "logs" / "last_run.json", {"kind": "run", "level": "quick", "figures": [
+        {"name": "prolate", "status": "computed", "seconds": 500.0},
+        {"name": "alpha_vs_e", "status": "computed", "seconds": 5.0}]})
+    measured = measured_costs(tmp_path, "quick")
+    assert measured == {"prolate": 500.0, "alpha_vs_e": 5.0}
+    assert _order(tasks, "quick", measured) == tasks  # the measured costs win
+    assert measured_costs(tmp_path, "full") == {}  # another level's record is not used
+    (tmp_path / "logs" / "last_run.json").write_text("{not json")
+    assert measured_costs(tmp_path, "quick") == {}  # unreadable: ignored, never an error

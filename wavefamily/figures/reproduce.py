@@ -180,12 +180,15 @@ def _tasks(modules: list[str]) -> list[list[str]]:
     return tasks
 
 
-# Seconds each figure took from scratch at the quick level (reproduce --quick --jobs 2 on this
-# 2-core machine, 2026-12-16, under a load average of ~17: about 10x a quiet machine); used only
-# to start the longest tasks first, never as a limit.  A figure not listed counts as COST_DEFAULT.
-COST_HINT = {"chain_convergence": 844, "wall_period_vs_h": 416, "rad_curv_vs_h": 311, "period_vs_h": 13,
-             "alpha_vs_e": 302, "r_vs_l": 299, "helical_branch": 290, "wave_shapes": 53, "prolate": 24,
-             "onset": 23}
+# Seconds each figure took from scratch at the quick level (reproduce --quick --force --jobs 2 on
+# this 2-core machine, 2026-12-16, chain points in parallel and the compiled chain step, under a
+# load average of ~20: the absolute values are ~10x a quiet machine's, the order is what counts;
+# helical_branch from the run before, scaled).  Used only when the output folder holds no
+# record of a previous run at the level (:func:`measured_costs`, which is preferred), to start the
+# longest tasks first; never a limit.  A figure not listed counts as COST_DEFAULT.
+COST_HINT = {"alpha_vs_e": 1096, "helical_branch": 1300, "r_vs_l": 303, "chain_convergence": 208,
+             "selection": 141, "wall_period_vs_h": 133, "wave_shapes": 108, "rad_curv_vs_h": 62, "onset": 41,
+             "period_vs_h": 20, "prolate": 17}
 #: figures that measure wall times: run alone, after the parallel ones
 EXCLUSIVE = {"work_precision"}
 COST_DEFAULT = 30.0
