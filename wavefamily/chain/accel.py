@@ -39,7 +39,12 @@ _state: dict = {}
 
 
 def _cache_dir() -> Path:
-    return Path(os.environ.get("WAVEFAMILY_CACHE") or Path.home() / ".cache" / "wavefamily")
+    if os.environ.get("WAVEFAMILY_CACHE"):
+        return Path(os.environ["WAVEFAMILY_CACHE"])
+    try:
+        return Path.home() / ".cache" / "wavefamily"
+    except RuntimeError:  # no home directory: the system temp dir
+        return Path(tempfile.gettempdir()) / "wavefamily-cache"
 
 
 def _compiler() -> list[str] | None:
@@ -86,8 +91,9 @@ def load():
         try:
             _state["fn"] = _build().sbdf2_step
         except OSError as exc:
-            _state["error"] = str(exc)
-            raise
+            _state["error"] = (f"compiled chain step unavailable ({exc}); cache folder {_cache_dir()} "
+                               f"(set WAVEFAMILY_CACHE to a writable folder); the numpy step runs")
+            raise OSError(_state["error"]) from exc
     return _state["fn"]
 
 
