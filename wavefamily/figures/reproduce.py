@@ -357,6 +357,25 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-report", action="store_true", help="do not write REPORT.md")
 
 
+def prepare_process() -> tuple[str, str]:
+    """The process settings of the figure commands (``reproduce``; ``figures`` should call it too):
+    one BLAS thread per process (the figures run one process per core already; forked workers
+    inherit the limit; OPENBLAS_NUM_THREADS etc. set by the user win), and the compiled chain step
+    where it can be built (:mod:`wavefamily.chain.accel`; agrees with the numpy reference to
+    rounding) unless the user set WAVEFAMILY_CHAIN_KERNEL.  Returns (what was done to the BLAS
+    threads, the chain kernel in use)."""
+    from wavefamily._threads import limit_blas_threads
+    from wavefamily.chain import accel
+
+    blas = limit_blas_threads(1)
+    if not os.environ.get(accel.KERNEL_ENV):
+        usable, why = accel.available()
+        os.environ[accel.KERNEL_ENV] = "c" if usable else "numpy"
+        if not usable:
+            print(f"wavefamily: {why}", file=sys.stderr)
+    return blas, os.environ[accel.KERNEL_ENV]
+
+
 def _cpu_seconds() -> float:
     """CPU seconds of this process and of its finished (reaped) worker processes."""
     import resource
@@ -369,21 +388,7 @@ def run(args) -> int:
     modules = resolve(args.only)
     out = path_writable("--out", args.out)  # checked (and created) before any computing
     jobs = jobs_of(args)
-    from wavefamily._threads import limit_blas_threads
-
-    # one BLAS thread per process: the figures run one process per core already (forked
-    # workers inherit the limit); OPENBLAS_NUM_THREADS etc. set by the user win
-    blas = limit_blas_threads(1)
-    # the compiled chain step where it can be built (wavefamily.chain.accel; agrees with the
-    # numpy reference to rounding), unless the user chose WAVEFAMILY_CHAIN_KERNEL
-    from wavefamily.chain import accel
-
-    if not os.environ.get(accel.KERNEL_ENV):
-        usable, why = accel.available()
-        os.environ[accel.KERNEL_ENV] = "c" if usable else "numpy"
-        if not usable:
-            print(f"wavefamily reproduce: compiled chain step unavailable ({why}); using numpy", file=sys.stderr)
-    kernel = os.environ[accel.KERNEL_ENV]
+    blas, kernel = prepare_process()
     t0 = time.perf_counter()
     cpu0 = _cpu_seconds()
     results = run_figures(modules, args.level, out, force=args.force, jobs=jobs)
