@@ -54,12 +54,13 @@ def params(level: str) -> dict:
               "rot_L": 14.0, "rot_tols": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8], "rot_ref_tol": 1e-9}
     if level == "quick":
         return dict(common, branch=["rotating", 1.5, 20.0], branch_tols=[1e-4, 1e-6, 1e-8],
-                    chain_links=16, chain_dim=2, chain_t_max=1500.0,
+                    chain_links=16, chain_dim=2, chain_t_max=1500.0, chain_accuracies=[5e-3, 5e-4, 5e-5],
                     chain_cases=[["imex_euler", 0.01], ["imex_euler", 0.05],
                                  ["sbdf2", 0.01], ["sbdf2", 0.02], ["sbdf2", 0.05], ["sbdf2", 0.1]])
     return dict(common, alpha_points=1_000_000, mp_points=200, branch=["rotating", 1.001, 100.0],
                 bvp_tols=common["bvp_tols"] + [1e-10], rot_tols=common["rot_tols"] + [1e-9], rot_ref_tol=1e-10,
                 branch_tols=[1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9], chain_links=64, chain_dim=3, chain_t_max=3000.0,
+                chain_accuracies=[5e-3, 5e-4, 5e-5],
                 chain_cases=[["rk4", 0.002], ["rk4", 0.005], ["imex_euler", 0.005], ["imex_euler", 0.02],
                              ["imex_euler", 0.05], ["sbdf2", 0.005], ["sbdf2", 0.01], ["sbdf2", 0.02],
                              ["sbdf2", 0.05], ["sbdf2", 0.1]])
@@ -177,6 +178,20 @@ def _chain_rows(p):
         err = max(abs(r.Rc_mid / ref.Rc_mid - 1), abs(r.period / ref.period - 1))
         rows.append({"method": f"chain N = {N} ({dim}-D)", "setting": f"{integ} dt {dt:g}", "error": err,
                      "seconds": r.wall_time, "unit": "s to steady state", "speedup": ref.wall_time / r.wall_time})
+    # asking for an accuracy instead of a step (simulate_to_accuracy: step halving on the steady
+    # observables, scripts/bench_chain_adaptive.py); its time is that of all its runs
+    from wavefamily.chain import accel
+    from wavefamily.chain.simulate import simulate_to_accuracy
+
+    kernel = accel.requested(None)
+    for tol in p.get("chain_accuracies", []):
+        a, secs = _timed(lambda: simulate_to_accuracy(scene("sbdf2", 0.1), tol))
+        err = max(abs(a.result.Rc_mid / ref.Rc_mid - 1), abs(a.result.period / ref.period - 1))
+        rows.append({"method": f"chain N = {N} ({dim}-D)",
+                     "setting": f"sbdf2 simulate_to_accuracy(rtol {tol:g}): dt {' -> '.join(f'{d:.3g}' for d in a.dts)}, "
+                                f"estimate {a.error:.1e}{'' if a.ok else ' (not met)'}",
+                     "error": err, "seconds": secs, "unit": "s to steady state", "speedup": ref.wall_time / secs})
+    rows[0]["setting"] += f"; chain step: {kernel}"
     # the continuum rotating state at the same L: same observables, solved directly
     L = N / Physical(C=20.0, f_k=2.0).rho0
     bvp, t = _timed(lambda: rotating_filament(L))
@@ -209,7 +224,7 @@ def compute(p: dict, ctx) -> FigureData:
         md.append("")
     chain = sections["bead chain"]
     best = [r for r in chain if r["error"] <= 5e-3 and "speedup" in r and r["speedup"] > 0
-            and "continuum" not in r["setting"]]
+            and "continuum" not in r["setting"] and "simulate_to_accuracy" not in r["setting"]]  # fixed steps
     fastest = max(best, key=lambda r: r["speedup"]) if best else None
     alpha_rows = sections["closed form alpha(e)"]
     ratio = alpha_rows[1]["seconds"] / alpha_rows[0]["seconds"]
