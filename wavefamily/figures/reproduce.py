@@ -180,22 +180,45 @@ def _tasks(modules: list[str]) -> list[list[str]]:
     return tasks
 
 
-# Seconds each figure took from scratch at the quick level (reproduce --quick --jobs 2 on this
-# 2-core machine, 2026-12-16, under a load average of ~17: about 10x a quiet machine); used only
-# to start the longest tasks first, never as a limit.  A figure not listed counts as COST_DEFAULT.
-COST_HINT = {"chain_convergence": 844, "wall_period_vs_h": 416, "rad_curv_vs_h": 311, "period_vs_h": 13,
-             "alpha_vs_e": 302, "r_vs_l": 299, "helical_branch": 290, "wave_shapes": 53, "prolate": 24,
-             "onset": 23}
+# Seconds each figure took from scratch at the quick level (reproduce --quick --force --jobs 2 on
+# this 2-core machine, 2026-12-16, chain points in parallel and the compiled chain step, under a
+# load average of ~20: the absolute values are ~10x a quiet machine's, the order is what counts;
+# helical_branch from the run before, scaled).  Used only when the output folder holds no
+# record of a previous run at the level (:func:`measured_costs`, which is preferred), to start the
+# longest tasks first; never a limit.  A figure not listed counts as COST_DEFAULT.
+COST_HINT = {"alpha_vs_e": 1096, "helical_branch": 1300, "r_vs_l": 303, "chain_convergence": 208,
+             "selection": 141, "wall_period_vs_h": 133, "wave_shapes": 108, "rad_curv_vs_h": 62, "onset": 41,
+             "period_vs_h": 20, "prolate": 17}
 #: figures that measure wall times: run alone, after the parallel ones
 EXCLUSIVE = {"work_precision"}
 COST_DEFAULT = 30.0
 
 
-def _order(tasks: list[list[str]], level: str) -> list[list[str]]:
-    """Longest tasks first (the makespan of greedy scheduling on a few workers)."""
+def measured_costs(out_dir: Path, level: str) -> dict:
+    """Seconds each figure took when the last run at ``level`` computed it (``logs/last_run.json``
+    of ``out_dir``): the scheduling hint of the next run, fresher than :data:`COST_HINT`.  Empty if
+    there is no such record (or it cannot be read)."""
+    try:
+        rec = json.loads((Path(out_dir) / "logs" / "last_run.json").read_text())
+        if rec.get("level") != level:
+            return {}
+        return {r["name"]: float(r["seconds"]) for r in rec.get("figures", [])
+                if r.get("status") == "computed" and isinstance(r.get("seconds"), (int, float))}
+    except (OSError, ValueError, TypeError, KeyError, AttributeError):
+        return {}
+
+
+def _order(tasks: list[list[str]], level: str, measured: dict | None = None) -> list[list[str]]:
+    """Longest tasks first (the makespan of greedy scheduling on a few workers): a figure's cost is
+    its time in the last run of this level (``measured``, :func:`measured_costs`), else COST_HINT."""
+    measured = measured or {}
     scale = 1.0 if level == "quick" else 10.0
-    cost = lambda t: sum(COST_HINT.get(short_name(m), COST_DEFAULT) * scale for m in t)  # noqa: E731
-    return sorted(tasks, key=cost, reverse=True)
+
+    def one(m):
+        n = short_name(m)
+        return measured[n] if n in measured else COST_HINT.get(n, COST_DEFAULT) * scale
+
+    return sorted(tasks, key=lambda t: sum(one(m) for m in t), reverse=True)
 
 
 def _run_task(task: list[str], level: str, out_dir: str, force: bool, run_id: str, quiet: bool) -> list[dict]:
@@ -215,7 +238,8 @@ def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = Fal
     """Run figures; failures are caught, logged and returned, never raised.
 
     ``jobs`` > 1 (or an ``executor``, any ``concurrent.futures.Executor``) runs independent
-    figures in parallel worker processes, longest first; a figure whose source imports another
+    figures in parallel worker processes, longest first, and the independent simulation points
+    inside a chain figure on ``jobs`` processes too (:func:`wavefamily.chain.studies.run_points`); a figure whose source imports another
     of the list runs after it in the same worker (it reuses its points); figures in
     :data:`EXCLUSIVE` (they time methods) run alone afterwards.  Progress lines go to stderr,
     each prefixed by the figure's name.  Results come back in the order of ``modules``.
@@ -223,6 +247,22 @@ def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = Fal
     level = choice("level", level, LEVELS)
     jobs = integer("jobs", jobs, 1, 256)
     out_dir = path_writable("out", out_dir)
+    # independent points inside a figure (wavefamily.chain.studies) use the same number of worker
+    # processes (wavefamily.chain.sweep.point_jobs reads it; forked workers inherit it); a value the
+    # user set is kept
+    from wavefamily.chain.sweep import JOBS_ENV
+
+    saved_env = os.environ.get(JOBS_ENV)
+    if saved_env is None:
+        os.environ[JOBS_ENV] = str(jobs)
+    try:
+        return _run_figures(modules, level, out_dir, force, stream, jobs, executor)
+    finally:
+        if saved_env is None:
+            os.environ.pop(JOBS_ENV, None)
+
+
+def _run_figures(modules, level, out_dir, force, stream, jobs, executor) -> list[dict]:
     run_id = store.new_run_id()
     by_name: dict[str, dict] = {}
     total = len(modules)
@@ -268,7 +308,7 @@ def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = Fal
                  f"{min(jobs, len(pooled)) if own else 'the given executor'} workers"
                  + (f", then {', '.join(short_name(m) for t in alone for m in t)} alone" if alone else ""))
             futures = {ex.submit(_run_task, t, level, str(out_dir), force, run_id, stream is None): t
-                       for t in _order(pooled, level)}
+                       for t in _order(pooled, level, measured_costs(out_dir, level))}
             for fut in as_completed(futures):
                 try:
                     results = fut.result()
@@ -317,15 +357,46 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-report", action="store_true", help="do not write REPORT.md")
 
 
+def prepare_process() -> tuple[str, str]:
+    """The process settings of the figure commands (``reproduce``; ``figures`` should call it too):
+    one BLAS thread per process (the figures run one process per core already; forked workers
+    inherit the limit; OPENBLAS_NUM_THREADS etc. set by the user win), and the compiled chain step
+    where it can be built (:mod:`wavefamily.chain.accel`; agrees with the numpy reference to
+    rounding) unless the user set WAVEFAMILY_CHAIN_KERNEL.  Returns (what was done to the BLAS
+    threads, the chain kernel in use)."""
+    from wavefamily._threads import limit_blas_threads
+    from wavefamily.chain import accel
+
+    blas = limit_blas_threads(1)
+    if not os.environ.get(accel.KERNEL_ENV):
+        usable, why = accel.available()
+        os.environ[accel.KERNEL_ENV] = "c" if usable else "numpy"
+        if not usable:
+            print(f"wavefamily: {why}", file=sys.stderr)
+    return blas, os.environ[accel.KERNEL_ENV]
+
+
+def _cpu_seconds() -> float:
+    """CPU seconds of this process and of its finished (reaped) worker processes."""
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def run(args) -> int:
     modules = resolve(args.only)
     out = path_writable("--out", args.out)  # checked (and created) before any computing
     jobs = jobs_of(args)
+    blas, kernel = prepare_process()
     t0 = time.perf_counter()
+    cpu0 = _cpu_seconds()
     results = run_figures(modules, args.level, out, force=args.force, jobs=jobs)
     seconds = time.perf_counter() - t0
+    cpu = _cpu_seconds() - cpu0
     store.write_json(out / "logs" / "last_run.json",
-                     {"kind": "run", "level": args.level, "seconds": seconds, "jobs": jobs, "force": args.force,
+                     {"kind": "run", "level": args.level, "seconds": seconds, "cpu_seconds": cpu, "jobs": jobs,
+                      "blas_threads": blas, "chain_kernel": kernel, "force": args.force,
                       "finished_at": store.utc_now(), "environment": store.environment(),
                       "figures": results}, indent=2)
     if not args.no_report:
@@ -337,5 +408,6 @@ def run(args) -> int:
     if bad:
         print(f"wavefamily reproduce: {len(bad)} figure(s) not made: {', '.join(bad)}", file=sys.stderr)
         return 1
-    print(f"wavefamily reproduce: {len(results)} figures in {seconds:.0f} s", file=sys.stderr)
+    print(f"wavefamily reproduce: {len(results)} figures in {seconds:.0f} s ({cpu:.0f} CPU s on {jobs} "
+          f"worker(s))", file=sys.stderr)
     return 0
