@@ -101,12 +101,15 @@ def integer(name: str, value: Any, lo: int | None = None, hi: int | None = None,
 
 
 def boolean(name: str, value: Any) -> bool:
+    """A ``bool`` (0, 1 and strings are refused); returns it."""
     if not isinstance(value, bool):
         raise ValidationError(name, value, "true or false")
     return value
 
 
 def choice(name: str, value: Any, choices: Iterable[Any]) -> Any:
+    """One of ``choices`` (compared with ``in``); returns it, else a :class:`ValidationError`
+    listing the choices."""
     choices = tuple(choices)
     if value not in choices:
         raise ValidationError(name, value, "one of " + ", ".join(repr(c) for c in choices))

@@ -328,11 +328,14 @@ def check_printed_forms() -> list[Identity]:
 
 
 def add_arguments(parser) -> None:
+    """Options of ``wavefamily check-symbolic`` (see :mod:`wavefamily.cli`)."""
     parser.add_argument("--no-printed", action="store_true",
                         help="skip the check that the paper's printed forms fail (the errata)")
 
 
 def run(args) -> int:
+    """``wavefamily check-symbolic``: print PASS/FAIL per identity; exit 0 if every identity
+    passes (and every printed form of the paper fails), else 1."""
     results = check_identities()
     width = max(len(r.name) for r in results)
     print("Identities (each must PASS):")

@@ -45,10 +45,11 @@ rotating                                replace the redundant periodicity of
                                         w_y, v_y); phase (w x v)_y(0) = 0
                                         (turning point) for librating,
                                         v_z(0) = 0 (bottom) for rotating.
-helix      (g, beta, lam)               phase w_y(0) = 0 (on a circle the shift      3
-                                        and the rotation coincide: one condition)
-pq         (g, beta, gamma, lam)        phases v_z(0) = 0 (height extremum) and      4
-                                        w_y(0) = 0 (azimuth)
+helix      (g, beta, lam)               phase w_y(0) = 0 (on a circle the          3
+                                        shift and the rotation coincide: one
+                                        condition)
+pq         (g, beta, gamma, lam)        phases v_z(0) = 0 (height extremum)          4
+                                        and w_y(0) = 0 (azimuth)
 ========== ============================ ===================================== =========
 
 E = |v|^2 / 2 + g w_z is the energy of the particle (per unit mass, potential g w_z),

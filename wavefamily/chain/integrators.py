@@ -139,8 +139,11 @@ class IMEXEuler(_Base):
 class SBDF2(_Base):
     """Second-order semi-implicit BDF (SBDF2 / IMEX-BDF2) with incremental tension projection.
 
-    (3 r_{n+1} - 4 r_n + r_{n-1}) / (2 dt) = -W^{-1} K r_{n+1} + 2 g_n - g_{n-1}
-                                             + W^{-1} G(e_hat)^T lam_{n+1},
+    The step is::
+
+        (3 r_{n+1} - 4 r_n + r_{n-1}) / (2 dt) = -W^{-1} K r_{n+1} + 2 g_n - g_{n-1}
+                                                 + W^{-1} G(e_hat)^T lam_{n+1},
+
     g = W^{-1}(motor + wall) + flow, e_hat = 2 d_n - d_{n-1}; the first step is IMEX Euler.
     """
 

@@ -40,6 +40,19 @@ STRAIGHT = 1e9  # Rc_mid above STRAIGHT * b is reported as inf (straight)
 
 
 class RcMid:
+    """Observable ``Rc_mid``: radius of the circle through the three beads around the middle.
+
+    Parameters
+    ----------
+    N : int
+        Number of links (at least 4).
+    b : float
+        Link length (model units).
+
+    ``window(span)`` returns ``{"Rc_mid": mean, "Rc_mid_spread": std}`` over the window's samples
+    (``inf`` for a straight chain); see the module docstring for the definition.
+    """
+
     name = "Rc_mid"
 
     def __init__(self, N: int, b: float = 1.0):
@@ -77,6 +90,16 @@ class RcMid:
 
 
 class Alpha:
+    """Observable ``alpha``: <t_z> over links N/4 .. 3N/4 - 1 and the window (Eq. alpha_constraint).
+
+    Parameters
+    ----------
+    N : int
+        Number of links.
+    b : float
+        Link length (model units).
+    """
+
     name = "alpha"
 
     def __init__(self, N: int, b: float):
@@ -154,6 +177,18 @@ def period_from_tangent(times: np.ndarray, tangent: np.ndarray) -> tuple[float, 
 
 
 class Period:
+    """Observable ``period``: the period of the middle link's tangent, from its zero crossings.
+
+    Parameters
+    ----------
+    N : int
+        Number of links.
+    b : float
+        Link length (model units).
+
+    ``window(span)`` gives the period and its uncertainty (:func:`period_from_tangent`).
+    """
+
     name = "period"
 
     def __init__(self, N: int, b: float):
@@ -214,6 +249,14 @@ class Extent:
 
 
 class Snapshots:
+    """Observable ``snapshots``: the bead positions r, shape (N+1, d), every ``every`` samples.
+
+    Parameters
+    ----------
+    every : int
+        Keep one frame every ``every`` calls of ``sample``.
+    """
+
     name = "snapshots"
 
     def __init__(self, every: int):

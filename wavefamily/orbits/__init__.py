@@ -3,6 +3,7 @@
 ``core``   the generic solver: :func:`shoot` on any :class:`FlowSystem` (an ODE by fixed-step RK4:
            :class:`ODESystem`), the frozen :class:`PeriodicOrbit`, :class:`OrbitStatus`,
            :func:`floquet_multipliers`
+
 ``chain``  the bead chain of a :class:`wavefamily.Scene`: :func:`periodic_orbit`, :class:`ChainSystem`
 """
 
