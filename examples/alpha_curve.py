@@ -12,9 +12,10 @@ import wavefamily as wf
 
 e = np.concatenate([np.linspace(-0.999, 0.999, 300), np.geomspace(1.001, 100.0, 300)])  # E/g
 a = wf.alpha(e)                                                                          # alpha(E/g)
-print("\n".join(f"E/g = {x:8.3f}   alpha = {y:+.15f}" for x, y in zip(e[::75], a[::75])))
+for x in (-0.5, 0.3, 0.9, 2.0, 10.0, 100.0):                                              # a few values
+    print(f"E/g = {x:6g}   alpha = {wf.alpha(x):+.15f}")
 
-# the three lines above are the whole computation; the rest draws it
+# the first two lines are the whole computation; the rest prints and draws it
 import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
