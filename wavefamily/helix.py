@@ -30,6 +30,11 @@ tests/test_helix.py checks the residual of Eq. sphericalmotion with both signs.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, overload
+
+if TYPE_CHECKING:  # type hints only
+    from wavefamily._typing import ArrayLike, FloatOrArray, NDArray
+
 import math
 from dataclasses import dataclass
 
@@ -121,7 +126,15 @@ def Rc_from_R(R, alpha):
     return _out(_check_positive("R", R) / ((1.0 - a) * (1.0 + a)))
 
 
-def helix_period(Rc, alpha):
+if TYPE_CHECKING:  # type hints only: a float for a float, an array for an array
+    @overload
+    def helix_period(Rc: float, alpha: float) -> float: ...
+
+    @overload
+    def helix_period(Rc: ArrayLike, alpha: ArrayLike) -> NDArray: ...
+
+
+def helix_period(Rc: ArrayLike, alpha: ArrayLike) -> FloatOrArray:
     """Dimensionless period P' = 2 pi R_c' sqrt(1 - alpha^2), Eq. PvsRc.
 
     Parameters

@@ -50,6 +50,13 @@ on the librating branch, including next to its zero.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, overload
+
+if TYPE_CHECKING:  # type hints only
+    import mpmath
+
+    from wavefamily._typing import ArrayLike, FloatOrArray, NDArray, NDArray
+
 import math
 from dataclasses import dataclass
 
@@ -176,7 +183,15 @@ def _params(e: np.ndarray):
     return m, m1, lib
 
 
-def alpha(e):
+if TYPE_CHECKING:  # type hints only: a float for a float, an array for an array
+    @overload
+    def alpha(e: float) -> float: ...
+
+    @overload
+    def alpha(e: ArrayLike) -> NDArray: ...
+
+
+def alpha(e: ArrayLike) -> FloatOrArray:
     """The drift alpha = <w_z> of the planar wave with energy ratio e = E/g.
 
     Eq. alpha_constraint averaged over one period of Eq. pendulum; the corrected closed forms of
@@ -303,7 +318,7 @@ def _elliptic_KE(m: np.ndarray, m1: np.ndarray):
 # ---------------------------------------------------------------------------------------------
 
 
-def alpha_mp(e, dps: int = 40, method: str = "elliptic"):
+def alpha_mp(e: float | str, dps: int = 40, method: str = "elliptic") -> mpmath.mpf:
     """alpha(e) in arbitrary precision (mpmath), for references.
 
     Independent of the double path: ``method="elliptic"`` uses mpmath's ellipk/ellipe in the
@@ -434,7 +449,15 @@ def _invert_rotating(a: float) -> float:
     return float(max(1.0 + x, np.nextafter(1.0, 2.0)))
 
 
-def energy_ratio(alpha_value, branch: str):
+if TYPE_CHECKING:  # type hints only: a float for a float, an array for an array
+    @overload
+    def energy_ratio(alpha_value: float, branch: str) -> float: ...
+
+    @overload
+    def energy_ratio(alpha_value: ArrayLike, branch: str) -> NDArray: ...
+
+
+def energy_ratio(alpha_value: ArrayLike, branch: str) -> FloatOrArray:
     """The energy ratio e = E/g with ``alpha(e) == alpha_value`` on the named branch.
 
     For 0 < alpha < 1 there are two solutions, one per branch (Fig. AlphaVsE); for
@@ -768,7 +791,7 @@ def _integrate_pendulum(g: float, theta_dot0: float, xi_end: float, rtol: float)
                      atol=rtol * 1e-2, dense_output=True, events=crossing)
 
 
-def scale_family(e: float, lambdas, g: float = 1.0, rtol: float = 1e-11) -> ScaleFamilyCheck:
+def scale_family(e: float, lambdas: ArrayLike, g: float = 1.0, rtol: float = 1e-11) -> ScaleFamilyCheck:
     """Demonstrate Sec. Scale Invariant Family numerically.
 
     For each lambda, integrate Eq. pendulum with g_lambda = lambda^2 g from theta = 0 with

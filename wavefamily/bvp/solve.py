@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # type hints only
+    from wavefamily._typing import Progress
+
 import enum
 import math
 from dataclasses import dataclass
@@ -428,9 +433,9 @@ def _check_request(fam: WaveFamily, alpha, energy_ratio):
     return parameter, value
 
 
-def solve_wave(family, *, alpha: float | None = None, energy_ratio: float | None = None,
-               options: WaveOptions = WaveOptions(), guess=None, max_seconds: float | None = None,
-               progress=None) -> WaveSolution:
+def solve_wave(family: str, *, alpha: float | None = None, energy_ratio: float | None = None,
+               options: WaveOptions = WaveOptions(), guess: object = None, max_seconds: float | None = None,
+               progress: Progress = None) -> WaveSolution:
     """Solve for one travelling wave of a family at prescribed alpha or E/g.
 
     Parameters

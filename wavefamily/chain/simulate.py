@@ -7,6 +7,11 @@ that fails (no steady state within t_max, a bead at the wall singularity, a fail
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # type hints only
+    from wavefamily._typing import Progress
+
 import enum
 import json
 import math
@@ -304,7 +309,7 @@ def _load_checkpoint(path: Path, scene: Scene, model: ChainModel):
 
 
 def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str | os.PathLike | None = None,
-             progress=None, max_seconds: float | None = None, max_steps: int | None = None,
+             progress: Progress = None, max_seconds: float | None = None, max_steps: int | None = None,
              raise_on_failure: bool = True) -> ChainResult:
     """Run a scene until its observables are steady (or t_max).
 

@@ -9,6 +9,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # type hints only
+    from wavefamily._typing import Progress
+
 import dataclasses
 
 import numpy as np
@@ -46,7 +51,7 @@ def branch_options(tol: float = 1e-8, **changes) -> ContinuationOptions:
 
 def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | None = None, *,
                        tol: float = 1e-8, options: ContinuationOptions | None = None,
-                       max_seconds: float | None = None, progress=None, formulation: str = "sphere") -> Branch:
+                       max_seconds: float | None = None, progress: Progress = None, formulation: str = "sphere") -> Branch:
     """alpha(E/g) along a planar branch by BVP continuation in E/g.
 
     Parameters

@@ -33,6 +33,8 @@ evaluations of D are provided:
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Literal, overload
+
 import dataclasses
 import enum
 import functools
@@ -340,8 +342,21 @@ class OnsetResult:
         return self.L_c**3
 
 
-def critical_length(method: str = "airy", *, bracket=(2.5, 3.5), xtol: float = 1e-14,
-                    dps: int = 40, n: int = 32, maxiter: int = 200, full_result: bool = False):
+if TYPE_CHECKING:  # type hints only: a float by default, the OnsetResult with full_result=True
+    @overload
+    def critical_length(method: str = ..., *, bracket: tuple[float, float] = ..., xtol: float = ...,
+                        dps: int = ..., n: int = ..., maxiter: int = ...,
+                        full_result: Literal[False] = ...) -> float: ...
+
+    @overload
+    def critical_length(method: str = ..., *, bracket: tuple[float, float] = ..., xtol: float = ...,
+                        dps: int = ..., n: int = ..., maxiter: int = ...,
+                        full_result: Literal[True]) -> OnsetResult: ...
+
+
+def critical_length(method: str = "airy", *, bracket: tuple[float, float] = (2.5, 3.5), xtol: float = 1e-14,
+                    dps: int = 40, n: int = 32, maxiter: int = 200,
+                    full_result: bool = False) -> float | OnsetResult:
     """Critical length L_c of the straight tethered filament (h = 0, Eq. dimensionless).
 
     Below L_c every eigenvalue of Eq. (1) other than the zero mode has negative real part;

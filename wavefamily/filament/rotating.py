@@ -35,6 +35,11 @@ along a continuation.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # type hints only
+    from wavefamily._typing import Progress
+
 import enum
 import math
 from dataclasses import dataclass, field, replace
@@ -608,9 +613,9 @@ def nodes_needed(L: float, tol: float) -> int:
     return int((400 + 81.0 * L) * (1e-8 / tol) ** (1.0 / 3.0))
 
 
-def rotating_filament(L, h=0.0, *, options: RotatingOptions | None = None, guess: RotatingResult | None = None,
+def rotating_filament(L: float, h: float = 0.0, *, options: RotatingOptions | None = None, guess: RotatingResult | None = None,
                       raise_on_failure: bool = True, max_seconds: float | None = None,
-                      progress=None) -> RotatingResult:
+                      progress: Progress = None) -> RotatingResult:
     """The rigidly rotating state of the tethered filament of length L in the flow h.
 
     Parameters

@@ -32,6 +32,12 @@ recognised (the simulation comes to rest, or the start does not move) and solved
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # type hints only
+    from wavefamily._typing import Progress
+    from wavefamily.orbits.core import PeriodicOrbit
+
 import math
 from dataclasses import replace
 
@@ -238,10 +244,10 @@ def _estimate_period(system: ChainSystem, r: np.ndarray, dt: float, t_probe: flo
     return P, st["r"], moving
 
 
-def periodic_orbit(scene: Scene, start=None, *, kind: str = "auto", period: float | None = None,
+def periodic_orbit(scene: Scene, start: np.ndarray | None = None, *, kind: str = "auto", period: float | None = None,
                    steps: int | None = None, integrator: str | None = None,
                    options: OrbitOptions | None = None, equilibrium_tol: float = 1e-6,
-                   raise_on_failure: bool = True, progress=None):
+                   raise_on_failure: bool = True, progress: Progress = None) -> PeriodicOrbit:
     """A periodic orbit (relative equilibrium, equilibrium) of the scene's chain by shooting.
 
     Parameters
