@@ -14,6 +14,12 @@ One error boundary for every subcommand (:func:`main`):
   error (then the line says so and names ``--debug``);
 * exit 130: interrupted (Ctrl-C); finished points of ``reproduce`` are kept;
 * ``--debug`` anywhere on the command line: the Python traceback instead of the one line.
+
+Options every subcommand takes (added here, one place): ``-q/--quiet`` (only the result and the
+errors: progress lines and notes on stderr are dropped), ``-v/--verbose`` (progress lines where
+a command is silent by default), ``--debug``.  ``wavefamily --version`` prints the version.
+Every subcommand's ``--help`` ends with examples (:data:`EXAMPLES`).  The exit codes are listed
+in ``docs/cli.md``.
 """
 
 from __future__ import annotations
@@ -32,6 +38,69 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "rotating": ("wavefamily.filament.cli_rotating", "rigidly rotating finite filament at given L, h"),
     "simulate": ("wavefamily.chain.cli", "run a bead-chain scene file (TOML)"),
 }
+
+
+# command -> examples shown at the end of its --help (each line: a command, then what it does)
+EXAMPLES: dict[str, list[tuple[str, str]]] = {
+    "reproduce": [("wavefamily reproduce --quick", "every figure and paper_figures/REPORT.md, a few minutes"),
+                  ("wavefamily reproduce --full --out paper_figures/full", "the paper's settings, about an hour"),
+                  ("wavefamily reproduce --only prolate alpha_vs_e --force", "two figures, recomputed")],
+    "figures": [("wavefamily figures alpha", "Fig. AlphaVsE and Fig. prolate (the group 'alpha')"),
+                ("wavefamily figures onset selection --out /tmp/figs", "two figures into another folder")],
+    "check-symbolic": [("wavefamily check-symbolic", "sympy derivations and the paper's printed forms"),
+                       ("wavefamily check-symbolic --no-printed", "the identities only")],
+    "branch": [("wavefamily branch librating --out branches", "alpha(E/g), E/g from -0.99 to 0.999"),
+               ("wavefamily branch rotating --min 1.5 --max 20 --tol 1e-6 --json", "a part, numbers as JSON"),
+               ("wavefamily branch 2/3 --max-seconds 120", "the (2, 3) family in alpha, 2 minutes at most")],
+    "onset": [("wavefamily onset", "L_c by the Airy determinant and by collocation"),
+              ("wavefamily onset --L 3 --L 4 --json", "also the straight state's leading eigenvalues")],
+    "rotating": [("wavefamily rotating --L 20", "the planar rotating spiral at L = 20"),
+                 ("wavefamily rotating --L 29.7 --h 0.3 --shape helix.csv --json", "a helix, its shape as CSV")],
+    "simulate": [("wavefamily simulate paper_figures/scenes/rad_curv_vs_h.toml", "one chain scene"),
+                 ("wavefamily simulate my_scene.toml --out runs/a --checkpoint -q --json",
+                  "resumable, no progress, the summary as JSON")],
+}
+
+EXIT_CODES = """exit codes:
+  0    success
+  1    a computation failed (SolverError) or an unexpected error (run again with --debug)
+  2    a usage error: bad option or value, missing input file, unwritable output (nothing computed)
+  130  interrupted (Ctrl-C); finished points are kept"""
+
+
+def _epilog(name: str) -> str:
+    lines = ["examples:"]
+    for cmd, what in EXAMPLES.get(name, []):
+        lines.append(f"  $ {cmd}\n      {what}")
+    return "\n".join(lines) + "\n\n" + EXIT_CODES
+
+
+class _QuietStream:
+    """stderr under ``-q``: passes the CLI's own lines (``wavefamily ...``: errors, warnings) and
+    drops the rest (progress lines of the solvers)."""
+
+    def __init__(self, stream):
+        self.stream, self._buf = stream, ""
+
+    def write(self, text: str) -> int:
+        self._buf += text
+        *lines, self._buf = self._buf.replace("\r", "\n").split("\n")
+        for line in lines:
+            if line.startswith("wavefamily"):
+                self.stream.write(line + "\n")
+        return len(text)
+
+    def flush(self) -> None:
+        if self._buf.startswith("wavefamily"):
+            self.stream.write(self._buf)
+            self._buf = ""
+        self.stream.flush()
+
+    def isatty(self) -> bool:
+        return False
+
+    def __getattr__(self, name):
+        return getattr(self.stream, name)
 
 
 # command -> [(argparse dest, kind)]: output locations checked (and created) before the command
@@ -72,10 +141,11 @@ def _top_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="wavefamily",
         description="Travelling waves of a tethered filament driven by motors.",
-        epilog="commands:\n" + lines + "\n\n`wavefamily COMMAND --help` for each command's options.",
+        epilog="commands:\n" + lines + "\n\n`wavefamily COMMAND --help` for each command's options and examples."
+               + "\n\n" + EXIT_CODES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--version", action="store_true", help="print the package version")
+    parser.add_argument("--version", action="store_true", help="print the package version and exit")
     parser.add_argument("--debug", action="store_true", help="show Python tracebacks (anywhere on the line)")
     parser.add_argument("command", nargs="?", choices=sorted(COMMANDS), metavar="COMMAND")
     return parser
@@ -126,15 +196,32 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     module_name, summary = COMMANDS[name]
     module = import_module(module_name)
-    parser = _Parser(prog=f"wavefamily {name}", description=summary)
+    parser = _Parser(prog=f"wavefamily {name}", description=summary, epilog=_epilog(name),
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
     module.add_arguments(parser)
-    parser.add_argument("--debug", action="store_true", help="show Python tracebacks")
+    common = parser.add_argument_group("common options")
+    loud = common.add_mutually_exclusive_group()
+    loud.add_argument("-q", "--quiet", dest="verbosity", action="store_const", const=-1, default=0,
+                      help="only the result and errors (no progress lines)")
+    loud.add_argument("-v", "--verbose", dest="verbosity", action="store_const", const=1,
+                      help="progress lines where the command is silent by default")
+    common.add_argument("--debug", action="store_true", help="show Python tracebacks")
     try:
         args = parser.parse_args(rest)  # argparse prints its one-line usage error itself
     except SystemExit as exc:  # returned, not raised, so that main() is the same in process
         return 0 if exc.code is None else int(exc.code)
     args.debug = debug
-    return boundary(name, lambda: (check_outputs(name, args), module.run(args))[1], debug=debug)
+    args.quiet = args.verbosity < 0
+    work = lambda: (check_outputs(name, args), module.run(args))[1]  # noqa: E731
+    if not args.quiet or debug:
+        return boundary(name, work, debug=debug)
+    real_stderr = sys.stderr
+    sys.stderr = _QuietStream(real_stderr)
+    try:
+        return boundary(name, work, debug=debug)
+    finally:
+        sys.stderr.flush()
+        sys.stderr = real_stderr
 
 
 def boundary(name: str, fn, *, debug: bool = False) -> int:

@@ -21,7 +21,8 @@ def add_arguments(parser) -> None:
                         help="output path stem (default: the scene path without .toml)")
     parser.add_argument("--checkpoint", action="store_true",
                         help="save the state after every window to OUT.ckpt.npz and resume from it")
-    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--json", action="store_true",
+                        help="print the result summary (OUT.json's content) on stdout instead of the one line")
 
 
 def run(args) -> int:
@@ -42,7 +43,7 @@ def run(args) -> int:
     except ValidationError as exc:
         print(f"wavefamily simulate: {exc}", file=sys.stderr)
         return 2
-    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    progress = None if getattr(args, "quiet", False) else (lambda line: print(line, file=sys.stderr, flush=True))
     code = 0
     try:
         result = simulate(scene, checkpoint=out.with_suffix(".ckpt.npz") if args.checkpoint else None,
@@ -63,6 +64,9 @@ def run(args) -> int:
             w.writerow(["" if win[c] is None else repr(win[c]) for c in cols])
     np.savez(out.with_suffix(".npz"), final_state=result.final_state, snapshot_times=result.snapshot_times,
              snapshots=result.snapshots)
+    if getattr(args, "json", False):
+        print(json.dumps(summary, indent=2))
+        return code
     print(f"{scene.name}: {result.status.code}  Rc' = {result.Rc_mid}  P' = {result.period}  "
           f"alpha = {result.alpha}  ({result.wall_time:.1f} s) -> {out}.json/.csv/.npz")
     return code

@@ -82,6 +82,8 @@ def add_arguments(parser) -> None:
                         help="wall-time budget in seconds (default 1800); the points so far are written")
     parser.add_argument("--out", type=Path, default=Path("branches"), help="output folder (default ./branches)")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    parser.add_argument("--json", action="store_true",
+                        help="print branch_NAME.json's content (status, points, special points, timing) on stdout")
 
 
 def _run_branch(args):
@@ -89,7 +91,8 @@ def _run_branch(args):
 
     fam = parse_family(args.family)
     opts = branch_options(args.tol, max_steps=args.max_steps, raise_on_failure=False,
-                          max_seconds=getattr(args, "max_seconds", 1800.0), progress="stderr")
+                          max_seconds=getattr(args, "max_seconds", 1800.0),
+                          progress=None if getattr(args, "quiet", False) else "stderr")
     planar = fam.kind in ("librating", "rotating")
     parameter = args.parameter or ("energy_ratio" if planar else "alpha")
     if planar and parameter == "energy_ratio":
@@ -139,6 +142,9 @@ def run(args) -> int:
     (out / f"branch_{name}.json").write_text(json.dumps(meta, indent=2, default=float))
     if not args.no_plot and len(branch):
         _plot(branch, parameter, args.family, out / f"branch_{name}.png")
+    if getattr(args, "json", False):
+        print(json.dumps(meta, indent=2, default=float))
+        return 0 if branch.status.ok else 1
     print(f"{args.family}: {branch.status.name}, {len(branch)} points in {elapsed:.1f} s -> {csv_path}")
     for sp in branch.special_points:
         print(f"  {sp.kind} at {parameter} = {sp.lam:.10g} (alpha = {sp.data.get('alpha', float('nan')):.8g})")

@@ -15,7 +15,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--shape", type=str, default=None, help="write sigma, x, y, z, kappa, T as CSV to this file")
     parser.add_argument("--max-seconds", type=float, default=None,
                         help="wall-time limit; on reaching it the command stops with exit 1 (default: none)")
-    parser.add_argument("--progress", action="store_true", help="print progress lines to stderr while it runs")
+    parser.add_argument("--progress", action="store_true", help="print progress lines to stderr while it runs (same as -v)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
 
 
@@ -31,7 +31,7 @@ def run(args) -> int:
         if args.shape:  # checked (and its folder created) before computing, so no result is lost
             path_writable("--shape folder", Path(args.shape).resolve().parent)
         res = rotating_filament(args.L, args.h, options=RotatingOptions(tol=args.tol),
-                                max_seconds=args.max_seconds, progress="stderr" if args.progress else None)
+                                max_seconds=args.max_seconds, progress="stderr" if args.progress or getattr(args, "verbosity", 0) > 0 else None)
     except ValueError as exc:
         print(f"wavefamily rotating: {exc}", file=sys.stderr)
         return 2
