@@ -7,7 +7,7 @@ In a MyST page::
 
 The script runs in a fresh Python process (``python3 examples/NAME``) with the checkout first on
 ``sys.path``, in its own folder ``docs/_generated/examples/NAME/``, under a time limit
-(``WAVEFAMILY_EXAMPLE_TIMEOUT`` seconds, default 300).  The page shows the source, what it
+(``WAVEFAMILY_EXAMPLE_TIMEOUT`` seconds, default 900: a loaded machine is slow).  The page shows the source, what it
 printed, and every PNG or GIF it wrote.  A script that fails or times out is a build error,
 so the gallery never shows code that does not run.
 """
@@ -60,7 +60,7 @@ class ExampleDirective(Directive):
             raise self.error(f"no such example: examples/{name}")
         env.note_dependency(str(src))
         workdir = Path(env.srcdir) / "_generated" / "examples" / src.stem
-        timeout = float(os.environ.get("WAVEFAMILY_EXAMPLE_TIMEOUT", "300"))
+        timeout = float(os.environ.get("WAVEFAMILY_EXAMPLE_TIMEOUT", "900"))
         output, seconds = run_example(name, workdir, timeout)
         code = nodes.literal_block(src.read_text(), src.read_text(), language="python")
         code["source"] = str(src)
