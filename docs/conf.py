@@ -67,6 +67,7 @@ napoleon_use_ivar = False
 napoleon_preprocess_types = False
 # the docstrings use ``x`` for code and `x` (default role) for names: both render as code
 default_role = "code"
+smartquotes = False  # primes are the paper's: T', P', w'' must not become curly quotes
 nitpicky = False  # types in docstrings are prose ("array, shape (3, n)"), not cross-references
 
 intersphinx_mapping = {}  # no network at build time: nothing is fetched
