@@ -123,6 +123,10 @@ def write_report(out_dir: Path, level: str, results: list[dict], seconds: float 
     if ERRATA.exists():
         body = ERRATA.read_text().split("\n", 1)[-1].strip()
         lines += ["## Errata found in the paper", "", "(from `docs/errata.md`)", "", body, ""]
+    else:  # an installed wheel has no docs/ beside the package: say where the errata are
+        lines += ["## Errata found in the paper", "",
+                  "Not included: `docs/errata.md` is not beside this installation (the wheel ships the "
+                  "package only); it is in the source distribution and on the documentation site.", ""]
     path = out_dir / "REPORT.md"
     store.write_text_atomic(path, "\n".join(lines) + "\n")
     return path
