@@ -358,7 +358,7 @@ def add_arguments(parser) -> None:
 
 
 def prepare_process() -> tuple[str, str]:
-    """The process settings of the figure commands (``reproduce``; ``figures`` should call it too):
+    """The process settings of the figure commands (``reproduce`` and ``figures``):
     one BLAS thread per process (the figures run one process per core already; forked workers
     inherit the limit; OPENBLAS_NUM_THREADS etc. set by the user win), and the compiled chain step
     where it can be built (:mod:`wavefamily.chain.accel`; agrees with the numpy reference to
