@@ -1,0 +1,591 @@
+"""The wall transitions as bifurcations of periodic orbits (issue 10; Fig. WallPeriodVSh).
+
+The chain of ``paper_scene(N, h, wall=True)`` (Eq. microtubule with Eq. wallforce, the wall the
+y-z plane, normal i) has periodic orbits in the lab frame.  This module traces its branches in
+h = alpha with their Floquet multipliers, by calls of the existing API only
+(:func:`wavefamily.orbits.periodic_orbit` for a start, :func:`wavefamily.orbits.continuation.continue_orbits`
+for every step in h, :func:`wavefamily.orbits.shoot` to refine a point), and locates where each
+branch ends or changes stability:
+
+* a **branch point** / **period doubling** / **torus** (a real multiplier through +1 with the
+  branch continuing, a real one through -1, a complex pair through the unit circle) between two
+  points of a branch is located as the scalar root of the test function
+  ``g(h) = mu_c(h) - 1`` (:func:`critical_value`) by ``scipy.optimize.brentq``, each evaluation
+  one shooting solve from the nearer end of the bracket;
+* a **fold** (the corrector finds no orbit beyond the last point, the critical real multiplier
+  going to +1) is located by fitting the approach of the critical multiplier and of P' to the
+  generic square-root law, from the points close to it (:func:`fit_fold`): with the Floquet
+  exponent sigma = log(mu_c) / T of the critical multiplier, h(sigma) = h_f + a sigma^2 + b
+  sigma^3 (smooth through the fold, where sigma = 0), and P'(h) = P_f + c sqrt(h_f - h) + d (h_f - h);
+  the stated error is the spread of h_f between fits on different point subsets and orders.
+
+**The steps are refined** until the trivial multiplier is 1 to ``trivial_tol`` = 1e-6
+(:func:`refine_orbit`: M -> 2 M steps, at most ``max_refine`` times): on orbits whose beads enter
+the wall zone x < 0 Eq. wallforce switches on as x^2, and the SBDF2 map at dt = 0.02 leaves the
+trivial multiplier at 1 + 3e-6 (docs/orbits.md); at dt = 0.01 it is 1 - 3e-7.
+
+Results are stored through :mod:`wavefamily.store` (one memo per step of a branch and per
+evaluation of a location), so a killed study resumes losing at most the solve in progress.  The
+memos are keyed by the study's inputs and the source fingerprint of the solvers
+(``wavefamily.orbits.chain``, ``wavefamily.orbits.continuation`` and their closure; see
+:data:`SOLVER_MODULES`), not of this module: an edit of the analysis here does not recompute
+the orbits.
+
+The free-end drag model is the scene's ``filament.end_drag`` (default "half": nu b / 2 on the
+end bead, the trapezoidal lumping); :func:`wall_scene` takes it as a parameter.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from wavefamily import store
+from wavefamily._validate import Budget, BudgetExceeded, ValidationError, choice, integer, real
+from wavefamily.errors import SolverError
+from wavefamily.orbits.core import OrbitKind, OrbitOptions, OrbitStatus, PeriodicOrbit, Stability, shoot
+
+__all__ = ["WallPoint", "Transition", "WallBranch", "wall_scene", "refine_orbit", "critical_value",
+           "crossings", "fit_fold", "locate_crossing", "trace_branch", "point_record", "SOLVER_MODULES",
+           "CROSSING_KINDS"]
+
+SOLVER_MODULES = ("wavefamily.orbits.chain", "wavefamily.orbits.continuation")
+CROSSING_KINDS = ("branch_point", "period_doubling", "torus")
+_REAL_TOL = 1e-9  # |Im mu| <= this * max(1, |mu|): a real multiplier (Arnoldi returns exact conjugate pairs)
+
+
+def wall_scene(links: int, h: float, end_drag: str = "half"):
+    """``paper_scene(links, h, wall=True)`` with the free-end drag model ``end_drag`` ("half" | "full")."""
+    from wavefamily.scene import END_DRAGS, paper_scene
+
+    links = integer("links", links, 2, 4096)
+    h = real("h", h, -1.0, 1.0, lo_open=True, hi_open=True)
+    end_drag = choice("end_drag", end_drag, tuple(END_DRAGS))
+    sc = paper_scene(links, h=h, wall=True)
+    return sc.with_(**{"filament.end_drag": end_drag}) if end_drag != sc.filament.end_drag else sc
+
+
+# ---- points -----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class WallPoint:
+    """One orbit of a branch, as stored.
+
+    h : parameter; P : P' = omega0 T (nan for a generic system without units); T : period;
+    steps : M (flow map of M steps of T/M); mu : non-trivial multipliers, complex, shape (k,)
+    (by decreasing modulus); trivial_error : |mu_trivial - 1|; residual; status (OrbitStatus code);
+    stability ("stable" | "unstable" | "critical"); flatness : x_rms / y_rms of the middle half of
+    the chain in the orbit's start snapshot (x the wall normal; ~0 flat, O(1) out of plane), nan
+    for a generic system; vector : the flow map's state, shape (n,).
+    """
+
+    h: float
+    P: float
+    T: float
+    steps: int | None
+    mu: np.ndarray = field(repr=False)
+    trivial_error: float
+    residual: float
+    status: str
+    stability: str
+    flatness: float
+    vector: np.ndarray = field(repr=False)
+
+    @property
+    def max_mu(self) -> float:
+        return float(np.max(np.abs(self.mu))) if self.mu.size else 0.0
+
+    @property
+    def stable(self) -> bool:
+        return self.stability == "stable"
+
+    @classmethod
+    def from_record(cls, rec: dict) -> "WallPoint":
+        mu = np.array([complex(a, b) for a, b in rec["mu"]], dtype=complex)
+        return cls(h=float(rec["h"]), P=float(rec["P"]), T=float(rec["T"]), steps=rec.get("steps"), mu=mu,
+                   trivial_error=float(rec["trivial_error"]), residual=float(rec["residual"]),
+                   status=rec["status"], stability=rec["stability"], flatness=float(rec["flatness"]),
+                   vector=np.asarray(rec["vector"], dtype=float))
+
+
+def _flatness(state) -> float:
+    r = np.asarray(state)
+    if r.ndim != 2 or r.shape[1] != 3:
+        return math.nan
+    N = r.shape[0]
+    m = r[N // 4: 3 * N // 4]
+    return float(np.sqrt(np.mean((m[:, 0] - m[:, 0].mean()) ** 2)) /
+                 max(np.sqrt(np.mean((m[:, 1] - m[:, 1].mean()) ** 2)), 1e-300))
+
+
+def point_record(h: float, orbit: PeriodicOrbit, omega0: float | None = None) -> dict:
+    """The JSON-able record of one orbit at h (see :class:`WallPoint`); P' = omega0 T with
+    ``omega0`` given or from ``orbit.info`` (nan if neither)."""
+    mu = np.asarray(orbit.info.get("nontrivial", []), dtype=complex)
+    om = omega0 if omega0 is not None else orbit.info.get("omega0")
+    P = orbit.period * om if om is not None else math.nan
+    return {"h": float(h), "P": float(P), "T": float(orbit.info.get("T_shoot", orbit.period)),
+            "steps": orbit.steps, "mu": [[float(m.real), float(m.imag)] for m in mu],
+            "multipliers": [[float(m.real), float(m.imag)] for m in orbit.multipliers],
+            "trivial_error": float(orbit.trivial_error), "residual": float(orbit.residual),
+            "status": orbit.status.code, "stability": orbit.stability.value,
+            "flatness": _flatness(orbit.state), "vector": [float(v) for v in orbit.vector],
+            "flow_maps": int(orbit.flow_maps), "seconds": float(orbit.seconds),
+            "omega0": om}
+
+
+def _orbit_from_record(rec: dict) -> PeriodicOrbit:
+    """A PeriodicOrbit rebuilt from a stored record (to continue from it after a resume)."""
+    mu = np.array([complex(a, b) for a, b in rec["mu"]], dtype=complex)
+    mult = np.array([complex(a, b) for a, b in rec["multipliers"]], dtype=complex)
+    status = {s.code: s for s in OrbitStatus}[rec["status"]]
+    info = {"T_shoot": rec["T"], "nontrivial": mu, "theta": None, "P": rec["P"], "omega0": rec.get("omega0")}
+    vec = np.asarray(rec["vector"], dtype=float)
+    return PeriodicOrbit(state=vec, vector=vec, kind=OrbitKind.PERIODIC, period=rec["T"], rotation_rate=None,
+                         rotation_period=None, multipliers=mult, trivial_multipliers=np.ones(1, dtype=complex),
+                         trivial_error=rec["trivial_error"], stability=Stability(rec["stability"]),
+                         max_nontrivial=float(np.max(np.abs(mu))) if mu.size else 0.0, residual=rec["residual"],
+                         newton_iterations=0, krylov_iterations=0, flow_maps=0, residual_history=(),
+                         status=status, seconds=0.0, steps=rec.get("steps"), info=info)
+
+
+def _usable(o: PeriodicOrbit) -> bool:
+    return o.ok or o.status is OrbitStatus.TRIVIAL_MULTIPLIER
+
+
+# ---- refinement of the flow map -------------------------------------------------------------------
+
+def refine_orbit(family_of_steps, h: float, orbit: PeriodicOrbit, *, options: OrbitOptions | None = None,
+                 trivial_tol: float = 1e-6, max_refine: int = 2) -> PeriodicOrbit:
+    """Re-shoot ``orbit`` (at parameter h) with 2 M, 4 M, ... steps until its trivial multiplier is
+    1 to ``trivial_tol`` (at most ``max_refine`` doublings; the last result is returned whatever its
+    status, so the caller sees ``trivial_multiplier_off`` if refining did not suffice).
+
+    family_of_steps : callable (h, steps) -> FlowSystem (e.g. ``lambda h, M: chain_family(scene, steps=M)(h)``)
+    """
+    trivial_tol = real("trivial_tol", trivial_tol, 0.0, 1.0, lo_open=True)
+    max_refine = integer("max_refine", max_refine, 0, 6)
+    o = orbit
+    k = 0
+    while _usable(o) and not (o.trivial_error <= trivial_tol) and k < max_refine and o.steps:
+        M = 2 * o.steps
+        system = family_of_steps(h, M)
+        T = o.info.get("T_shoot", o.period)
+        x = system.start_vector(np.asarray(o.state), T / M) if hasattr(system, "start_vector") else o.vector
+        o2 = shoot(system, x, T, kind=o.kind, options=options, raise_on_failure=False,
+                   info={k_: v for k_, v in o.info.items() if k_ in ("omega0", "rho0", "integrator", "scene")})
+        if not _usable(o2):
+            break
+        o = o2
+        k += 1
+    return o
+
+
+# ---- test functions and crossings -------------------------------------------------------------------
+
+def _real(mu):
+    mu = np.asarray(mu, dtype=complex)
+    return np.abs(mu.imag) <= _REAL_TOL * np.maximum(1.0, np.abs(mu))
+
+
+def critical_value(mu, kind: str) -> tuple[float, complex]:
+    """The test function g = mu_c - 1 of ``kind`` and the multiplier mu_c, from the non-trivial
+    multipliers ``mu`` (complex, shape (k,)):
+
+    branch_point / fold : mu_c the real positive multiplier nearest +1, g = mu_c - 1;
+    period_doubling : mu_c the real negative multiplier nearest -1, g = -mu_c - 1 = |mu_c| - 1;
+    torus : mu_c the complex multiplier (Im > 0) nearest the unit circle, g = |mu_c| - 1.
+
+    g < 0 inside the unit circle, > 0 outside.  (nan, nan) when there is no such multiplier.
+    """
+    kind = choice("kind", kind, CROSSING_KINDS + ("fold",))
+    mu = np.asarray(mu, dtype=complex)
+    re = _real(mu)
+    sel = {"branch_point": re & (mu.real > 0), "fold": re & (mu.real > 0), "period_doubling": re & (mu.real < 0),
+           "torus": ~re & (mu.imag > 0)}[kind]
+    cand = mu[sel]
+    if cand.size == 0:
+        return math.nan, complex(math.nan, math.nan)
+    with np.errstate(divide="ignore"):
+        j = int(np.argmin(np.abs(np.log(np.abs(cand)))))
+    m = cand[j]
+    g = float(m.real - 1.0) if kind in ("branch_point", "fold") else float(abs(m) - 1.0)
+    return g, complex(m)
+
+
+def crossings(mu_a, mu_b) -> list[str]:
+    """The kinds of unit-circle crossings between two points: where the count of non-trivial
+    multipliers outside the unit circle of a class (real > 1, real < -1, complex) differs."""
+    out = []
+    for name in CROSSING_KINDS:
+        def count(mu):
+            mu = np.asarray(mu, dtype=complex)
+            o = np.abs(mu) > 1.0
+            re = _real(mu)
+            return int(np.sum(o & {"branch_point": re & (mu.real > 0), "period_doubling": re & (mu.real < 0),
+                                   "torus": ~re}[name]))
+        if count(mu_a) != count(mu_b):
+            out.append(name)
+    return out
+
+
+@dataclass(frozen=True)
+class Transition:
+    """Where a branch ends or changes stability.
+
+    kind : "fold" | "branch_point" | "period_doubling" | "torus" | "none" (the corrector failed with
+        no multiplier approaching the unit circle: not a bifurcation we can name)
+    h : located parameter; error : its uncertainty (brentq: the final bracket's half width plus the
+        tolerance; fold: the spread of the fits); bracket : (lo, hi)
+    multiplier : the critical multiplier at the point nearest h
+    P : P' there (fold: the fitted P_f); located : error <= the requested tolerance
+    method : how it was located; branch : the branch's name; evaluations : solves used
+    """
+
+    kind: str
+    h: float
+    error: float
+    bracket: tuple
+    multiplier: complex
+    P: float
+    located: bool
+    method: str
+    branch: str = ""
+    evaluations: int = 0
+
+    def record(self) -> dict:
+        return {"kind": self.kind, "h": self.h, "error": self.error, "bracket": list(self.bracket),
+                "multiplier": [self.multiplier.real, self.multiplier.imag], "P": self.P, "located": self.located,
+                "method": self.method, "branch": self.branch, "evaluations": self.evaluations}
+
+    @classmethod
+    def from_record(cls, r: dict) -> "Transition":
+        return cls(kind=r["kind"], h=r["h"], error=r["error"], bracket=tuple(r["bracket"]),
+                   multiplier=complex(*r["multiplier"]), P=r["P"], located=r["located"], method=r["method"],
+                   branch=r.get("branch", ""), evaluations=r.get("evaluations", 0))
+
+
+def fit_fold(hs, sigmas, Ps=None, *, side: float | None = None) -> dict:
+    """The fold h_f from points approaching it (the generic square-root law).
+
+    Parameters
+    ----------
+    hs : array, shape (k,), k >= 3
+        Parameter values on the branch, nearest the fold last or in any order.
+    sigmas : array, shape (k,)
+        The critical Floquet exponent sigma = log(mu_c) / T at each (-> 0 at the fold).  Near a
+        fold h = h_f + a sigma^2 + b sigma^3 + ...: fitted by least squares in (h_f, a[, b]).
+    Ps : array, shape (k,), optional
+        P' at each; fitted to P_f + c sqrt(|h_f - h|) + d |h_f - h| with h_f from the sigma fit.
+    side : +1 if the branch lies at h < h_f (ends going up), -1 if at h > h_f; default from the data.
+
+    Returns
+    -------
+    dict with h_f, error (the spread of h_f over the fits: orders 2 and 3, all points and the
+    nearest k - 1), a, P_f (or nan), P_error (the spread of P_f), and the fits' h_f values.
+    """
+    hs = np.asarray(hs, dtype=float)
+    sg = np.asarray(sigmas, dtype=float)
+    if hs.shape != sg.shape or hs.ndim != 1 or hs.size < 3 or not np.all(np.isfinite(sg)):
+        raise ValidationError("hs, sigmas", (hs.shape, sg.shape), "equal 1-D arrays of >= 3 finite values")
+    order = np.argsort(np.abs(sg))  # nearest the fold first
+    hs, sg = hs[order], sg[order]
+    Ps_ = None if Ps is None else np.asarray(Ps, dtype=float)[order]
+
+    def fit(idx, deg):
+        s = sg[idx]
+        A = np.column_stack([np.ones_like(s)] + [s ** p for p in range(2, deg + 1)])
+        coef, *_ = np.linalg.lstsq(A, hs[idx], rcond=None)
+        return coef
+
+    k = hs.size
+    fits = []
+    for idx in (np.arange(k), np.arange(k - 1)):
+        for deg in (2, 3):
+            if idx.size >= deg:  # unknowns: h_f and deg - 1 coefficients
+                fits.append(float(fit(idx, deg)[0]))
+    main = fit(np.arange(k), 3 if k >= 4 else 2)
+    h_f = float(main[0])
+    err = float(max(abs(f - h_f) for f in fits)) if fits else math.inf
+    if side is None:
+        side = 1.0 if np.mean(hs) < h_f else -1.0
+    out = {"h_f": h_f, "error": err, "a": float(main[1]), "fits": fits, "side": side, "P_f": math.nan,
+           "P_error": math.nan}
+    if Ps_ is not None and k >= 3:
+        Pf = []
+        for hf in [h_f] + fits:
+            d = np.abs(hf - hs)
+            A = np.column_stack([np.ones(k), np.sqrt(d), d]) if k >= 4 else np.column_stack([np.ones(k), np.sqrt(d)])
+            coef, *_ = np.linalg.lstsq(A, Ps_, rcond=None)
+            Pf.append(float(coef[0]))
+        out["P_f"] = Pf[0]
+        out["P_error"] = float(max(abs(p - Pf[0]) for p in Pf))
+    return out
+
+
+def locate_crossing(kind: str, solve, pa: WallPoint, pb: WallPoint, *, tol: float = 1e-5, max_evals: int = 30,
+                    branch: str = "") -> Transition:
+    """The root of g(h) = mu_c(h) - 1 (:func:`critical_value`) between two points by brentq.
+
+    solve : callable (h, WallPoint nearest) -> WallPoint or None (one shooting solve from that
+        point's state, refined; None if it failed).  Memoise it to make the location resumable.
+    tol : the location's tolerance in h (brentq's xtol = tol / 4).
+    """
+    from scipy.optimize import brentq
+
+    kind = choice("kind", kind, CROSSING_KINDS)
+    tol = real("tol", tol, 0.0, lo_open=True)
+    ga, _ = critical_value(pa.mu, kind)
+    gb, mb = critical_value(pb.mu, kind)
+    lo, hi = sorted((pa.h, pb.h))
+    if not (math.isfinite(ga) and math.isfinite(gb)) or ga * gb > 0:
+        return Transition(kind, 0.5 * (pa.h + pb.h), 0.5 * abs(pb.h - pa.h), (lo, hi), mb, math.nan, False,
+                          "no sign change of g at the bracket's ends (crossing by counts only)", branch)
+    pts = [pa, pb]
+    n = [0]
+
+    class _Stop(Exception):
+        pass
+
+    def g(h):
+        if h == pa.h:
+            return ga
+        if h == pb.h:
+            return gb
+        near = min(pts, key=lambda p: abs(p.h - h))
+        n[0] += 1
+        if n[0] > max_evals:
+            raise _Stop("max_evals")
+        p = solve(h, near)
+        if p is None:
+            raise _Stop(f"no orbit at h = {h:.10g}")
+        v, _ = critical_value(p.mu, kind)
+        if not math.isfinite(v):
+            raise _Stop(f"no {kind} multiplier at h = {h:.10g}")
+        pts.append(p)
+        return v
+
+    try:
+        root, rr = brentq(g, pa.h, pb.h, xtol=tol / 4, rtol=4 * np.finfo(float).eps, maxiter=max_evals,
+                          full_output=True)
+        # the final bracket: the two evaluated points nearest the root with opposite signs of g
+        ev = sorted(pts, key=lambda p: p.h)
+        gs = [critical_value(p.mu, kind)[0] for p in ev]
+        blo, bhi = lo, hi
+        for i in range(len(ev) - 1):
+            if gs[i] * gs[i + 1] <= 0 and ev[i].h <= root <= ev[i + 1].h:
+                blo, bhi = ev[i].h, ev[i + 1].h
+        err = max(tol / 4, min(root - blo, bhi - root))
+        near = min(pts, key=lambda p: abs(p.h - root))
+        _, m = critical_value(near.mu, kind)
+        return Transition(kind, float(root), float(err), (blo, bhi), m, float(near.P), err <= tol,
+                          f"brentq on g = mu_c - 1 (xtol {tol / 4:g}), {n[0]} shooting solves", branch, n[0])
+    except _Stop as exc:
+        ev = sorted(pts, key=lambda p: p.h)
+        gs = [critical_value(p.mu, kind)[0] for p in ev]
+        blo, bhi = lo, hi
+        for i in range(len(ev) - 1):
+            if math.isfinite(gs[i]) and math.isfinite(gs[i + 1]) and gs[i] * gs[i + 1] <= 0:
+                blo, bhi = ev[i].h, ev[i + 1].h
+        return Transition(kind, 0.5 * (blo + bhi), 0.5 * (bhi - blo), (blo, bhi), mb, math.nan,
+                          0.5 * (bhi - blo) <= tol, f"brentq stopped: {exc}", branch, n[0])
+
+
+# ---- branches ----------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class WallBranch:
+    """A traced branch: points in continuation order, the crossings located along it, how it ends.
+
+    name : e.g. "flat" or "out_of_plane"; direction : +1 (h up) or -1
+    points : tuple of WallPoint; transitions : tuple of Transition (crossings, then the end if a fold)
+    status : "done" (reached h_stop) | "ended" (the corrector found no orbit beyond the last point:
+        see ``end``) | "budget" | "no_start"
+    end : Transition or None -- how the branch ends (fold, or "none")
+    """
+
+    name: str
+    direction: float
+    points: tuple
+    transitions: tuple
+    status: str
+    message: str
+    end: Transition | None = None
+
+    @property
+    def hs(self) -> np.ndarray:
+        return np.array([p.h for p in self.points])
+
+    @property
+    def Ps(self) -> np.ndarray:
+        return np.array([p.P for p in self.points])
+
+    @property
+    def stable(self) -> np.ndarray:
+        return np.array([p.stable for p in self.points])
+
+
+def _sigma(p: WallPoint) -> float:
+    g, m = critical_value(p.mu, "fold")
+    if not math.isfinite(g) or m.real <= 0:
+        return math.nan
+    return math.log(m.real) / p.T
+
+
+def trace_branch(name: str, family_of_steps, start: PeriodicOrbit, h_start: float, h_stop: float, dh: float, *,
+                 memo=None, key: dict | None = None, options: OrbitOptions | None = None, dh_min: float = 1.25e-4,
+                 locate_tol: float = 1e-5, trivial_tol: float = 1e-6, max_refine: int = 2,
+                 max_solves: int = 400, max_seconds: float | None = None, progress=None) -> WallBranch:
+    """Trace a branch from ``start`` (an orbit at h_start) towards h_stop in steps dh.
+
+    Each step is one call of :func:`continue_orbits` from the last point to the next grid value
+    (which halves its step down to ``dh_min`` where the corrector fails: the approach of a fold);
+    its last point is refined (:func:`refine_orbit`) and stored; crossings of the unit circle
+    between consecutive points are located by :func:`locate_crossing` to ``locate_tol``; where no
+    orbit exists beyond a point, the end is fitted by :func:`fit_fold`.
+
+    family_of_steps : callable (h, steps) -> FlowSystem
+    memo : a :class:`wavefamily.store.Memo` (or None: nothing stored); key : the study's inputs
+        (added to every memo key).
+    max_solves, max_seconds : the budget (orbit solves; a BudgetExceeded ends with status "budget").
+    progress : callable(str) or None
+
+    Returns
+    -------
+    WallBranch
+    """
+    from wavefamily.orbits.continuation import continue_orbits
+
+    dh = real("dh", dh, 0.0, lo_open=True)
+    dh_min = real("dh_min", dh_min, 0.0, dh)
+    say = progress or (lambda m: None)
+    budget = Budget(max_units=max_solves, max_seconds=max_seconds, unit="orbit solves").start()
+    key = dict(key or {})
+    key.update({"branch": name, "dh": dh, "dh_min": dh_min, "trivial_tol": trivial_tol})
+    direction = 1.0 if h_stop >= h_start else -1.0
+    opts = options if options is not None else OrbitOptions()
+
+    def memo_(k, fn):
+        return memo(k, fn) if memo is not None else fn()
+
+    def solve_at(h, near: WallPoint):
+        """One refined shooting solve at h from a stored point (for the location)."""
+        def fn():
+            budget.tick()
+            o0 = _orbit_from_record(near._rec)
+            br = continue_orbits(lambda lam: family_of_steps(lam, near.steps), o0, near.h, h, abs(h - near.h),
+                                 options=opts, locate_tol=abs(h - near.h) * 2 + 1e-12, max_points=4)
+            if br.status != "done":
+                return {"ok": False}
+            o = refine_orbit(family_of_steps, h, br.orbits[-1], options=opts, trivial_tol=trivial_tol,
+                             max_refine=max_refine)
+            return {"ok": _usable(o), "point": point_record(h, o, omega0)}
+        rec = memo_({**key, "what": "locate", "h": round(float(h), 12), "from": round(near.h, 12),
+                     "steps": near.steps}, fn)
+        if not rec.get("ok"):
+            return None
+        return _point(rec["point"])
+
+    omega0 = start.info.get("omega0")
+    first = _point(point_record(h_start, start, omega0))
+    points = [first]
+    transitions = []
+    status, message, end = "done", "reached h_stop", None
+    h = h_start
+    n_grid = int(math.floor(abs(h_stop - h_start) / dh + 1e-9))
+    grid = [h_start + direction * dh * (i + 1) for i in range(n_grid)]
+    if not grid or abs(grid[-1] - h_stop) > 1e-12:
+        grid.append(h_stop)
+    t0 = time.perf_counter()
+    try:
+        for h_next in grid:
+            prev = points[-1]
+
+            def step_fn(prev=prev, h_next=h_next):
+                budget.tick()
+                o0 = _orbit_from_record(prev._rec)
+                br = continue_orbits(lambda lam: family_of_steps(lam, prev.steps), o0, prev.h, h_next,
+                                     abs(h_next - prev.h), options=opts, locate_tol=dh_min,
+                                     max_points=int(4 * math.log2(max(2.0, dh / dh_min)) + 12))
+                recs = [point_record(l_, o_, omega0) for l_, o_ in zip(br.lams[1:], br.orbits[1:])]
+                if br.status == "done":
+                    o = refine_orbit(family_of_steps, h_next, br.orbits[-1], options=opts,
+                                     trivial_tol=trivial_tol, max_refine=max_refine)
+                    recs[-1] = point_record(h_next, o, omega0)
+                return {"status": br.status, "message": br.message, "points": recs}
+            rec = memo_({**key, "what": "step", "from": round(prev.h, 12), "to": round(h_next, 12),
+                         "steps": prev.steps}, step_fn)
+            new = [_point(r) for r in rec["points"]]
+            for p in new:
+                q = points[-1]
+                for kind in crossings(q.mu, p.mu):
+                    say(f"  {name}: {kind} between h = {q.h:.8g} and {p.h:.8g}; locating")
+                    tr = locate_crossing(kind, solve_at, q, p, tol=locate_tol, branch=name)
+                    transitions.append(tr)
+                    say(f"  {name}: {kind} at h = {tr.h:.8g} +- {tr.error:.2g} ({tr.method})")
+                points.append(p)
+                say(f"  {name}: h = {p.h:.8g}: P' = {p.P:.8g}, |mu|max = {p.max_mu:.4g}, {p.stability}, "
+                    f"trivial {p.trivial_error:.2g}, steps {p.steps} ({time.perf_counter() - t0:.0f} s)")
+            if rec["status"] != "done":
+                status, message = "ended", rec["message"]
+                end = _end_of(name, points, direction, dh_min)
+                if end is not None:
+                    transitions.append(end)
+                    say(f"  {name}: ends at h = {end.h:.8g} +- {end.error:.2g}: {end.kind} ({end.method})")
+                break
+    except BudgetExceeded:
+        status, message = "budget", f"budget used up ({budget.used} orbit solves)"
+    return WallBranch(name=name, direction=direction, points=tuple(points), transitions=tuple(transitions),
+                      status=status, message=message, end=end)
+
+
+def _point(rec: dict) -> WallPoint:
+    p = WallPoint.from_record(rec)
+    object.__setattr__(p, "_rec", rec)  # the full record (multipliers, omega0) to continue from it
+    return p
+
+
+def _end_of(name, points, direction, dh_min) -> Transition:
+    """How a branch ends where the corrector found no orbit beyond ``points[-1]``: a fold if the
+    critical real multiplier approaches +1 over the last points (fit of the sqrt law), else "none"."""
+    last = points[-1]
+    near = [p for p in points[-6:] if math.isfinite(_sigma(p))]
+    sig = [_sigma(p) for p in near]
+    lo, hi = sorted((last.h, last.h + direction * dh_min))
+    g_last, m_last = critical_value(last.mu, "fold")
+    # approaching +1: |sigma| T <= 0.5 at the last point and decreasing towards it
+    approaching = (len(near) >= 3 and near[-1] is last and abs(sig[-1]) * last.T <= 0.5
+                   and abs(sig[-1]) < abs(sig[0]))
+    if not approaching:
+        return Transition("none", last.h, dh_min, (lo, hi), m_last, last.P, False,
+                          "no orbit beyond the last point and no real multiplier approaching +1", name)
+    f = fit_fold([p.h for p in near], sig, [p.P for p in near])
+    return Transition("fold", f["h_f"], f["error"], (lo, hi), m_last, f["P_f"], f["error"] <= 1e-5,
+                      f"sqrt law: h(sigma) = h_f + a sigma^2 (+ b sigma^3) fitted through {len(near)} points "
+                      f"(last at {last.h:.8g}, mu_c = {m_last.real:.4g}); P_f = {f['P_f']:.6g} +- "
+                      f"{f['P_error']:.2g}", name, 0)
+
+
+def hysteresis(flat: WallBranch, helix: WallBranch):
+    """The interval of h in which both branches are stable: (max of the starts of stability,
+    min of the ends), from the branches' located transitions and ends; None if they do not overlap."""
+    def stable_range(br):
+        hs = br.hs[br.stable]
+        if hs.size == 0:
+            return None
+        lo, hi = float(hs.min()), float(hs.max())
+        for t in br.transitions:
+            if t.kind != "none":
+                if t.h >= hi - 1e-12 or (br.direction > 0 and t.h > lo):
+                    hi = min(max(hi, t.h), t.h) if t.h >= hi else hi
+                if t.h <= lo + 1e-12 or (br.direction < 0 and t.h < hi):
+                    lo = max(min(lo, t.h), t.h) if t.h <= lo else lo
+        return lo, hi
+    a, b = stable_range(flat), stable_range(helix)
+    if a is None or b is None:
+        return None
+    lo, hi = max(a[0], b[0]), min(a[1], b[1])
+    return (lo, hi) if lo < hi else None
