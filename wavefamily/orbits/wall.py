@@ -74,7 +74,7 @@ def wall_scene(links: int, h: float, end_drag: str = "half"):
 class WallPoint:
     """One orbit of a branch, as stored.
 
-    h : parameter; P : P' = omega0 T (nan for a generic system without units); T : period;
+    h : parameter; P : P' = omega0 T (T for a generic system without units); T : period;
     steps : M (flow map of M steps of T/M); mu : non-trivial multipliers, complex, shape (k,)
     (by decreasing modulus); trivial_error : |mu_trivial - 1|; residual; status (OrbitStatus code);
     stability ("stable" | "unstable" | "critical"); flatness : x_rms / y_rms of the middle half of
@@ -123,10 +123,10 @@ def _flatness(state) -> float:
 
 def point_record(h: float, orbit: PeriodicOrbit, omega0: float | None = None) -> dict:
     """The JSON-able record of one orbit at h (see :class:`WallPoint`); P' = omega0 T with
-    ``omega0`` given or from ``orbit.info`` (nan if neither)."""
+    ``omega0`` given or from ``orbit.info`` (T itself if neither: a system without units)."""
     mu = np.asarray(orbit.info.get("nontrivial", []), dtype=complex)
     om = omega0 if omega0 is not None else orbit.info.get("omega0")
-    P = orbit.period * om if om is not None else math.nan
+    P = orbit.period * om if om is not None else orbit.period
     return {"h": float(h), "P": float(P), "T": float(orbit.info.get("T_shoot", orbit.period)),
             "steps": orbit.steps, "mu": [[float(m.real), float(m.imag)] for m in mu],
             "multipliers": [[float(m.real), float(m.imag)] for m in orbit.multipliers],
@@ -507,9 +507,14 @@ def trace_branch(name: str, family_of_steps, start: PeriodicOrbit, h_start: floa
             def step_fn(prev=prev, h_next=h_next):
                 budget.tick()
                 o0 = _orbit_from_record(prev._rec)
-                br = continue_orbits(lambda lam: family_of_steps(lam, prev.steps), o0, prev.h, h_next,
-                                     abs(h_next - prev.h), options=opts, locate_tol=dh_min,
-                                     max_points=int(4 * math.log2(max(2.0, dh / dh_min)) + 12))
+                fam = lambda lam: family_of_steps(lam, prev.steps)  # noqa: E731
+                width = abs(h_next - prev.h)
+                # one step, no location inside continue_orbits (locate_tol = the step: crossings are
+                # located here by brentq); where it fails, again with the step halving down to dh_min
+                br = continue_orbits(fam, o0, prev.h, h_next, width, options=opts, locate_tol=width, max_points=3)
+                if br.status != "done":
+                    br = continue_orbits(fam, o0, prev.h, h_next, width, options=opts, locate_tol=dh_min,
+                                         max_points=int(4 * math.log2(max(2.0, dh / dh_min)) + 12))
                 recs = [point_record(l_, o_, omega0) for l_, o_ in zip(br.lams[1:], br.orbits[1:])]
                 if br.status == "done":
                     o = refine_orbit(family_of_steps, h_next, br.orbits[-1], options=opts,
