@@ -1,10 +1,10 @@
 """The wall transitions as bifurcations of periodic orbits: the full study (issue 10).
 
     PYTHONPATH=$PWD python3 scripts/wall_bifurcations.py [--links 64] [--branches flat,up,down]
-        [--out wall_study] [--end-drag half] [--dh 0.01] [--max-hours 2]
+        [--out wall_study] [--end-drag half] [--dh 0.01] [--max-hours 2] [--commit]
 
-Branches of paper_scene(N, h, wall=True) (SBDF2, dt = 0.02 refined to 0.01 / 0.005 where the
-trivial multiplier is off by more than 1e-6):
+Branches of paper_scene(N, h, wall=True) (SBDF2, dt = 0.02, refined to 0.01 / 0.005 where the
+trivial multiplier is off by more than 1e-6), see wavefamily.orbits.wall.BRANCHES:
 
 * ``flat``  the flat wave, from the straight start at h = 0.35 (simulate, then shooting), continued
   up to 0.45;
@@ -12,8 +12,10 @@ trivial multiplier is off by more than 1e-6):
 * ``down``  the same orbit continued down to 0.30.
 
 Every step and every location solve is a memo in OUT/N{links}/memo (wavefamily.store): a killed
-run resumes where it stopped.  The summary (points without state vectors, transitions,
-hysteresis) is written to OUT/N{links}/study.json (sealed, atomic) and printed.
+run resumes where it stopped (branches may run in separate processes on the same OUT).  The
+summary (points without state vectors, transitions) is written to OUT/N{links}/study.json (sealed,
+atomic) after each branch and printed; with --commit also to wavefamily/orbits/wall_study_N{links}.json
+(merged with the branches already there), which Fig. wall_multipliers reads at the quick level.
 """
 
 import argparse
@@ -23,12 +25,7 @@ import time
 from pathlib import Path
 
 from wavefamily import store
-from wavefamily.orbits import periodic_orbit
-from wavefamily.orbits.chain import ChainSystem
-from wavefamily.orbits.wall import (SOLVER_MODULES, WallBranch, _orbit_from_record, point_record, refine_orbit,
-                                    trace_branch, wall_scene)
-
-BRANCHES = {"flat": (0.35, 0.45), "up": (0.40, 0.45), "down": (0.40, 0.30)}
+from wavefamily.orbits import wall
 
 
 def main(argv=None):
@@ -38,60 +35,37 @@ def main(argv=None):
     ap.add_argument("--out", default="wall_study")
     ap.add_argument("--end-drag", default="half", choices=("half", "full"))
     ap.add_argument("--dh", type=float, default=0.01)
+    ap.add_argument("--dh-min", type=float, default=1.25e-4, help="smallest step (approach of a fold)")
     ap.add_argument("--max-hours", type=float, default=2.0)
     ap.add_argument("--start", type=float, nargs="*", default=None,
                     help="override the start h of each branch given (same order as --branches)")
+    ap.add_argument("--commit", action="store_true", help="merge the summary into wavefamily/orbits/")
     a = ap.parse_args(argv)
-    N = a.links
-    out = Path(a.out) / f"N{N}"
+    out = Path(a.out) / f"N{a.links}"
     out.mkdir(parents=True, exist_ok=True)
-    memo = store.Memo(out / "memo", store.fingerprint(*SOLVER_MODULES))
     t0 = time.perf_counter()
 
     def say(msg):
         print(f"[{time.perf_counter() - t0:7.0f} s] {msg}", file=sys.stderr, flush=True)
 
-    def family_of_steps(h, M):
-        return ChainSystem(wall_scene(N, h, a.end_drag), M)
-
-    def start_at(h):
-        def fn():
-            o = periodic_orbit(wall_scene(N, h, a.end_drag), raise_on_failure=False)
-            o = refine_orbit(family_of_steps, h, o)
-            rec = point_record(h, o)
-            rec["simulation"] = o.info.get("simulation")
-            return rec
-        rec = memo({"what": "start", "links": N, "h": h, "end_drag": a.end_drag}, fn)
-        return _orbit_from_record(rec), rec
-
     names = a.branches.split(",")
-    summary = {"links": N, "end_drag": a.end_drag, "dh": a.dh, "branches": {}}
-    for i, name in enumerate(names):
-        h0, h1 = BRANCHES[name]
-        if a.start and i < len(a.start):
-            h0 = a.start[i]
-        o0, rec0 = start_at(h0)
-        say(f"{name}: start at h = {h0}: P' = {rec0['P']:.9g}, status {rec0['status']}, "
-            f"flatness {rec0['flatness']:.3g}, simulation {rec0.get('simulation')}")
-        if rec0["status"] not in ("converged", "trivial_multiplier_off"):
-            summary["branches"][name] = {"status": "no_start", "start": rec0["status"]}
-            continue
-        br = trace_branch(name, family_of_steps, o0, h0, h1, a.dh, memo=memo,
-                          key={"links": N, "end_drag": a.end_drag, "h_start": h0},
-                          max_seconds=a.max_hours * 3600, progress=say)
-        summary["branches"][name] = branch_summary(br, rec0)
-        store.write_json(out / "study.json", summary, indent=1)
+    starts = {n: h for n, h in zip(names, a.start)} if a.start else None
+
+    def save(summary):
+        store.write_json(out / f"study_{'_'.join(names)}.json", {"summary": summary}, indent=1)
+        if a.commit:
+            path = Path(wall.__file__).parent / wall.STUDY_FILE.format(links=a.links)
+            old = store.read_json(path) if path.exists() else None
+            merged = dict(old["summary"]) if old else {k: v for k, v in summary.items() if k != "branches"}
+            merged["branches"] = {**(old["summary"]["branches"] if old else {}), **summary["branches"]}
+            store.write_json(path, {"summary": merged, "created": store.utc_now(),
+                                    "environment": store.environment(),
+                                    "made_by": "scripts/wall_bifurcations.py " + " ".join(sys.argv[1:])}, indent=1)
+
+    summary = wall.wall_study(a.links, names, memo=wall.study_memo(out / "memo"), end_drag=a.end_drag, dh=a.dh, dh_min=a.dh_min,
+                              starts=starts, max_seconds=a.max_hours * 3600, progress=say, on_branch=save)
+    save(summary)
     print(json.dumps(summary, indent=1))
-
-
-def branch_summary(br: WallBranch, rec0) -> dict:
-    return {"status": br.status, "message": br.message, "start_simulation": rec0.get("simulation"),
-            "points": [{"h": p.h, "P": p.P, "T": p.T, "steps": p.steps, "stability": p.stability,
-                        "max_mu": p.max_mu, "mu": [[m.real, m.imag] for m in p.mu],
-                        "trivial_error": p.trivial_error, "residual": p.residual, "status": p.status,
-                        "flatness": p.flatness} for p in br.points],
-            "transitions": [t.record() for t in br.transitions],
-            "end": br.end.record() if br.end is not None else None}
 
 
 if __name__ == "__main__":

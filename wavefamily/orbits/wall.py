@@ -49,8 +49,8 @@ from wavefamily.errors import SolverError
 from wavefamily.orbits.core import OrbitKind, OrbitOptions, OrbitStatus, PeriodicOrbit, Stability, shoot
 
 __all__ = ["WallPoint", "Transition", "WallBranch", "wall_scene", "refine_orbit", "critical_value",
-           "crossings", "fit_fold", "locate_crossing", "trace_branch", "point_record", "SOLVER_MODULES",
-           "CROSSING_KINDS"]
+           "crossings", "fit_fold", "locate_crossing", "trace_branch", "point_record", "wall_study", "load_study",
+           "study_memo", "SOLVER_MODULES", "CROSSING_KINDS", "BRANCHES", "STUDY_FILE"]
 
 SOLVER_MODULES = ("wavefamily.orbits.chain", "wavefamily.orbits.continuation")
 CROSSING_KINDS = ("branch_point", "period_doubling", "torus")
@@ -572,6 +572,101 @@ def _end_of(name, points, direction, dh_min) -> Transition:
                       f"sqrt law: h(sigma) = h_f + a sigma^2 (+ b sigma^3) fitted through {len(near)} points "
                       f"(last at {last.h:.8g}, mu_c = {m_last.real:.4g}); P_f = {f['P_f']:.6g} +- "
                       f"{f['P_error']:.2g}", name, 0)
+
+
+# ---- the study -------------------------------------------------------------------------------------
+
+#: branch name -> (h at the straight start, h where the tracing stops)
+BRANCHES = {"flat": (0.35, 0.45), "up": (0.40, 0.45), "down": (0.40, 0.30)}
+#: the committed summaries of the study (written by scripts/wall_bifurcations.py --commit)
+STUDY_FILE = "wall_study_N{links}.json"
+
+
+def study_memo(folder):
+    """The :class:`wavefamily.store.Memo` of the study's orbits in ``folder``, keyed by the solvers'
+    source fingerprint (:data:`SOLVER_MODULES`)."""
+    return store.Memo(folder, store.fingerprint(*SOLVER_MODULES))
+
+
+def wall_study(links: int, branches=("flat", "up", "down"), *, memo=None, end_drag: str = "half", dh: float = 0.01,
+               dh_min: float = 1.25e-4,
+               starts: dict | None = None, options: OrbitOptions | None = None, max_seconds: float | None = None,
+               progress=None, on_branch=None) -> dict:
+    """Trace the branches of the wall scene at ``links`` links (:data:`BRANCHES`): each from the
+    orbit reached by :func:`periodic_orbit` from the straight start at its start h (simulate to
+    steady, then shooting; refined), then :func:`trace_branch` to its stop h in steps ``dh``.
+
+    memo : a Memo (:func:`study_memo`) or None; starts : {branch: h_start} overrides;
+    options : OrbitOptions of the continuation steps (default: max_newton = 8, so that a failed
+    step past a fold costs at most 8 Newton iterations);
+    max_seconds : budget per branch; on_branch : callable(summary) after each branch (to save it).
+
+    Returns
+    -------
+    dict (JSON-able): links, end_drag, dh, branches: {name: {status, message, points: [...],
+    transitions: [...], end, start_simulation}} (points without their state vectors).
+    """
+    from wavefamily.orbits.chain import ChainSystem, periodic_orbit
+
+    links = integer("links", links, 2, 4096)
+    end_drag = choice("end_drag", end_drag, ("half", "full"))
+    for b in branches:
+        choice("branches", b, tuple(BRANCHES))
+    say = progress or (lambda m: None)
+    opts = options if options is not None else OrbitOptions(max_newton=8)
+
+    def family_of_steps(h, M):
+        return ChainSystem(wall_scene(links, h, end_drag), M)
+
+    def memo_(k, fn):
+        return memo(k, fn) if memo is not None else fn()
+
+    summary = {"links": links, "end_drag": end_drag, "dh": dh, "dh_min": dh_min, "integrator": "sbdf2",
+               "dt": wall_scene(links, 0.4, end_drag).run.dt, "branches": {}}
+    for name in branches:
+        h0, h1 = BRANCHES[name]
+        if starts and name in starts:
+            h0 = float(starts[name])
+
+        def fn(h0=h0):
+            o = periodic_orbit(wall_scene(links, h0, end_drag), raise_on_failure=False)
+            o = refine_orbit(family_of_steps, h0, o)
+            rec = point_record(h0, o)
+            rec["simulation"] = o.info.get("simulation")
+            return rec
+        rec0 = memo_({"what": "start", "links": links, "h": h0, "end_drag": end_drag}, fn)
+        say(f"{name}: start at h = {h0}: P' = {rec0['P']:.9g}, {rec0['status']}, flatness {rec0['flatness']:.3g}")
+        if rec0["status"] not in ("converged", "trivial_multiplier_off"):
+            summary["branches"][name] = {"status": "no_start", "message": rec0["status"], "points": [],
+                                         "transitions": [], "end": None}
+            continue
+        br = trace_branch(name, family_of_steps, _orbit_from_record(rec0), h0, h1, dh, memo=memo,
+                          key={"links": links, "end_drag": end_drag, "h_start": h0}, options=opts, dh_min=dh_min,
+                          max_seconds=max_seconds, progress=say)
+        summary["branches"][name] = _branch_summary(br, rec0)
+        if on_branch is not None:
+            on_branch(summary)
+    return summary
+
+
+def _branch_summary(br: WallBranch, rec0) -> dict:
+    return {"status": br.status, "message": br.message, "start_simulation": rec0.get("simulation"),
+            "points": [{"h": p.h, "P": p.P, "T": p.T, "steps": p.steps, "stability": p.stability,
+                        "max_mu": p.max_mu, "mu": [[float(m.real), float(m.imag)] for m in p.mu],
+                        "trivial_error": p.trivial_error, "residual": p.residual, "status": p.status,
+                        "flatness": p.flatness} for p in br.points],
+            "transitions": [t.record() for t in br.transitions],
+            "end": br.end.record() if br.end is not None else None}
+
+
+def load_study(links: int, folder=None) -> dict | None:
+    """The committed study summary at ``links`` (``wavefamily/orbits/wall_study_N{links}.json``, sealed
+    by :mod:`wavefamily.store` and verified on read) or None if absent or damaged."""
+    from pathlib import Path
+
+    folder = Path(folder) if folder is not None else Path(__file__).parent
+    rec = store.read_json(folder / STUDY_FILE.format(links=integer("links", links, 2, 4096)))
+    return None if rec is None else rec.get("summary")
 
 
 def hysteresis(flat: WallBranch, helix: WallBranch):
