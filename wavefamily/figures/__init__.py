@@ -19,6 +19,7 @@ FIGURES = [
     "wavefamily.figures.chain_convergence",  # chain -> continuum as N grows
     "wavefamily.figures.selection",          # what selects the scale: the tether half-line problem
     "wavefamily.figures.work_precision",     # error against wall time, every method, one run
+    "wavefamily.figures.wall_multipliers",   # Floquet multipliers of the wall orbits along h (issue 10)
 ]
 
 GROUPS = {

@@ -1,5 +1,13 @@
 """Fig. WallPeriodVSh: P' against h with the wall of Eq. wallforce (y-z plane), 128 links.
 
+Redone with the periodic orbits (issue 10): P'(h) of every branch of the wall scene's orbits
+(:mod:`wavefamily.orbits.wall`: the flat wave, the out-of-plane orbit up and down), solid where
+stable and dashed where not, the located bifurcations marked and named, and the time-stepping
+sweep's points on top.  The branches come from the study at the figure's chain size: at the
+quick level the committed 64-link study (no orbit computed), at the full level computed through
+the memos shared with Fig. wall_multipliers.  The comparisons stay those of the sweep; the
+orbits' rows beside the paper's numbers are Fig. wall_multipliers'.
+
 h is swept up and then down, every run starting from the previous run's final state, so that
 hysteresis at the transitions shows as two values of P' at one h.  The shape is classified by
 its flatness x_rms / y_rms over the middle half of the chain, averaged over whole periods of
@@ -45,11 +53,33 @@ def verdicts(num: dict) -> dict:
 def params(level: str) -> dict:
     if level == "quick":
         return {"links": 64, "h_up": [0.3, 0.38, 0.42, 0.5], "integrator": "sbdf2", "dt": 0.05, "t_max": 800.0,
-                "window": 100.0, "rtol": 1e-3, "seed": 0}
+                "window": 100.0, "rtol": 1e-3, "seed": 0, "orbits": "committed"}
     fine = [round(0.36 + 0.005 * i, 3) for i in range(19)]  # 0.36 .. 0.45 every 0.005
     coarse = [round(0.05 * i, 2) for i in range(1, 8)] + [0.5, 0.55, 0.6]
     return {"links": 128, "h_up": sorted(set(coarse + fine)), "integrator": "sbdf2", "dt": 0.02,
-            "t_max": 6000.0, "window": 150.0, "rtol": 1e-4, "seed": 0}
+            "t_max": 6000.0, "window": 150.0, "rtol": 1e-4, "seed": 0, "orbits": "compute"}
+
+
+def _orbit_tables(p: dict, ctx) -> dict:
+    """The branches of the wall scene's orbits at p["links"] (wall_multipliers.studies): tables
+    ``branches`` (branch id, h, P', stable, flatness) and ``bifurcations`` (branch, kind id, h, error, P')."""
+    from wavefamily.figures import wall_multipliers as wm
+
+    src = p.get("orbits", "committed")
+    st = wm.studies({"links": [p["links"]], "source": src, "dh": 0.01, "dh_min": 1.5e-5}, ctx)
+    br = {k: [] for k in ("branch", "h", "P", "stable", "flatness")}
+    bf = {k: [] for k in ("branch", "kind", "h", "error", "P")}
+    for s in st.values():
+        for name, b in s["branches"].items():
+            for q in b["points"]:
+                for col, val in zip(br, (wm.BRANCH_IDS[name], q["h"], q["P"], q["stability"] == "stable",
+                                         q["flatness"])):
+                    br[col].append(float(val))
+            for t in b["transitions"]:
+                for col, val in zip(bf, (wm.BRANCH_IDS[name], wm.KIND_IDS[t["kind"]], t["h"], t["error"], t["P"])):
+                    bf[col].append(float(val))
+    return {"branches": {k: np.array(v, dtype=float) for k, v in br.items()},
+            "bifurcations": {k: np.array(v, dtype=float) for k, v in bf.items()}}
 
 
 def _flatness(pt):
@@ -124,15 +154,42 @@ def compute(p: dict, ctx) -> FigureData:
         "transitions_up": [f"{a}..{b}: {k}" for a, b, k in jumps],
         "verdict_numbers": num,
     }
-    return FigureData(tables={"points": cols}, meta=meta, comparisons=tuple(comps))
+    orbits = _orbit_tables(p, ctx)
+    meta["orbits"] = (f"{orbits['branches']['h'].size} orbits on the branches at {N} links "
+                      f"({'the committed study' if p.get('orbits', 'committed') == 'committed' else 'computed'})")
+    return FigureData(tables={"points": cols, **orbits}, meta=meta, comparisons=tuple(comps))
 
 
 def plot(data: FigureData, stem) -> None:
     import matplotlib.pyplot as plt
 
+    from wavefamily.figures.wall_multipliers import BRANCH_IDS, KIND_IDS
+
     t = data.tables["points"]
-    fig, (a, b) = plt.subplots(2, 1, figsize=(6, 6), sharex=True)
-    for d, mk, col, lab in ((1, "o", "blue", "h up"), (-1, "x", "red", "h down")):
+    fig, (a, b) = plt.subplots(2, 1, figsize=(6.5, 7), sharex=True)
+    ob = data.tables.get("branches")
+    names = {v: k for k, v in BRANCH_IDS.items()}
+    colours = {"flat": "green", "up": "purple", "down": "purple"}
+    if ob is not None and ob["h"].size:
+        for bid in sorted(set(ob["branch"].astype(int))):
+            sel = ob["branch"] == bid
+            h, P, st, fl = ob["h"][sel], ob["P"][sel], ob["stable"][sel], ob["flatness"][sel]
+            o = np.argsort(h)
+            h, P, st, fl = h[o], P[o], st[o], fl[o]
+            for i in range(len(h) - 1):  # solid where both ends are stable, dashed otherwise
+                ls = "-" if st[i] and st[i + 1] else "--"
+                a.plot(h[i:i + 2], P[i:i + 2], ls, color=colours[names[bid]], lw=1.4)
+                b.plot(h[i:i + 2], fl[i:i + 2], ls, color=colours[names[bid]], lw=1.0)
+            a.plot([], [], "-", color=colours[names[bid]], label=f"orbits: {names[bid]} (dashed: unstable)")
+        bf = data.tables["bifurcations"]
+        kinds = {v: k for k, v in KIND_IDS.items()}
+        for i in range(bf["h"].size):
+            if not np.isfinite(bf["P"][i]):
+                continue
+            a.plot(bf["h"][i], bf["P"][i], "k*", ms=9)
+            a.annotate(f"{kinds[int(bf['kind'][i])].replace('_', ' ')}\nh = {bf['h'][i]:.5f}",
+                       (bf["h"][i], bf["P"][i]), textcoords="offset points", xytext=(5, 5), fontsize=7)
+    for d, mk, col, lab in ((1, "o", "blue", "sweep h up"), (-1, "x", "red", "sweep h down")):
         sel = t["direction"] == d
         a.errorbar(t["h"][sel], t["period"][sel], yerr=t["period_err"][sel], fmt=mk, color=col, mfc="none",
                    label=lab)
@@ -143,7 +200,7 @@ def plot(data: FigureData, stem) -> None:
             ax.axvline(x, color="gray", lw=0.6, ls=":")
     a.set_ylabel("P' = omega0 P")
     a.set_title(f"Fig. WallPeriodVSh ({data.meta.get('links', '?')}-link chain, wall of Eq. wallforce)")
-    b.set_ylabel("flatness x_rms / y_rms")
+    b.set_ylabel("flatness x_rms / y_rms\n(orbits: start snapshot)")
     b.set_xlabel("h = alpha")
     a.legend(fontsize=8)
     fig.tight_layout()

@@ -1,0 +1,71 @@
+"""The wall-orbit figures (Fig. WallPeriodVSh redone, wall_multipliers) from a synthetic study:
+the verdicts follow the located numbers, the tables carry every multiplier, the plots render."""
+
+import math
+
+import numpy as np
+import pytest
+
+from wavefamily.figures import wall_multipliers as wm
+from wavefamily.figures._framework import Context
+
+
+def _summary(h_low, h_high, err=1e-5):
+    def pts(hs, stable, mus):
+        return [{"h": h, "P": 20.0 + h, "T": 21.0, "steps": 1000, "stability": "stable" if s else "unstable",
+                 "max_mu": max(abs(complex(*m)) for m in mu), "mu": mu, "trivial_error": 1e-8, "residual": 1e-12,
+                 "status": "converged", "flatness": 0.02} for h, s, mu in zip(hs, stable, mus)]
+
+    def fold(h, branch):
+        return {"kind": "fold", "h": h, "error": err, "bracket": [h - 1e-4, h], "multiplier": [0.9, 0.0],
+                "P": 21.0, "located": True, "method": "sqrt law", "branch": branch, "evaluations": 0}
+    return {"links": 64, "end_drag": "half", "dt": 0.02, "dh": 0.01, "branches": {
+        "flat": {"status": "ended", "message": "no orbit", "points": pts([0.35, 0.36, 0.37], [1, 1, 1],
+                                                                         [[[0.1, 0.0]], [[0.5, 0.0]], [[0.9, 0.0]]]),
+                 "transitions": [fold(h_low, "flat")], "end": fold(h_low, "flat")},
+        "up": {"status": "ended", "message": "no orbit", "points": pts([0.40, 0.405], [1, 1],
+                                                                       [[[0.1, 0.2], [0.1, -0.2]], [[0.8, 0.0]]]),
+               "transitions": [fold(h_high, "up")], "end": fold(h_high, "up")},
+        "down": {"status": "ended", "message": "no orbit", "points": pts([0.40, 0.36], [1, 1],
+                                                                         [[[0.1, 0.0]], [[0.7, 0.0]]]),
+                 "transitions": [], "end": None}}}
+
+
+@pytest.mark.parametrize("h_low,h_high,agree", [(0.38, 0.41, (True, False)), (0.36, 0.4301, (False, True))])
+def test_wall_multipliers_verdicts_from_located_numbers(monkeypatch, tmp_path, h_low, h_high, agree):
+    from wavefamily.orbits import wall
+
+    monkeypatch.setattr(wall, "load_study", lambda N, folder=None: _summary(h_low, h_high))
+    data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None))
+    low, high = [c for c in data.comparisons if c.statement.startswith("h ~ ")]
+    assert (low.agrees, high.agrees) == agree  # |h - paper| <= 1e-5 + H_TOL (0.01)
+    assert low.ours == h_low and low.uncertainty == 1e-5
+    # the 64-link sweep brackets (0.30, 0.38) and (0.38, 0.42) contain 0.38 and 0.41, 0.36 and 0.4101
+    sweep = [c for c in data.comparisons if c.statement.startswith("the same transition")]
+    assert [c.agrees for c in sweep] == [0.30 - 1e-5 <= h_low <= 0.38 + 1e-5, 0.38 - 1e-5 <= h_high <= 0.42 + 1e-5]
+    assert wm.verdicts(data.meta["verdict_numbers"])[f"flat_to_helix_64"] == agree[0]
+    # every multiplier of every point is in the table (3 + 3 + 2)
+    assert data.tables["multipliers"]["h"].size == 8
+    assert data.meta["hysteresis"]["64"] == (0.36, 0.37)  # stable flat 0.35-0.37, out of plane 0.36-0.405
+
+
+def test_wall_multipliers_without_a_study(monkeypatch, tmp_path):
+    from wavefamily.orbits import wall
+
+    monkeypatch.setattr(wall, "load_study", lambda N, folder=None: None)
+    data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None))
+    assert data.comparisons == () and data.tables["multipliers"]["h"].size == 0
+
+
+@pytest.mark.slow
+def test_wall_figures_render(monkeypatch, tmp_path):
+    """Both figures' plots from the synthetic study (slow: matplotlib)."""
+    from wavefamily.figures import wall_period_vs_h as wp
+    from wavefamily.orbits import wall
+
+    monkeypatch.setattr(wall, "load_study", lambda N, folder=None: _summary(0.38, 0.41))
+    data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None))
+    wm.plot(data, tmp_path / "wm")
+    assert (tmp_path / "wm.png").stat().st_size > 0
+    orbits = wp._orbit_tables(wp.params("quick"), Context("t", tmp_path, stream=None))
+    assert orbits["branches"]["h"].size == 7 and orbits["bifurcations"]["h"].size == 2

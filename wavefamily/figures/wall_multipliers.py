@@ -1,0 +1,192 @@
+"""The wall transitions as bifurcations: the leading Floquet multipliers of the wall scene's
+periodic orbits in the complex plane along each branch (unit circle drawn), and the located
+transitions beside the paper's h ~ 0.385 and 0.425 and the time-stepping sweeps' brackets.
+
+Branches (:mod:`wavefamily.orbits.wall`): the flat wave continued up from h = 0.35, the
+out-of-plane (flattened helix) orbit continued up and down from the straight start near 0.40,
+Eq. microtubule with Eq. wallforce, SBDF2 dt = 0.02 refined where the trivial multiplier is off
+by more than 1e-6.  Quick level: the committed study (``wavefamily/orbits/wall_study_N64.json``,
+written by ``scripts/wall_bifurcations.py --commit``, sealed and verified on read) -- no orbit is
+computed; full level: the study recomputed at 64 and 128 links through this figure's memos.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from wavefamily.figures._framework import Comparison, FigureData
+
+NAME = "wall_multipliers"
+PAPER_LABEL = None
+TITLE = "Floquet multipliers of the wall scene's orbits along h: the transitions as bifurcations"
+
+BRANCH_IDS = {"flat": 0, "up": 1, "down": 2}
+KIND_IDS = {"fold": 0, "branch_point": 1, "period_doubling": 2, "torus": 3, "none": 4}
+H_TOL = 0.01  # "h ~ 0.385": the paper's h read as +- 0.01 (as in Fig. WallPeriodVSh), on top of our error
+
+#: the paper's transitions (sweep up): verdict key, h, which end of which branch it is
+TRANSITIONS = (("flat_to_helix", 0.385, "flat", "the flat wave's end or loss of stability (sweep up)"),
+               ("helix_to_flat", 0.425, "up", "the out-of-plane orbit's upper end (sweep up)"))
+
+#: the time-stepping sweeps' brackets (h up then down, each run from the previous state): 128 links,
+#: SBDF2 dt 0.02, steps 0.005 (Fig. WallPeriodVSh full level, paper_figures/full/REPORT.md and
+#: erratum 13): up: flat -> helix in (0.380, 0.385), helix -> nearly flat in (0.405, 0.410); down:
+#: the helix persists to 0.35.  64 links, quick level (dt 0.05, h in {0.3, 0.38, 0.42, 0.5}):
+#: (0.30, 0.38) and (0.38, 0.42) (paper_figures/data/wall_period_vs_h.json).
+SWEEP_BRACKETS = {128: {"flat_to_helix": (0.380, 0.385), "helix_to_flat": (0.405, 0.410)},
+                  64: {"flat_to_helix": (0.30, 0.38), "helix_to_flat": (0.38, 0.42)}}
+
+
+def verdicts(num: dict) -> dict:
+    """``num[f"{key}_{N}"]`` = [h, error] of the located transition (or None: not found) for each
+    key of TRANSITIONS and each chain size N in ``num["links"]``.  Verdicts:
+    ``{key}_{N}``: |h - paper| <= error + H_TOL; ``{key}_{N}_in_sweep``: h within the sweep's bracket
+    at N links (SWEEP_BRACKETS), widened by the error."""
+    v = {}
+    for N in num["links"]:
+        for key, target, _, _ in TRANSITIONS:
+            b = num.get(f"{key}_{N}")
+            v[f"{key}_{N}"] = b is not None and bool(abs(b[0] - target) <= b[1] + H_TOL)
+            br = SWEEP_BRACKETS.get(int(N), {}).get(key)
+            if br is not None:
+                v[f"{key}_{N}_in_sweep"] = b is not None and bool(br[0] - b[1] <= b[0] <= br[1] + b[1])
+    return v
+
+
+def params(level: str) -> dict:
+    if level == "quick":
+        return {"links": [64], "source": "committed"}
+    return {"links": [64, 128], "source": "compute", "dh": 0.01, "dh_min": 1.5e-5}
+
+
+def studies(p: dict, ctx) -> dict:
+    """{N: study summary} from the committed files (quick) or computed through the shared memos
+    ``cache/wall_orbits`` (full; Fig. WallPeriodVSh reads the same)."""
+    from wavefamily.orbits import wall
+
+    out = {}
+    shared = None if p["source"] == "committed" else ctx.shared("wall_orbits", *wall.SOLVER_MODULES)
+    for N in p["links"]:
+        if p["source"] == "committed":
+            s = wall.load_study(N)
+        else:  # memos shared with Fig. WallPeriodVSh (cache/wall_orbits), keyed by the solvers' source
+            s = wall.wall_study(N, memo=shared.memo, dh=p["dh"], dh_min=p["dh_min"], progress=ctx.progress)
+        if s is not None:
+            out[N] = s
+    return out
+
+
+def located(summary: dict, branch: str):
+    """The transition ending (or destabilising) ``branch``: its first located transition where the
+    branch leaves stability, or its end; None if the branch has neither."""
+    b = summary["branches"].get(branch)
+    if not b:
+        return None
+    for t in b["transitions"]:
+        if t["kind"] != "none" and math.isfinite(t["h"]):
+            return t
+    return None
+
+
+def compute(p: dict, ctx) -> FigureData:
+    st = studies(p, ctx)
+    mul = {k: [] for k in ("links", "branch", "h", "re", "im", "stable")}
+    pts = {k: [] for k in ("links", "branch", "h", "P", "stable", "max_mu", "flatness", "trivial_error")}
+    trs = {k: [] for k in ("links", "branch", "kind", "h", "error", "P")}
+    num = {"links": sorted(st)}
+    comps = []
+    hyst = {}
+    for N, s in sorted(st.items()):
+        for name, b in s["branches"].items():
+            for q in b["points"]:
+                for re_, im_ in q["mu"]:
+                    for col, val in zip(("links", "branch", "h", "re", "im", "stable"),
+                                        (N, BRANCH_IDS[name], q["h"], re_, im_, q["stability"] == "stable")):
+                        mul[col].append(float(val))
+                for col, val in zip(pts, (N, BRANCH_IDS[name], q["h"], q["P"], q["stability"] == "stable",
+                                          q["max_mu"], q["flatness"], q["trivial_error"])):
+                    pts[col].append(float(val))
+            for t in b["transitions"]:
+                for col, val in zip(trs, (N, BRANCH_IDS[name], KIND_IDS[t["kind"]], t["h"], t["error"], t["P"])):
+                    trs[col].append(float(val))
+        for key, target, branch, label in TRANSITIONS:
+            t = located(s, branch)
+            num[f"{key}_{N}"] = None if t is None else [float(t["h"]), float(t["error"])]
+        # the hysteresis: where both the flat and the out-of-plane orbit are stable
+        flat = [q["h"] for q in s["branches"].get("flat", {}).get("points", []) if q["stability"] == "stable"]
+        oop = [q["h"] for nm in ("up", "down") for q in s["branches"].get(nm, {}).get("points", [])
+               if q["stability"] == "stable"]
+        hyst[N] = (max(min(flat), min(oop)), min(max(flat), max(oop))) if flat and oop else None
+    v = verdicts(num)
+    for N, s in sorted(st.items()):
+        for key, target, branch, label in TRANSITIONS:
+            b = num[f"{key}_{N}"]
+            t = located(s, branch)
+            br = SWEEP_BRACKETS.get(int(N), {}).get(key)
+            if b is None:
+                comps.append(Comparison(statement=f"h ~ {target}: {label}, periodic orbits, {N} links",
+                                        paper=f"h ~ {target}", ours="not located", uncertainty=None,
+                                        method=f"branch {branch!r}: {s['branches'].get(branch, {}).get('message')}",
+                                        agrees=v[f"{key}_{N}"]))
+                continue
+            how = (f"{t['kind']} of the {branch!r} branch: {t['method']}; free-end drag {s['end_drag']!r}, "
+                   f"SBDF2 dt {s['dt']} refined where the trivial multiplier is off by > 1e-6")
+            comps.append(Comparison(statement=f"h ~ {target}: {label}, periodic orbits, {N} links",
+                                    paper=f"h ~ {target}", ours=b[0], uncertainty=b[1], method=how,
+                                    agrees=v[f"{key}_{N}"]))
+            if br is not None:
+                comps.append(Comparison(
+                    statement=f"the same transition against the time-stepping sweep's bracket, {N} links",
+                    paper=f"sweep: ({br[0]:g}, {br[1]:g})", ours=b[0], uncertainty=b[1],
+                    method="the located h within the bracket (SWEEP_BRACKETS: provenance in the module)",
+                    agrees=v[f"{key}_{N}_in_sweep"]))
+        hy = hyst[N]
+        comps.append(Comparison(
+            statement=f"hysteresis: h where a flat and an out-of-plane orbit are both stable, {N} links "
+                      "(the paper does not say)", paper="not stated",
+            ours="none found" if hy is None else f"[{hy[0]:.6g}, {hy[1]:.6g}] (computed points)",
+            uncertainty=None, method="stable points of the branches (bounded by the located transitions)",
+            agrees=None))
+    meta = {"level_note": ("quick: the committed 64-link study (no orbit computed in this run)"
+                           if p["source"] == "committed" else "full: the study computed at 64 and 128 links"),
+            "studies": {str(N): {"end_drag": s["end_drag"], "dt": s["dt"], "dh": s["dh"],
+                                 "branches": {n: {"status": b["status"], "message": b["message"],
+                                                  "transitions": b["transitions"]}
+                                              for n, b in s["branches"].items()}} for N, s in st.items()},
+            "hysteresis": {str(N): hy for N, hy in hyst.items()},
+            "verdict_numbers": num}
+    tables = {"multipliers": {k: np.array(v, dtype=float) for k, v in mul.items()},
+              "points": {k: np.array(v, dtype=float) for k, v in pts.items()},
+              "transitions": {k: np.array(v, dtype=float) for k, v in trs.items()}}
+    return FigureData(tables=tables, meta=meta, comparisons=tuple(comps))
+
+
+def plot(data: FigureData, stem) -> None:
+    import matplotlib.pyplot as plt
+
+    m = data.tables["multipliers"]
+    names = {v: k for k, v in BRANCH_IDS.items()}
+    present = sorted({(int(N), int(b)) for N, b in zip(m["links"], m["branch"])}) if m["h"].size else []
+    n = max(1, len(present))
+    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.4), squeeze=False)
+    th = np.linspace(0, 2 * np.pi, 400)
+    for ax, (N, b) in zip(axes[0], present or [(0, 0)]):
+        ax.plot(np.cos(th), np.sin(th), color="k", lw=0.8)
+        sel = (m["links"] == N) & (m["branch"] == b)
+        if sel.any():
+            sc = ax.scatter(m["re"][sel], m["im"][sel], c=m["h"][sel], cmap="viridis", s=14)
+            fig.colorbar(sc, ax=ax, fraction=0.046, pad=0.04, label="h")
+        ax.set_aspect("equal")
+        ax.set_xlim(-1.2, 1.2)
+        ax.set_ylim(-1.2, 1.2)
+        ax.axhline(0, color="gray", lw=0.4)
+        ax.axvline(0, color="gray", lw=0.4)
+        ax.set_title(f"{names.get(b, '?')} branch, {N} links", fontsize=9)
+        ax.set_xlabel("Re mu")
+    axes[0][0].set_ylabel("Im mu")
+    fig.suptitle("Leading non-trivial Floquet multipliers along h (unit circle: stability boundary)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(stem.with_suffix(".png"), dpi=120)
+    fig.savefig(stem.with_suffix(".pdf"))
