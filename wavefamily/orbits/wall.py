@@ -656,7 +656,9 @@ def _branch_summary(br: WallBranch, rec0) -> dict:
                         "trivial_error": p.trivial_error, "residual": p.residual, "status": p.status,
                         "flatness": p.flatness} for p in br.points],
             "transitions": [t.record() for t in br.transitions],
-            "end": br.end.record() if br.end is not None else None}
+            "end": br.end.record() if br.end is not None else None,
+            # the last point's flow-map state (to restart there, e.g. a time-stepping check of the end)
+            "last_vector": [float(v) for v in br.points[-1].vector] if br.points else None}
 
 
 def load_study(links: int, folder=None) -> dict | None:
