@@ -40,6 +40,7 @@ def main(argv=None):
     ap.add_argument("--start", type=float, nargs="*", default=None,
                     help="override the start h of each branch given (same order as --branches)")
     ap.add_argument("--commit", action="store_true", help="merge the summary into wavefamily/orbits/")
+    ap.add_argument("--replay", action="store_true", help="compute nothing: the summary of what is stored")
     a = ap.parse_args(argv)
     out = Path(a.out) / f"N{a.links}"
     out.mkdir(parents=True, exist_ok=True)
@@ -63,7 +64,8 @@ def main(argv=None):
                                     "made_by": "scripts/wall_bifurcations.py " + " ".join(sys.argv[1:])}, indent=1)
 
     summary = wall.wall_study(a.links, names, memo=wall.study_memo(out / "memo"), end_drag=a.end_drag, dh=a.dh, dh_min=a.dh_min,
-                              starts=starts, max_seconds=a.max_hours * 3600, progress=say, on_branch=save)
+                              starts=starts, max_seconds=a.max_hours * 3600, progress=say, on_branch=save,
+                              replay=a.replay)
     save(summary)
     print(json.dumps(summary, indent=1))
 

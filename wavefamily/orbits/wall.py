@@ -438,7 +438,8 @@ def _sigma(p: WallPoint) -> float:
 def trace_branch(name: str, family_of_steps, start: PeriodicOrbit, h_start: float, h_stop: float, dh: float, *,
                  memo=None, key: dict | None = None, options: OrbitOptions | None = None, dh_min: float = 1.25e-4,
                  locate_tol: float = 1e-5, trivial_tol: float = 1e-6, max_refine: int = 2,
-                 max_solves: int = 400, max_seconds: float | None = None, progress=None) -> WallBranch:
+                 max_solves: int = 400, max_seconds: float | None = None, progress=None,
+                 replay: bool = False) -> WallBranch:
     """Trace a branch from ``start`` (an orbit at h_start) towards h_stop in steps dh.
 
     Each step is one call of :func:`continue_orbits` from the last point to the next grid value
@@ -452,6 +453,8 @@ def trace_branch(name: str, family_of_steps, start: PeriodicOrbit, h_start: floa
         (added to every memo key).
     max_solves, max_seconds : the budget (orbit solves; a BudgetExceeded ends with status "budget").
     progress : callable(str) or None
+    replay : only read the memo (compute nothing): the branch as far as it was stored, status "budget"
+        at the first step not stored.
 
     Returns
     -------
@@ -469,7 +472,11 @@ def trace_branch(name: str, family_of_steps, start: PeriodicOrbit, h_start: floa
     opts = options if options is not None else OrbitOptions()
 
     def memo_(k, fn):
-        return memo(k, fn) if memo is not None else fn()
+        if memo is None:
+            return fn()
+        if replay and not memo.path(k).exists():  # replay: stored results only, stop at the first missing one
+            raise BudgetExceeded("replay (stored results only)", 0, 1)
+        return memo(k, fn)
 
     def solve_at(h, near: WallPoint):
         """One refined shooting solve at h from a stored point (for the location)."""
@@ -541,8 +548,10 @@ def trace_branch(name: str, family_of_steps, start: PeriodicOrbit, h_start: floa
                     transitions.append(end)
                     say(f"  {name}: ends at h = {end.h:.8g} +- {end.error:.2g}: {end.kind} ({end.method})")
                 break
-    except BudgetExceeded:
-        status, message = "budget", f"budget used up ({budget.used} orbit solves)"
+    except BudgetExceeded as exc:
+        status = "budget"
+        message = ("replay: the stored steps end here" if replay else
+                   f"budget used up ({budget.used} orbit solves, {exc})")
     return WallBranch(name=name, direction=direction, points=tuple(points), transitions=tuple(transitions),
                       status=status, message=message, end=end)
 
@@ -591,7 +600,7 @@ def study_memo(folder):
 def wall_study(links: int, branches=("flat", "up", "down"), *, memo=None, end_drag: str = "half", dh: float = 0.01,
                dh_min: float = 1.25e-4,
                starts: dict | None = None, options: OrbitOptions | None = None, max_seconds: float | None = None,
-               progress=None, on_branch=None) -> dict:
+               progress=None, on_branch=None, replay: bool = False) -> dict:
     """Trace the branches of the wall scene at ``links`` links (:data:`BRANCHES`): each from the
     orbit reached by :func:`periodic_orbit` from the straight start at its start h (simulate to
     steady, then shooting; refined), then :func:`trace_branch` to its stop h in steps ``dh``.
@@ -599,7 +608,8 @@ def wall_study(links: int, branches=("flat", "up", "down"), *, memo=None, end_dr
     memo : a Memo (:func:`study_memo`) or None; starts : {branch: h_start} overrides;
     options : OrbitOptions of the continuation steps (default: max_newton = 8, so that a failed
     step past a fold costs at most 8 Newton iterations);
-    max_seconds : budget per branch; on_branch : callable(summary) after each branch (to save it).
+    max_seconds : budget per branch; on_branch : callable(summary) after each branch (to save it);
+    replay : build the summary from the memo only (compute nothing; see :func:`trace_branch`).
 
     Returns
     -------
@@ -634,7 +644,12 @@ def wall_study(links: int, branches=("flat", "up", "down"), *, memo=None, end_dr
             rec = point_record(h0, o)
             rec["simulation"] = o.info.get("simulation")
             return rec
-        rec0 = memo_({"what": "start", "links": links, "h": h0, "end_drag": end_drag}, fn)
+        k0 = {"what": "start", "links": links, "h": h0, "end_drag": end_drag}
+        if replay and (memo is None or not memo.path(k0).exists()):
+            summary["branches"][name] = {"status": "no_start", "message": "replay: start not stored", "points": [],
+                                         "transitions": [], "end": None, "last_vector": None}
+            continue
+        rec0 = memo_(k0, fn)
         say(f"{name}: start at h = {h0}: P' = {rec0['P']:.9g}, {rec0['status']}, flatness {rec0['flatness']:.3g}")
         if rec0["status"] not in ("converged", "trivial_multiplier_off"):
             summary["branches"][name] = {"status": "no_start", "message": rec0["status"], "points": [],
@@ -642,7 +657,7 @@ def wall_study(links: int, branches=("flat", "up", "down"), *, memo=None, end_dr
             continue
         br = trace_branch(name, family_of_steps, _orbit_from_record(rec0), h0, h1, dh, memo=memo,
                           key={"links": links, "end_drag": end_drag, "h_start": h0}, options=opts, dh_min=dh_min,
-                          max_seconds=max_seconds, progress=say)
+                          max_seconds=max_seconds, progress=say, replay=replay)
         summary["branches"][name] = _branch_summary(br, rec0)
         if on_branch is not None:
             on_branch(summary)
