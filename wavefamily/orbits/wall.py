@@ -684,25 +684,3 @@ def load_study(links: int, folder=None) -> dict | None:
     folder = Path(folder) if folder is not None else Path(__file__).parent
     rec = store.read_json(folder / STUDY_FILE.format(links=integer("links", links, 2, 4096)))
     return None if rec is None else rec.get("summary")
-
-
-def hysteresis(flat: WallBranch, helix: WallBranch):
-    """The interval of h in which both branches are stable: (max of the starts of stability,
-    min of the ends), from the branches' located transitions and ends; None if they do not overlap."""
-    def stable_range(br):
-        hs = br.hs[br.stable]
-        if hs.size == 0:
-            return None
-        lo, hi = float(hs.min()), float(hs.max())
-        for t in br.transitions:
-            if t.kind != "none":
-                if t.h >= hi - 1e-12 or (br.direction > 0 and t.h > lo):
-                    hi = min(max(hi, t.h), t.h) if t.h >= hi else hi
-                if t.h <= lo + 1e-12 or (br.direction < 0 and t.h < hi):
-                    lo = max(min(lo, t.h), t.h) if t.h <= lo else lo
-        return lo, hi
-    a, b = stable_range(flat), stable_range(helix)
-    if a is None or b is None:
-        return None
-    lo, hi = max(a[0], b[0]), min(a[1], b[1])
-    return (lo, hi) if lo < hi else None
