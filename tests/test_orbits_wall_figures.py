@@ -36,7 +36,7 @@ def test_wall_multipliers_verdicts_from_located_numbers(monkeypatch, tmp_path, h
     from wavefamily.orbits import wall
 
     monkeypatch.setattr(wall, "load_study", lambda N, folder=None: _summary(h_low, h_high))
-    data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None))
+    data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None, fingerprint="t"))
     low, high = [c for c in data.comparisons if c.statement.startswith("h ~ ")]
     assert (low.agrees, high.agrees) == agree  # |h - paper| <= 1e-5 + H_TOL (0.01)
     assert low.ours == h_low and low.uncertainty == 1e-5
@@ -53,7 +53,7 @@ def test_wall_multipliers_without_a_study(monkeypatch, tmp_path):
     from wavefamily.orbits import wall
 
     monkeypatch.setattr(wall, "load_study", lambda N, folder=None: None)
-    data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None))
+    data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None, fingerprint="t"))
     assert data.comparisons == () and data.tables["multipliers"]["h"].size == 0
 
 
@@ -64,8 +64,8 @@ def test_wall_figures_render(monkeypatch, tmp_path):
     from wavefamily.orbits import wall
 
     monkeypatch.setattr(wall, "load_study", lambda N, folder=None: _summary(0.38, 0.41))
-    data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None))
+    data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None, fingerprint="t"))
     wm.plot(data, tmp_path / "wm")
     assert (tmp_path / "wm.png").stat().st_size > 0
-    orbits = wp._orbit_tables(wp.params("quick"), Context("t", tmp_path, stream=None))
+    orbits = wp._orbit_tables(wp.params("quick"), Context("t", tmp_path, stream=None, fingerprint="t"))
     assert orbits["branches"]["h"].size == 7 and orbits["bifurcations"]["h"].size == 2
