@@ -20,6 +20,7 @@ FIGURES = [
     "wavefamily.figures.selection",          # what selects the scale: the tether half-line problem
     "wavefamily.figures.work_precision",     # error against wall time, every method, one run
     "wavefamily.figures.obstacles_chaos",    # lambda_max near a post / among posts (issue 11)
+    "wavefamily.figures.wall_multipliers",   # Floquet multipliers of the wall orbits along h (issue 10)
 ]
 
 GROUPS = {
