@@ -61,6 +61,8 @@ def main(argv=None):
             merged["branches"] = {**(old["summary"]["branches"] if old else {}), **summary["branches"]}
             store.write_json(path, {"summary": merged, "created": store.utc_now(),
                                     "environment": store.environment(),
+                                    # the solvers' source that computed the memos behind it (its memo key)
+                                    "solver_fingerprint": store.fingerprint(*wall.SOLVER_MODULES),
                                     "made_by": "scripts/wall_bifurcations.py " + " ".join(sys.argv[1:])}, indent=1)
 
     summary = wall.wall_study(a.links, names, memo=wall.study_memo(out / "memo"), end_drag=a.end_drag, dh=a.dh, dh_min=a.dh_min,

@@ -58,7 +58,10 @@ def verdicts(num: dict) -> dict:
 def params(level: str) -> dict:
     if level == "quick":
         return {"links": [64], "source": "committed"}
-    return {"links": [64, 128], "source": "compute", "dh": 0.01, "dh_min": 1.5e-5}
+    # the study takes hours at 64 links and more at 128 on this machine: the figure reads the committed
+    # studies at both levels (with their solver fingerprints checked, see meta["provenance"]); the study
+    # itself runs in scripts/wall_bifurcations.py (resumable) or with source="compute" in params
+    return {"links": [64, 128], "source": "committed", "dh": 0.01, "dh_min": 1.5e-5}
 
 
 def studies(p: dict, ctx) -> dict:
@@ -149,8 +152,14 @@ def compute(p: dict, ctx) -> FigureData:
             ours="none found" if hy is None else f"[{hy[0]:.6g}, {hy[1]:.6g}] (computed points)",
             uncertainty=None, method="stable points of the branches (bounded by the located transitions)",
             agrees=None))
-    meta = {"level_note": ("quick: the committed 64-link study (no orbit computed in this run)"
-                           if p["source"] == "committed" else "full: the study computed at 64 and 128 links"),
+    prov = {str(N): s.get("provenance") for N, s in st.items()}
+    stale = [N for N, pr in prov.items() if pr is not None and not pr["current"]]
+    meta = {"level_note": ((f"the committed studies at {', '.join(map(str, sorted(st)))} links (no orbit computed "
+                            "in this run; made by scripts/wall_bifurcations.py)"
+                            + (f"; computed by an earlier solver source at {', '.join(stale)} links "
+                               "(fingerprints in meta['provenance']): rerun the script to recompute" if stale else ""))
+                           if p["source"] == "committed" else "the study computed at 64 and 128 links"),
+            "provenance": prov,
             "studies": {str(N): {"end_drag": s["end_drag"], "dt": s["dt"], "dh": s["dh"],
                                  "branches": {n: {"status": b["status"], "message": b["message"],
                                                   "transitions": b["transitions"]}

@@ -57,7 +57,8 @@ def params(level: str) -> dict:
     fine = [round(0.36 + 0.005 * i, 3) for i in range(19)]  # 0.36 .. 0.45 every 0.005
     coarse = [round(0.05 * i, 2) for i in range(1, 8)] + [0.5, 0.55, 0.6]
     return {"links": 128, "h_up": sorted(set(coarse + fine)), "integrator": "sbdf2", "dt": 0.02,
-            "t_max": 6000.0, "window": 150.0, "rtol": 1e-4, "seed": 0, "orbits": "compute"}
+            "t_max": 6000.0, "window": 150.0, "rtol": 1e-4, "seed": 0,
+            "orbits": "committed"}  # the orbit study takes hours: scripts/wall_bifurcations.py (Fig. wall_multipliers)
 
 
 def _orbit_tables(p: dict, ctx) -> dict:

@@ -678,9 +678,20 @@ def _branch_summary(br: WallBranch, rec0) -> dict:
 
 def load_study(links: int, folder=None) -> dict | None:
     """The committed study summary at ``links`` (``wavefamily/orbits/wall_study_N{links}.json``, sealed
-    by :mod:`wavefamily.store` and verified on read) or None if absent or damaged."""
+    by :mod:`wavefamily.store` and verified on read) or None if absent or damaged.
+
+    The summary carries ``provenance``: when and by which command it was made, the solver source
+    fingerprint that computed it and whether that is the current source's (``current``: False means
+    the solvers changed since; rerun ``scripts/wall_bifurcations.py`` to recompute through the memos).
+    """
     from pathlib import Path
 
     folder = Path(folder) if folder is not None else Path(__file__).parent
     rec = store.read_json(folder / STUDY_FILE.format(links=integer("links", links, 2, 4096)))
-    return None if rec is None else rec.get("summary")
+    if rec is None:
+        return None
+    made = rec.get("solver_fingerprint")
+    now = store.fingerprint(*SOLVER_MODULES)
+    return {**rec["summary"], "provenance": {"created": rec.get("created"), "made_by": rec.get("made_by"),
+                                             "solver_fingerprint": made, "current_fingerprint": now,
+                                             "current": made == now}}
