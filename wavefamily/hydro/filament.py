@@ -1,0 +1,271 @@
+"""One tethered filament whose drag is a dense mobility: RPY hydrodynamics, resistive-force theory,
+or the paper's local drag (Eq. microtubule with nu r_t replaced by M^{-1} r_t).
+
+The bead chain of :mod:`wavefamily.chain.model` (bending, motor, wall, flow, link constraints)
+is kept term for term; only the map from bead forces to bead velocities changes:
+
+* ``"local"``: U_j = F_j / w_j (the paper's drag; w = nu b, nu b / 2 at the free end).  This path
+  reproduces :class:`wavefamily.chain.integrators.IMEXEuler` to rounding (test).
+* ``"rft"``: resistive-force theory's anisotropic drag, zeta_par = zeta_perp / 2 with zeta_perp
+  = nu: U_j = (I + t_j t_j) F_j / w_j, t_j the bead's unit tangent (mean of its two links).
+* ``"rpy"``: the Rotne-Prager-Yamakawa mobility of all beads (:mod:`wavefamily.hydro.rpy`), with
+  the Blake/Swan-Brady wall correction when the scene has a wall (the no-slip plane is the
+  wall's singular plane x = -width).  Bead radius ``a`` (default b / 2: touching beads) and
+  viscosity eta = nu b / (6 pi a), so that an *isolated* bead has the local drag nu b; the
+  interactions then lower the chain's effective drag (by ~ 1 / ln(L / a)).  The tether bead 0 is
+  held by the substrate: it is not a hydrodynamic bead (as in the local model it has no drag).
+  Planar scenes (coordinates (x, z)) lie in the plane y = 0 of the 3-D fluid; the in-plane blocks
+  of M are used (forces in the plane move beads in the plane, by symmetry).
+
+The step (first order, :class:`HydroEuler`): the mobility M_n = M(r_n) is frozen over the step and
+the bending force is implicit,
+
+    (I + dt M_n K) r* = r_n + dt M_n (F_motor+wall(r_n) + G(e_n)^T lam_n) + dt v_s k,
+    r_{n+1} = r* + dt M_n G(e_n)^T mu,   |d_i(r_{n+1})| = b   (Newton on mu, dense N x N solves),
+    lam_{n+1} = lam_n + mu.
+
+I + dt M_n K has eigenvalues 1 + dt * eig(M_n^{1/2} K M_n^{1/2}) >= 1 (M_n symmetric positive
+definite, K positive semi-definite), so the stiff bending relaxation is unconditionally stable
+whatever the mobility; only the O(dt) lag of M and of the motor force remains explicit.  It is
+a dense LU of size N d per step: O((N d)^3), meant for one or a few filaments (N d <~ 500).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from wavefamily._validate import Budget, BudgetExceeded, ValidationError, choice, real
+from wavefamily.chain.model import ProjectionFailed
+from wavefamily.errors import SolverError
+from wavefamily.hydro.rpy import rpy_blocks
+
+__all__ = ["DRAGS", "HydroEuler", "simulate_hydro", "HydroResult", "bead_forces"]
+
+DRAGS = ("local", "rft", "rpy")
+
+
+def _embed(r: np.ndarray) -> np.ndarray:
+    """(N, 2) planar (x, z) -> (N, 3) (x, 0, z); (N, 3) unchanged."""
+    if r.shape[1] == 3:
+        return r
+    out = np.zeros((r.shape[0], 3))
+    out[:, 0], out[:, 2] = r[:, 0], r[:, 1]
+    return out
+
+
+class HydroEuler:
+    """First-order implicit-bending step with a dense, configuration-dependent mobility.
+
+    Parameters
+    ----------
+    model : ChainModel
+        The chain (:func:`wavefamily.chain.simulate.model_of`).
+    dt : float
+    drag : "local", "rft" or "rpy"
+    a : float, optional
+        RPY bead radius (default b / 2).
+    wall : float or None
+        RPY no-slip plane x = wall (default: -width of the model's wall term, or None without one).
+    """
+
+    name = "hydro_euler"
+    order = 1
+
+    def __init__(self, model, dt: float, drag: str = "rpy", a: float | None = None, wall="model"):
+        self.model = model
+        self.dt = real("dt", dt, 0.0, lo_open=True)
+        self.drag = choice("drag", drag, DRAGS)
+        self.a = real("a", 0.5 * model.b if a is None else a, 0.0, lo_open=True)
+        self.eta = model.nu * model.b / (6.0 * math.pi * self.a)
+        if wall == "model":
+            wall = None if model._wall is None else -model._wall.width
+        self.wall = None if wall is None else real("wall", wall)
+        N, d = model.N, model.dimension
+        self._K = np.kron(model.bending.K, np.eye(d))  # (N d, N d), bead-major like r.ravel()
+        self._cols = [0, 2] if d == 2 else [0, 1, 2]
+        self.n_steps = self.n_newton = 0
+
+    # ---- mobility ---------------------------------------------------------------------------
+    def mobility(self, r: np.ndarray) -> np.ndarray:
+        """M(r), shape (N d, N d), rows bead-major (bead j, coordinate k) -> 3 j + k like r.ravel()."""
+        m, N, d = self.model, self.model.N, self.model.dimension
+        if self.drag == "local":
+            return np.diag(np.repeat(m._inv_w, d))
+        if self.drag == "rft":
+            e = m.links(r)
+            e /= np.linalg.norm(e, axis=1, keepdims=True)
+            t = e.copy()
+            t[:-1] += e[1:]  # bead j (row j-1) sits between links j-1 and j; the free end has one
+            t /= np.linalg.norm(t, axis=1, keepdims=True)
+            blocks = (np.eye(d) + t[:, :, None] * t[:, None, :]) * m._inv_w[:, None, None]
+            M = np.zeros((N, d, N, d))
+            M[np.arange(N), :, np.arange(N), :] = blocks
+            return M.reshape(N * d, N * d)
+        x = _embed(r)
+        B = rpy_blocks(x, x, self.a, wall=self.wall, normal=0, self_pairs=np.eye(N, dtype=bool))
+        B = B[:, :, self._cols][:, :, :, self._cols]
+        return B.transpose(0, 2, 1, 3).reshape(N * d, N * d) / (6.0 * math.pi * self.eta * self.a)
+
+    # ---- the step ---------------------------------------------------------------------------
+    def start(self, r0: np.ndarray, lam: np.ndarray | None = None) -> dict:
+        r0 = np.array(r0, dtype=float)
+        return {"r": r0, "lam": self.model.multipliers(r0) if lam is None else np.array(lam, dtype=float)}
+
+    def _tension_columns(self, e: np.ndarray) -> np.ndarray:
+        """G(e)^T as a dense (N d, N) matrix: column i is the bead forces of a unit multiplier on link i."""
+        N, d = e.shape
+        Gt = np.zeros((N, d, N))
+        idx = np.arange(N)
+        Gt[idx, :, idx] = -e  # bead at the end of link i
+        Gt[idx[:-1], :, idx[1:]] = e[1:]  # bead at the start of link i+1
+        return Gt.reshape(N * d, N)
+
+    def step(self, state: dict, max_newton: int = 20, tol: float = 1e-12) -> dict:
+        m, dt = self.model, self.dt
+        r, lam = state["r"], state["lam"]
+        N, d = r.shape
+        M = self.mobility(r)
+        e = m.links(r)
+        Gt = self._tension_columns(e)
+        F = m.explicit_force(r, include_bending=False).ravel() + Gt @ lam
+        rhs = r.ravel() + dt * (M @ F)
+        if m._v_s != 0.0:
+            rhs.reshape(N, d)[:, -1] += dt * m._v_s
+        lu = sla.lu_factor(np.eye(N * d) + dt * (M @ self._K), check_finite=False)
+        r_star = sla.lu_solve(lu, rhs, check_finite=False).reshape(N, d)
+        P = (dt * (M @ Gt)).reshape(N, d, N)  # displacement of each bead per unit mu_i
+        dP = P.copy()
+        dP[1:] -= P[:-1]  # link i = bead row i - row i-1 (r_0 = 0 is fixed)
+        mu = np.zeros(N)
+        b2 = m.b * m.b
+        rr = r_star
+        for it in range(1, max_newton + 2):
+            dl = m.links(rr)
+            g = np.einsum("ij,ij->i", dl, dl) - b2
+            if np.abs(g).max() <= tol * b2:
+                break
+            if it > max_newton:
+                raise ProjectionFailed(f"constraint projection (dense mobility) did not converge in {max_newton} "
+                                       f"Newton iterations (max | |d|^2/b^2 - 1 | = {np.abs(g).max() / b2:.3g}); reduce dt")
+            J = 2.0 * np.einsum("ik,ikj->ij", dl, dP)
+            try:
+                dmu = np.linalg.solve(J, -g)
+            except np.linalg.LinAlgError:
+                raise ProjectionFailed("tension system singular (dense mobility): reduce dt") from None
+            mu += dmu
+            rr = r_star + np.einsum("ikj,j->ik", P, mu)
+            self.n_newton += 1
+        self.n_steps += 1
+        if not np.all(np.isfinite(rr)):
+            raise ProjectionFailed("the state became non-finite: reduce dt")
+        return {"r": rr, "lam": lam + mu}
+
+
+def bead_forces(model, r: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """Total force on each bead (bending + motor + wall + tensions of ``lam``), shape (N, d): the force
+    each bead exerts on the fluid, for :func:`wavefamily.hydro.fluid_velocity` (embed 2-D with y = 0)."""
+    return model.explicit_force(r, include_bending=True) + model._apply_tension(lam, model.links(r))
+
+
+@dataclass(frozen=True)
+class HydroResult:
+    """Result of :func:`simulate_hydro` (dimensionless with the scene's rho0 = (C/f_k)^(1/3) and
+    omega0 = f_k / (nu rho0), nu the local drag per length, as in :class:`ChainResult`).
+
+    status : "steady" (the last two windows agree to rtol), "max_time", "budget" or "step_failed".
+    Rc_mid, period, alpha : last window (None if not measured); *_change: |last - previous|.
+    """
+
+    status: str
+    drag: str
+    Rc_mid: float | None
+    Rc_mid_change: float | None
+    period: float | None
+    period_change: float | None
+    alpha: float | None
+    t_end: float
+    steps: int
+    wall_time: float
+    windows: tuple
+    final_state: np.ndarray
+    final_lam: np.ndarray
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "steady"
+
+
+def simulate_hydro(scene, *, drag: str = "rpy", a: float | None = None, dt: float | None = None,
+                   t_max: float | None = None, window: float | None = None, rtol: float = 1e-2,
+                   initial: np.ndarray | None = None, max_seconds: float | None = None,
+                   progress=None, raise_on_failure: bool = True) -> HydroResult:
+    """Run one scene's filament with the mobility ``drag`` until Rc', P' and alpha are steady.
+
+    The scene gives the filament, effects (wall, flow h, dimension) and initial condition;
+    ``dt``, ``t_max``, ``window`` default to the scene's run table.  Observables are the
+    package's (:mod:`wavefamily.chain.observables`: Rc_mid, period of the middle tangent, alpha),
+    sampled every run.sample_dt.  Budget: ``max_seconds`` of wall time; on failure (not steady,
+    budget, step failure) :class:`SolverError` with the result attached unless
+    ``raise_on_failure=False``.
+    """
+    from wavefamily.chain.observables import Alpha, Period, RcMid
+    from wavefamily.chain.simulate import initial_state, model_of
+
+    model = model_of(scene)
+    run = scene.run
+    dt = run.dt if dt is None else dt
+    t_max = real("t_max", run.t_max if t_max is None else t_max, 0.0, lo_open=True)
+    window = real("window", run.window if window is None else window, 0.0, lo_open=True)
+    integ = HydroEuler(model, dt, drag=drag, a=a)
+    per_sample = max(1, int(round(run.sample_dt / integ.dt)))
+    steps_per_window = per_sample * max(1, int(round(window / (per_sample * integ.dt))))
+    N, b = model.N, model.b
+    obs = [RcMid(N, b), Period(N, b), Alpha(N, b)]
+    r0 = initial_state(scene) if initial is None else np.array(initial, dtype=float)
+    state = integ.start(r0)
+    budget = Budget(max_seconds=max_seconds, max_units=int(t_max / integ.dt) + 2, unit="steps",
+                    progress=progress).start()
+    t, windows, status = 0.0, [], None
+    t0 = time.perf_counter()
+    try:
+        while status is None:
+            for k in range(steps_per_window):
+                budget.tick()
+                state = integ.step(state)
+                t += integ.dt
+                if (k + 1) % per_sample == 0:
+                    for o in obs:
+                        o.sample(state["r"], t)
+            pw = obs[1].window()
+            span = pw["span"]
+            w = {"t_end": t, "period": model.omega0 * pw["period"] if math.isfinite(pw["period"]) else math.inf}
+            w["Rc_mid"] = obs[0].window(span)["Rc_mid"] / model.rho0
+            w["alpha"] = obs[2].window(span)["alpha"]
+            windows.append(w)
+            if len(windows) >= 2:
+                w0 = windows[-2]
+                same = all(math.isfinite(w[k]) and math.isfinite(w0[k]) and abs(w[k] - w0[k]) <= rtol * abs(w[k])
+                           for k in ("Rc_mid", "period")) and abs(w["alpha"] - w0["alpha"]) <= rtol
+                if same:
+                    status = "steady"
+            if status is None and t + steps_per_window * integ.dt > t_max + 1e-9:
+                status = "max_time"
+    except BudgetExceeded:
+        status = "budget"
+    except ProjectionFailed:
+        status = "step_failed"
+    last = windows[-1] if windows else {}
+    prev = windows[-2] if len(windows) >= 2 else {}
+    ch = (lambda k: abs(last[k] - prev[k]) if (k in last and k in prev) else None)
+    res = HydroResult(status=status, drag=integ.drag, Rc_mid=last.get("Rc_mid"), Rc_mid_change=ch("Rc_mid"),
+                      period=last.get("period"), period_change=ch("period"), alpha=last.get("alpha"),
+                      t_end=t, steps=integ.n_steps, wall_time=time.perf_counter() - t0,
+                      windows=tuple(windows), final_state=state["r"], final_lam=state["lam"])
+    if raise_on_failure and not res.ok:
+        raise SolverError(f"simulate_hydro({scene.name}, drag={drag}): {status} at t = {t:g}", res)
+    return res
