@@ -61,97 +61,157 @@ def _embed(r: np.ndarray) -> np.ndarray:
 class HydroEuler:
     """First-order implicit-bending step with a dense, configuration-dependent mobility.
 
+    One filament, or several (a forest: their beads share one mobility, so they interact
+    through the fluid; each keeps its own bending, motor, wall, flow terms and constraints).
+
     Parameters
     ----------
-    model : ChainModel
-        The chain (:func:`wavefamily.chain.simulate.model_of`).
+    model : ChainModel or sequence of ChainModel
+        The chain(s) (:func:`wavefamily.chain.simulate.model_of`), all of one dimension d.
     dt : float
     drag : "local", "rft" or "rpy"
     a : float, optional
-        RPY bead radius (default b / 2).
-    wall : float or None
-        RPY no-slip plane x = wall (default: -width of the model's wall term, or None without one).
+        RPY bead radius (default b / 2 of the first filament).
+    wall : float, None or "model"
+        RPY no-slip plane x = wall; "model" (default): -width of the first model's wall term,
+        or None without one.
+    anchors : array (F, d), optional
+        Tether position of each filament (default: the origin).  Each filament's state is
+        relative to its anchor (bead 0 of filament f sits at anchors[f]).
+    extra_force : callable or None
+        ``extra_force(X)`` -> forces (n, d) on the world positions X (n, d) of all beads (beads
+        of filament 0 first, then 1, ...); explicit (e.g. :class:`wavefamily.chain.steric.Steric`).
+
+    The state is ``{"r": (n, d), "lam": (n,)}`` with the filaments' rows stacked.
     """
 
     name = "hydro_euler"
     order = 1
 
-    def __init__(self, model, dt: float, drag: str = "rpy", a: float | None = None, wall="model"):
-        self.model = model
+    def __init__(self, model, dt: float, drag: str = "rpy", a: float | None = None, wall="model",
+                 anchors=None, extra_force=None):
+        models = list(model) if isinstance(model, (list, tuple)) else [model]
+        if not models:
+            raise ValidationError("model", model, "a ChainModel or a non-empty list of them")
+        d = models[0].dimension
+        if any(m.dimension != d for m in models):
+            raise ValidationError("model", [m.dimension for m in models], "models of one dimension")
+        self.models = models
+        self.model = models[0]
         self.dt = real("dt", dt, 0.0, lo_open=True)
         self.drag = choice("drag", drag, DRAGS)
-        self.a = real("a", 0.5 * model.b if a is None else a, 0.0, lo_open=True)
-        self.eta = model.nu * model.b / (6.0 * math.pi * self.a)
+        self.a = real("a", 0.5 * self.model.b if a is None else a, 0.0, lo_open=True)
+        self.eta = self.model.nu * self.model.b / (6.0 * math.pi * self.a)
         if wall == "model":
-            wall = None if model._wall is None else -model._wall.width
+            wall = None if self.model._wall is None else -self.model._wall.width
         self.wall = None if wall is None else real("wall", wall)
-        N, d = model.N, model.dimension
-        self._K = np.kron(model.bending.K, np.eye(d))  # (N d, N d), bead-major like r.ravel()
+        F = len(models)
+        from wavefamily._validate import array_real
+        self.anchors = np.zeros((F, d)) if anchors is None else array_real("anchors", anchors, shape=(F, d))
+        self.extra_force = extra_force
+        sizes = [m.N for m in models]
+        self.starts = np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(int)
+        self.n = int(sum(sizes))
+        self._anchor_rows = np.repeat(self.anchors, sizes, axis=0)
+        self._inv_w = np.concatenate([m._inv_w for m in models])
+        self._K = sla.block_diag(*[np.kron(m.bending.K, np.eye(d)) for m in models])
+        self._v_s = np.repeat([m._v_s for m in models], sizes)
+        self._not_start = np.ones(self.n, dtype=bool)
+        self._not_start[self.starts] = False
         self._cols = [0, 2] if d == 2 else [0, 1, 2]
         self.n_steps = self.n_newton = 0
 
+    # ---- stacked helpers ----------------------------------------------------------------------
+    def split(self, a: np.ndarray) -> list:
+        """The stacked rows of ``a`` per filament."""
+        return np.split(a, self.starts[1:])
+
+    def links(self, r: np.ndarray) -> np.ndarray:
+        """Link vectors of every filament, stacked (n, d): link 0 of each runs from its anchor."""
+        dl = r.copy()
+        dl[1:] -= r[:-1]
+        dl[self.starts] = r[self.starts]
+        return dl
+
+    def world(self, r: np.ndarray) -> np.ndarray:
+        """Bead positions in the scene (anchor + relative), shape (n, d)."""
+        return r + self._anchor_rows
+
+    def forces(self, r: np.ndarray) -> np.ndarray:
+        """Motor, wall and extra (steric) forces on every bead, stacked (n, d); no bending, no tension."""
+        F = np.concatenate([m.explicit_force(x, include_bending=False) for m, x in zip(self.models, self.split(r))])
+        if self.extra_force is not None:
+            F += self.extra_force(self.world(r))
+        return F
+
     # ---- mobility ---------------------------------------------------------------------------
     def mobility(self, r: np.ndarray) -> np.ndarray:
-        """M(r), shape (N d, N d), rows bead-major (bead j, coordinate k) -> 3 j + k like r.ravel()."""
-        m, N, d = self.model, self.model.N, self.model.dimension
+        """M(r), shape (n d, n d), rows bead-major (bead j, coordinate k) -> d j + k like r.ravel()."""
+        n, d = r.shape
         if self.drag == "local":
-            return np.diag(np.repeat(m._inv_w, d))
+            return np.diag(np.repeat(self._inv_w, d))
         if self.drag == "rft":
-            e = m.links(r)
+            e = self.links(r)
             e /= np.linalg.norm(e, axis=1, keepdims=True)
             t = e.copy()
-            t[:-1] += e[1:]  # bead j (row j-1) sits between links j-1 and j; the free end has one
+            t[:-1] += e[1:] * self._not_start[1:, None]  # bead j sits between its links; a free end has one
             t /= np.linalg.norm(t, axis=1, keepdims=True)
-            blocks = (np.eye(d) + t[:, :, None] * t[:, None, :]) * m._inv_w[:, None, None]
-            M = np.zeros((N, d, N, d))
-            M[np.arange(N), :, np.arange(N), :] = blocks
-            return M.reshape(N * d, N * d)
-        x = _embed(r)
-        B = rpy_blocks(x, x, self.a, wall=self.wall, normal=0, self_pairs=np.eye(N, dtype=bool))
+            blocks = (np.eye(d) + t[:, :, None] * t[:, None, :]) * self._inv_w[:, None, None]
+            M = np.zeros((n, d, n, d))
+            M[np.arange(n), :, np.arange(n), :] = blocks
+            return M.reshape(n * d, n * d)
+        x = _embed(self.world(r))
+        B = rpy_blocks(x, x, self.a, wall=self.wall, normal=0, self_pairs=np.eye(n, dtype=bool))
         B = B[:, :, self._cols][:, :, :, self._cols]
-        return B.transpose(0, 2, 1, 3).reshape(N * d, N * d) / (6.0 * math.pi * self.eta * self.a)
+        return B.transpose(0, 2, 1, 3).reshape(n * d, n * d) / (6.0 * math.pi * self.eta * self.a)
 
     # ---- the step ---------------------------------------------------------------------------
-    def start(self, r0: np.ndarray, lam: np.ndarray | None = None) -> dict:
+    def start(self, r0, lam=None) -> dict:
+        """Initial state from the stacked (or one filament's) beads ``r0`` (n, d); ``lam`` defaults to
+        each filament's velocity-level multipliers."""
         r0 = np.array(r0, dtype=float)
-        return {"r": r0, "lam": self.model.multipliers(r0) if lam is None else np.array(lam, dtype=float)}
+        if lam is None:
+            lam = np.concatenate([m.multipliers(x) for m, x in zip(self.models, self.split(r0))])
+        return {"r": r0, "lam": np.array(lam, dtype=float)}
 
     def _tension_columns(self, e: np.ndarray) -> np.ndarray:
-        """G(e)^T as a dense (N d, N) matrix: column i is the bead forces of a unit multiplier on link i."""
-        N, d = e.shape
-        Gt = np.zeros((N, d, N))
-        idx = np.arange(N)
+        """G(e)^T as a dense (n d, n) matrix: column i is the bead forces of a unit multiplier on link i."""
+        n, d = e.shape
+        Gt = np.zeros((n, d, n))
+        idx = np.arange(n)
         Gt[idx, :, idx] = -e  # bead at the end of link i
-        Gt[idx[:-1], :, idx[1:]] = e[1:]  # bead at the start of link i+1
-        return Gt.reshape(N * d, N)
+        nxt = idx[:-1][self._not_start[1:]]
+        Gt[nxt, :, nxt + 1] = e[nxt + 1]  # bead at the start of link i+1 (same filament)
+        return Gt.reshape(n * d, n)
 
     def step(self, state: dict, max_newton: int = 20, tol: float = 1e-12) -> dict:
-        m, dt = self.model, self.dt
+        dt = self.dt
         r, lam = state["r"], state["lam"]
-        N, d = r.shape
+        n, d = r.shape
         M = self.mobility(r)
-        e = m.links(r)
+        e = self.links(r)
         Gt = self._tension_columns(e)
-        F = m.explicit_force(r, include_bending=False).ravel() + Gt @ lam
+        F = self.forces(r).ravel() + Gt @ lam
         rhs = r.ravel() + dt * (M @ F)
-        if m._v_s != 0.0:
-            rhs.reshape(N, d)[:, -1] += dt * m._v_s
-        lu = sla.lu_factor(np.eye(N * d) + dt * (M @ self._K), check_finite=False)
-        r_star = sla.lu_solve(lu, rhs, check_finite=False).reshape(N, d)
-        P = (dt * (M @ Gt)).reshape(N, d, N)  # displacement of each bead per unit mu_i
+        rhs.reshape(n, d)[:, -1] += dt * self._v_s
+        lu = sla.lu_factor(np.eye(n * d) + dt * (M @ self._K), check_finite=False)
+        r_star = sla.lu_solve(lu, rhs, check_finite=False).reshape(n, d)
+        P = (dt * (M @ Gt)).reshape(n, d, n)  # displacement of each bead per unit mu_i
         dP = P.copy()
-        dP[1:] -= P[:-1]  # link i = bead row i - row i-1 (r_0 = 0 is fixed)
-        mu = np.zeros(N)
-        b2 = m.b * m.b
+        dP[1:] -= P[:-1]  # link i = bead row i - row i-1 (each anchor is fixed)
+        dP[self.starts] = P[self.starts]
+        mu = np.zeros(n)
+        b2 = np.repeat([m.b ** 2 for m in self.models], [m.N for m in self.models])
         rr = r_star
         for it in range(1, max_newton + 2):
-            dl = m.links(rr)
+            dl = self.links(rr)
             g = np.einsum("ij,ij->i", dl, dl) - b2
-            if np.abs(g).max() <= tol * b2:
+            if np.abs(g / b2).max() <= tol:
                 break
             if it > max_newton:
                 raise ProjectionFailed(f"constraint projection (dense mobility) did not converge in {max_newton} "
-                                       f"Newton iterations (max | |d|^2/b^2 - 1 | = {np.abs(g).max() / b2:.3g}); reduce dt")
+                                       f"Newton iterations (max | |d|^2/b^2 - 1 | = {np.abs(g / b2).max():.3g}); "
+                                       "reduce dt")
             J = 2.0 * np.einsum("ik,ikj->ij", dl, dP)
             try:
                 dmu = np.linalg.solve(J, -g)

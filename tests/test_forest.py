@@ -1,0 +1,105 @@
+"""Many filaments (wavefamily.chain.forest) and the dense-mobility step (wavefamily.hydro.filament).
+
+References: the package's IMEXEuler (a different implementation of the same first-order scheme,
+banded and per filament) for the local-drag paths; a fine-step run of the same scheme for the
+convergence order; eigenvalues of the implicit operator for the stability claim."""
+import numpy as np
+import pytest
+
+import wavefamily as wf
+from wavefamily._validate import ValidationError
+from wavefamily.chain.forest import ForestLocalEuler, lattice_anchors, simulate_forest, straight_state
+from wavefamily.chain.integrators import IMEXEuler
+from wavefamily.chain.simulate import initial_state, model_of
+from wavefamily.chain.steric import Steric
+from wavefamily.errors import SolverError
+from wavefamily.hydro.filament import HydroEuler, simulate_hydro
+from wavefamily.hydro.rpy import mobility
+
+
+def _run(integ, r0, n):
+    s = integ.start(r0)
+    for _ in range(n):
+        s = integ.step(s)
+    return s
+
+
+@pytest.mark.parametrize("dim,wall,h", [(2, False, 0.0), (3, True, 0.3)])
+def test_local_paths_reproduce_imex_euler(dim, wall, h):
+    # one filament: the forest's banded path takes IMEXEuler's very steps (identical to rounding), and
+    # the dense path with M = W^-1 is the same scheme by other linear algebra (rounding ~1e-13 after
+    # 100 steps of a chain of extent ~10)
+    sc = wf.paper_scene(links=12, dimension=dim, wall=wall, h=h)
+    m = model_of(sc)
+    r0 = initial_state(sc)
+    ref = _run(IMEXEuler(m, 0.01), r0, 100)["r"]
+    assert np.abs(_run(ForestLocalEuler([m], 0.01), r0, 100)["r"] - ref).max() <= 1e-14 * np.abs(ref).max()
+    assert np.abs(_run(HydroEuler(m, 0.01, drag="local"), r0, 100)["r"] - ref).max() <= 1e-11 * np.abs(ref).max()
+
+
+def test_rpy_chain_mobility_is_the_hydro_mobility():
+    # the chain's planar RPY mobility is the (x, z) part of wavefamily.hydro.mobility of the beads at y = 0,
+    # with eta = nu b / (6 pi a) (an isolated bead has the local drag nu b)
+    sc = wf.paper_scene(links=10, dimension=2, wall=True)
+    m = model_of(sc)
+    H = HydroEuler(m, 0.01, drag="rpy")
+    r = initial_state(sc) + [[0.3, 0.0]]
+    x3 = np.column_stack([r[:, 0], np.zeros(10), r[:, 1]])
+    M3 = mobility(x3, 0.5, 1.0 / (3 * np.pi), wall=-1.0)
+    keep = np.ravel([[3 * j, 3 * j + 2] for j in range(10)])
+    assert np.abs(H.mobility(r) - M3[np.ix_(keep, keep)]).max() <= 1e-15 * np.abs(M3).max()
+
+
+def test_rpy_step_unconditionally_stable_in_bending():
+    # the implicit operator (I + dt M K)^-1 has spectral radius <= 1 for every configuration and dt (M SPD,
+    # K PSD): checked on random chains at dt 1000x the explicit RK4 limit (0.0087)
+    sc = wf.paper_scene(links=16, dimension=3, wall=True)
+    m = model_of(sc)
+    H = HydroEuler(m, 10.0, drag="rpy")
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        t = rng.standard_normal((16, 3))
+        t[:, 0] = np.abs(t[:, 0])
+        r = np.cumsum(t / np.linalg.norm(t, axis=1, keepdims=True), axis=0)
+        A = np.eye(48) + H.dt * H.mobility(r) @ H._K
+        assert np.abs(np.linalg.eigvals(np.linalg.inv(A))).max() <= 1 + 1e-9
+
+
+def test_rpy_run_stable_at_large_step_and_first_order():
+    # a run at dt = 0.05 (6x the RK4 limit) from the straight start stays on the constraints; and the
+    # error at t = 1 against a dt/16 run of the same scheme halves with dt (order 1: ratio 2 +- 0.3)
+    sc = wf.paper_scene(links=8, dimension=2)
+    m = model_of(sc)
+    r0 = initial_state(sc)
+    s = _run(HydroEuler(m, 0.05, drag="rpy"), r0, 100)
+    assert np.all(np.isfinite(s["r"])) and m.link_error(s["r"]) <= 1e-10
+    ref = _run(HydroEuler(m, 0.05 / 16, drag="rpy"), r0, 320)["r"]
+    errs = [np.abs(_run(HydroEuler(m, dt, drag="rpy"), r0, int(round(1 / dt)))["r"] - ref).max() for dt in (0.05, 0.025)]
+    # with the reference's own error e/16 the ratio is (15/16)/(7/16) = 2.14 for an exact order 1
+    assert 1.7 <= errs[0] / errs[1] <= 2.4
+
+
+def test_simulate_hydro_budget_and_bad_drag():
+    sc = wf.paper_scene(links=8, dimension=2)
+    with pytest.raises(SolverError) as exc:
+        simulate_hydro(sc, drag="rpy", dt=0.05, t_max=1e6, window=50.0, max_seconds=0.2)
+    assert exc.value.result.status == "budget"
+    with pytest.raises(ValidationError, match="drag"):
+        simulate_hydro(sc, drag="stokes")
+
+
+@pytest.mark.slow
+def test_two_filament_forest_steric_keeps_beads_apart():
+    # two planar filaments 3 b apart leaning together: without steric beads pass through each other
+    # (min distance 0.005 b measured); with the soft repulsion (sigma = b, k = 50) they keep >= 0.3 b
+    # (measured 0.38 b: the repulsion is soft, the compressive tensions of the buckling are ~10-30)
+    m = model_of(wf.paper_scene(links=16, dimension=2))
+    anc = lattice_anchors(2, 1, 3.0, dimension=2)
+    dirs = [[0.3, 1.0], [-0.3, 1.0]]  # leaning towards each other
+    def min_gap(res):
+        X = res.snapshots
+        return min(np.linalg.norm(x[:16, None] - x[None, 16:], axis=-1).min() for x in X)
+    free = simulate_forest([m, m], anc, dirs, t_max=12.0, snapshot_every=1)
+    st = Steric(np.repeat([0, 1], 16), np.tile(np.arange(16), 2), 1.0, 50.0)
+    rep = simulate_forest([m, m], anc, dirs, steric=st, t_max=12.0, snapshot_every=1, dt=0.01)
+    assert min_gap(free) < 0.05 and min_gap(rep) >= 0.3
