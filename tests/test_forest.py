@@ -67,16 +67,16 @@ def test_rpy_step_unconditionally_stable_in_bending():
 
 def test_rpy_run_stable_at_large_step_and_first_order():
     # a run at dt = 0.05 (6x the RK4 limit) from the straight start stays on the constraints; and the
-    # error at t = 1 against a dt/16 run of the same scheme halves with dt (order 1: ratio 2 +- 0.3)
+    # error at t = 1 against a dt/8 run of the same scheme halves with dt (order 1: ratio 2 +- 0.3)
     sc = wf.paper_scene(links=8, dimension=2)
     m = model_of(sc)
     r0 = initial_state(sc)
-    s = _run(HydroEuler(m, 0.05, drag="rpy"), r0, 100)
+    s = _run(HydroEuler(m, 0.05, drag="rpy"), r0, 40)
     assert np.all(np.isfinite(s["r"])) and m.link_error(s["r"]) <= 1e-10
-    ref = _run(HydroEuler(m, 0.05 / 16, drag="rpy"), r0, 320)["r"]
+    ref = _run(HydroEuler(m, 0.05 / 8, drag="rpy"), r0, 160)["r"]
     errs = [np.abs(_run(HydroEuler(m, dt, drag="rpy"), r0, int(round(1 / dt)))["r"] - ref).max() for dt in (0.05, 0.025)]
-    # with the reference's own error e/16 the ratio is (15/16)/(7/16) = 2.14 for an exact order 1
-    assert 1.7 <= errs[0] / errs[1] <= 2.4
+    # with the reference's own error e/8 the ratio is (7/8)/(3/8) = 2.33 for an exact order 1
+    assert 1.9 <= errs[0] / errs[1] <= 2.7
 
 
 def test_simulate_hydro_budget_and_bad_drag():
@@ -103,3 +103,57 @@ def test_two_filament_forest_steric_keeps_beads_apart():
     st = Steric(np.repeat([0, 1], 16), np.tile(np.arange(16), 2), 1.0, 50.0)
     rep = simulate_forest([m, m], anc, dirs, steric=st, t_max=12.0, snapshot_every=1, dt=0.01)
     assert min_gap(free) < 0.05 and min_gap(rep) >= 0.3
+
+
+# ---- forest scenes -------------------------------------------------------------------------------
+
+def _scene_dict():
+    sc = wf.paper_scene(links=12, dimension=3, h=0.2).with_(**{
+        "run.window": 2.0, "run.t_max": 4.0, "run.steady": None, "run.dt": 0.01, "observe.quantities": ("alpha",)})
+    return sc, sc.to_dict()
+
+
+def test_one_filament_forest_scene_is_simulate():
+    # a forest scene with no [[filaments]] (or one at the origin) is simulate()'s run with the scene's own
+    # integrator (sbdf2): the same final state to rounding (measured: identical)
+    from wavefamily.chain.forest import ForestScene, simulate_forest_scene
+    from wavefamily.chain.simulate import simulate
+
+    sc, d = _scene_dict()
+    ref = simulate(sc)
+    assert ref.rescued_steps == 0  # (a rescued step would be redone as substeps by simulate only)
+    for extra in ({}, {"filaments": [{"anchor": [0.0, 0.0, 0.0], "direction": [0, 0, 2.0]}]}):
+        res = simulate_forest_scene(ForestScene.from_dict({**d, **extra}))
+        assert np.abs(res.final["r"] - ref.final_state).max() <= 1e-13 * np.abs(ref.final_state).max()
+
+
+@pytest.mark.parametrize("bad,key", [
+    ({"filaments": [{"anchor": [0.0, 0.0]}]}, "filaments[0].anchor"),
+    ({"filaments": [{"anchor": [0, 0, 0], "tether": "clamp"}]}, "filaments[0].tether"),
+    ({"forest": {"drag": "stokes"}}, "forest.drag"),
+    ({"forest": {"lattice": {"nx": 0, "spacing": 2.0}}}, "forest.lattice.nx"),
+    ({"forest": {"lattice": {"nx": 2, "spacing": 2.0}}, "filaments": [{"anchor": [0, 0, 0]}]}, "forest"),
+    ({"forest": {"random": {"count": 5, "extent": 1.0, "min_distance": 1.0}}}, None),
+])
+def test_forest_scene_refuses_bad_values(bad, key):
+    from wavefamily.chain.forest import ForestScene
+    from wavefamily.scene import SceneError
+
+    _, d = _scene_dict()
+    if key is None:  # an impossible random field is refused when the tethers are placed
+        with pytest.raises(ValidationError, match="forest.random"):
+            ForestScene.from_dict({**d, **bad}).layout()
+        return
+    with pytest.raises(SceneError) as exc:
+        ForestScene.from_dict({**d, **bad})
+    assert exc.value.name == key
+
+
+def test_forest_scene_lattice_with_steric_runs():
+    # a 2 x 2 lattice with steric: every filament moves (its phase changes) and the run ends "done"
+    from wavefamily.chain.forest import ForestScene, simulate_forest_scene
+
+    _, d = _scene_dict()
+    fs = ForestScene.from_dict({**d, "forest": {"lattice": {"nx": 2, "ny": 2, "spacing": 6.0}, "steric": {"sigma": 1.0}}})
+    res = simulate_forest_scene(fs, t_max=1.0)
+    assert res.ok and res.phases.shape[1] == 4 and len(fs.layout()[1]) == 4

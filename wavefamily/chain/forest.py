@@ -33,7 +33,7 @@ from wavefamily.chain.model import ProjectionFailed
 from wavefamily.errors import SolverError
 
 __all__ = ["ForestLocalEuler", "simulate_forest", "ForestResult", "lattice_anchors", "straight_state",
-           "tangent_phase"]
+           "tangent_phase", "ForestScene", "FilamentSpec", "ForestSpec", "simulate_forest_scene"]
 
 
 class ForestLocalEuler:
@@ -155,7 +155,8 @@ def _bead_forces(integ, r, lam):
 def simulate_forest(models, anchors, directions, *, drag: str = "local", steric=None, dt: float = 0.02,
                     t_max: float = 100.0, sample_dt: float = 0.5, snapshot_every: int = 20,
                     a: float | None = None, amplitude: float = 0.01, seed: int = 0, initial=None,
-                    max_seconds: float | None = None, progress=None, raise_on_failure: bool = True) -> ForestResult:
+                    max_seconds: float | None = None, progress=None, raise_on_failure: bool = True,
+                    _integrator=None) -> ForestResult:
     """Run a forest for ``t_max`` and record every filament's phase (and snapshots with forces).
 
     Parameters
@@ -172,7 +173,9 @@ def simulate_forest(models, anchors, directions, *, drag: str = "local", steric=
     drag = choice("drag", drag, ("local", "rft", "rpy"))
     t_max = real("t_max", t_max, 0.0, lo_open=True)
     sample_dt = real("sample_dt", sample_dt, 0.0, lo_open=True)
-    if drag == "local":
+    if _integrator is not None:
+        integ = _integrator
+    elif drag == "local":
         integ = ForestLocalEuler(models, dt, anchors=anchors, extra_force=steric)
     else:
         integ = HydroEuler(models, dt, drag=drag, a=a, anchors=anchors, extra_force=steric)
@@ -208,3 +211,268 @@ def simulate_forest(models, anchors, directions, *, drag: str = "local", steric=
     if raise_on_failure and not res.ok:
         raise SolverError(f"simulate_forest: {status} after {integ.n_steps} steps", res)
     return res
+
+
+# ---- forest scenes ----------------------------------------------------------------------------------
+
+FOREST_DRAGS = ("local", "rft", "rpy")
+
+
+@dataclass(frozen=True)
+class FilamentSpec:
+    """One ``[[filaments]]`` entry: tether ``anchor`` (d numbers), initial ``direction`` (d numbers,
+    normalised), and optional per-filament ``links``, ``C``, ``f_k`` (default: the scene's [filament])."""
+
+    anchor: tuple
+    direction: tuple | None = None
+    links: int | None = None
+    C: float | None = None
+    f_k: float | None = None
+
+
+@dataclass(frozen=True)
+class ForestSpec:
+    """The ``[forest]`` table: interactions and (optionally) a generator of tethers.
+
+    drag : "local" (the paper's), "rft" or "rpy" (dense mobility, the filaments interact through the fluid)
+    steric : None or {sigma, strength, self_avoid}
+    lattice : None or {nx, ny, spacing} (:func:`lattice_anchors`)
+    random : None or {count, extent, min_distance, seed}: tethers uniformly in the square
+        [0, extent]^2 of the plane z = 0 (3-D) or on [0, extent] of the x axis (2-D), at least
+        ``min_distance`` apart (sequential rejection sampling, at most 200 count candidates).
+    """
+
+    drag: str = "local"
+    steric: dict | None = None
+    lattice: dict | None = None
+    random: dict | None = None
+
+
+@dataclass(frozen=True)
+class ForestScene:
+    """A scene of several filaments: the single-filament :class:`wavefamily.scene.Scene` (filament
+    defaults, effects, initial perturbation, run) plus ``filaments`` and ``forest``."""
+
+    scene: object
+    filaments: tuple = ()
+    forest: ForestSpec = ForestSpec()
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ForestScene":
+        """Parse a scene dict holding optional ``filaments`` (list of tables) and ``forest`` (table);
+        the rest goes to :meth:`Scene.from_dict`.  Every bad value raises SceneError naming its key."""
+        from wavefamily.scene import Scene, SceneError
+
+        if not isinstance(data, dict):
+            raise SceneError(f"a scene must be a table, got {data!r}", name="scene", value=data)
+        data = dict(data)
+        fil = data.pop("filaments", [])
+        fo = data.pop("forest", {})
+        scene = Scene.from_dict(data)
+        d = scene.effects.dimension
+
+        def bad(name, value, valid):
+            return SceneError(f"{name} must be {valid}, got {value!r}", name=name, value=value, valid=valid)
+
+        if not isinstance(fil, list):
+            raise bad("filaments", fil, "an array of tables ([[filaments]])")
+        specs = []
+        for k, f in enumerate(fil):
+            w = f"filaments[{k}]"
+            if not isinstance(f, dict):
+                raise bad(w, f, "a table")
+            extra = set(f) - {"anchor", "direction", "links", "C", "f_k"}
+            if extra:
+                raise bad(f"{w}.{sorted(extra)[0]}", f[sorted(extra)[0]], "one of anchor, direction, links, C, f_k")
+            try:
+                anchor = tuple(float(v) for v in array_real(f"{w}.anchor", f.get("anchor"), shape=(d,)))
+                direction = None
+                if f.get("direction") is not None:
+                    u = array_real(f"{w}.direction", f["direction"], shape=(d,))
+                    if not np.linalg.norm(u) > 0:
+                        raise bad(f"{w}.direction", f["direction"], "a non-zero vector")
+                    direction = tuple(float(v) for v in u / np.linalg.norm(u))
+                links = None if f.get("links") is None else integer(f"{w}.links", f["links"], 4, 100000)
+                C = None if f.get("C") is None else real(f"{w}.C", f["C"], 0.0, lo_open=True)
+                f_k = None if f.get("f_k") is None else real(f"{w}.f_k", f["f_k"], 0.0, lo_open=True)
+            except ValidationError as exc:
+                if isinstance(exc, SceneError):
+                    raise
+                raise SceneError(str(exc), name=exc.name, value=exc.value, valid=exc.valid) from None
+            if scene.effects.wall is not None and anchor[0] != 0.0:
+                raise bad(f"{w}.anchor", list(anchor), "a tether on the plane x = 0 (the scene has a wall)")
+            specs.append(FilamentSpec(anchor, direction, links, C, f_k))
+        if not isinstance(fo, dict):
+            raise bad("forest", fo, "a table")
+        extra = set(fo) - {"drag", "steric", "lattice", "random"}
+        if extra:
+            raise bad(f"forest.{sorted(extra)[0]}", fo[sorted(extra)[0]], "one of drag, steric, lattice, random")
+        try:
+            drag = choice("forest.drag", fo.get("drag", "local"), FOREST_DRAGS)
+            steric = fo.get("steric")
+            if steric is not None:
+                if not isinstance(steric, dict) or set(steric) - {"sigma", "strength", "self_avoid"}:
+                    raise bad("forest.steric", steric, "a table {sigma, strength, self_avoid}")
+                steric = {"sigma": real("forest.steric.sigma", steric.get("sigma", scene.filament.b), 0.0, lo_open=True),
+                          "strength": real("forest.steric.strength", steric.get("strength", 50.0), 0.0),
+                          "self_avoid": bool(steric.get("self_avoid", False))}
+            lat, rnd = fo.get("lattice"), fo.get("random")
+            if lat is not None and rnd is not None or (specs and (lat is not None or rnd is not None)):
+                raise bad("forest", fo, "at most one of: [[filaments]], forest.lattice, forest.random")
+            if lat is not None:
+                if not isinstance(lat, dict) or set(lat) - {"nx", "ny", "spacing"}:
+                    raise bad("forest.lattice", lat, "a table {nx, ny, spacing}")
+                lat = {"nx": integer("forest.lattice.nx", lat.get("nx", 1), 1, 1000),
+                       "ny": integer("forest.lattice.ny", lat.get("ny", 1), 1, 1000),
+                       "spacing": real("forest.lattice.spacing", lat.get("spacing"), 0.0, lo_open=True)}
+            if rnd is not None:
+                if not isinstance(rnd, dict) or set(rnd) - {"count", "extent", "min_distance", "seed"}:
+                    raise bad("forest.random", rnd, "a table {count, extent, min_distance, seed}")
+                rnd = {"count": integer("forest.random.count", rnd.get("count"), 1, 100000),
+                       "extent": real("forest.random.extent", rnd.get("extent"), 0.0, lo_open=True),
+                       "min_distance": real("forest.random.min_distance", rnd.get("min_distance", 0.0), 0.0),
+                       "seed": integer("forest.random.seed", rnd.get("seed", 0), 0)}
+        except ValidationError as exc:
+            if isinstance(exc, SceneError):
+                raise
+            raise SceneError(str(exc), name=exc.name, value=exc.value, valid=exc.valid) from None
+        return cls(scene=scene, filaments=tuple(specs), forest=ForestSpec(drag, steric, lat, rnd))
+
+    @classmethod
+    def from_toml(cls, path) -> "ForestScene":
+        import tomllib
+        from pathlib import Path
+
+        from wavefamily.scene import SceneError
+
+        try:
+            data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise SceneError(f"{path}: cannot read the scene: {exc}", name=str(path)) from None
+        try:
+            return cls.from_dict(data)
+        except ValidationError as exc:
+            from wavefamily.scene import SceneError as SE
+            raise SE(f"{path}: {exc}", name=getattr(exc, "name", ""), value=getattr(exc, "value", None),
+                     valid=getattr(exc, "valid", "")) from None
+
+    # ---- what to build --------------------------------------------------------------------------
+    def layout(self) -> tuple[list, np.ndarray, np.ndarray, list]:
+        """(per-filament scenes, anchors (F, d), directions (F, d), which use the scene's own initial state)."""
+        sc = self.scene
+        d = sc.effects.dimension
+        z = np.zeros(d)
+        z[-1] = 1.0
+        fo = self.forest
+        if self.filaments:
+            anchors = np.array([f.anchor for f in self.filaments])
+            dirs = np.array([z if f.direction is None else f.direction for f in self.filaments])
+            scenes = []
+            for f in self.filaments:
+                s = sc
+                for key in ("links", "C", "f_k"):
+                    if getattr(f, key) is not None:
+                        s = s.with_(**{f"filament.{key}": getattr(f, key)})
+                scenes.append(s)
+        else:
+            if fo.lattice is not None:
+                anchors = lattice_anchors(fo.lattice["nx"], fo.lattice["ny"], fo.lattice["spacing"], d)
+            elif fo.random is not None:
+                anchors = _random_anchors(fo.random, d)
+            else:
+                anchors = np.zeros((1, d))
+            dirs = np.tile(z, (len(anchors), 1))
+            scenes = [sc] * len(anchors)
+        own = [bool(np.allclose(u, z)) for u in dirs]
+        return scenes, anchors, dirs, own
+
+
+def _random_anchors(spec: dict, d: int) -> np.ndarray:
+    rng = np.random.default_rng(spec["seed"])
+    k = 2 if d == 3 else 1
+    P = np.zeros((0, k))
+    for _ in range(20):  # rounds of candidates, each kept if min_distance from all kept (sequentially)
+        for p in rng.uniform(0, spec["extent"], (10 * spec["count"], k)):
+            if len(P) == spec["count"]:
+                break
+            if len(P) == 0 or np.min(np.linalg.norm(P - p, axis=1)) >= spec["min_distance"]:
+                P = np.vstack([P, p])
+        if len(P) == spec["count"]:
+            break
+    else:
+        raise ValidationError("forest.random", spec, f"a density that fits {spec['count']} tethers "
+                              f"min_distance apart in the extent (placed {len(P)} of 200 count candidates)")
+    return np.column_stack([P, np.zeros(len(P))]) if d == 3 else np.column_stack([P[:, 0], np.zeros(len(P))])
+
+
+class _Independent:
+    """Non-interacting filaments (local drag, no steric): each stepped by the scene's own integrator
+    (:data:`wavefamily.chain.integrators.INTEGRATORS`), so one filament is exactly :func:`simulate`'s run."""
+
+    def __init__(self, models, dt, integrator, anchors):
+        from wavefamily.chain.integrators import INTEGRATORS
+        from wavefamily.hydro.filament import HydroEuler
+
+        self._stack = HydroEuler(models, dt, drag="local", anchors=anchors, wall=None)
+        self.models = models
+        self.dt = dt
+        self._ints = [INTEGRATORS[integrator](m, dt) for m in models]
+        self.n_steps = 0
+
+    def __getattr__(self, name):
+        if name.startswith("__") or name == "_stack":
+            raise AttributeError(name)
+        return getattr(self._stack, name)
+
+    def start(self, r0, lam=None):
+        subs = [it.start(x) for it, x in zip(self._ints, self._stack.split(np.asarray(r0, dtype=float)))]
+        return self._pack(subs)
+
+    def _pack(self, subs):
+        return {"r": np.concatenate([s["r"] for s in subs]),
+                "lam": np.concatenate([s.get("lam", np.zeros(len(s["r"]))) for s in subs]), "subs": subs}
+
+    def step(self, state):
+        self.n_steps += 1
+        return self._pack([it.step(s) for it, s in zip(self._ints, state["subs"])])
+
+
+def simulate_forest_scene(fs: ForestScene, *, t_max: float | None = None, sample_dt: float | None = None,
+                          snapshot_every: int = 20, max_seconds: float | None = None, progress=None,
+                          raise_on_failure: bool = True) -> ForestResult:
+    """Run a :class:`ForestScene` for ``t_max`` (default: the scene's run.t_max) with its run.dt.
+
+    Filaments that do not interact (local drag, no steric) are stepped by the scene's integrator
+    (run.integrator), so a one-filament forest scene is :func:`wavefamily.simulate`'s trajectory;
+    interacting ones by :class:`ForestLocalEuler` (local + steric) or HydroEuler (rft, rpy), order 1.
+    Each filament's initial state is the scene's own (initial_state, seeded, for filament f with
+    seed + f) when it starts along z, else :func:`straight_state` along its direction.
+    """
+    from wavefamily.chain.simulate import initial_state, model_of
+    from wavefamily.chain.steric import Steric
+
+    if not isinstance(fs, ForestScene):
+        raise ValidationError("fs", fs, "a ForestScene (ForestScene.from_toml(path))")
+    scenes, anchors, dirs, own = fs.layout()
+    models = [model_of(s) for s in scenes]
+    run = fs.scene.run
+    fo = fs.forest
+    steric = None
+    if fo.steric is not None:
+        steric = Steric(np.repeat(np.arange(len(models)), [m.N for m in models]),
+                        np.concatenate([np.arange(m.N) for m in models]), fo.steric["sigma"], fo.steric["strength"],
+                        self_avoid=fo.steric["self_avoid"])
+    init = []
+    for f, (s, m, u, o) in enumerate(zip(scenes, models, dirs, own)):
+        if o:
+            init.append(initial_state(s.with_(**{"initial.seed": s.initial.seed + f})))
+        else:
+            init.append(straight_state([m], [u], amplitude=s.initial.amplitude, seed=s.initial.seed + f))
+    integ = None
+    if fo.drag == "local" and steric is None:
+        integ = _Independent(models, run.dt, run.integrator, anchors)
+    return simulate_forest(models, anchors, dirs, drag=fo.drag, steric=steric, dt=run.dt,
+                           t_max=run.t_max if t_max is None else t_max,
+                           sample_dt=run.sample_dt if sample_dt is None else sample_dt, snapshot_every=snapshot_every,
+                           initial=np.concatenate(init), max_seconds=max_seconds, progress=progress,
+                           raise_on_failure=raise_on_failure, _integrator=integ)
