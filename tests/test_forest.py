@@ -157,3 +157,15 @@ def test_forest_scene_lattice_with_steric_runs():
     fs = ForestScene.from_dict({**d, "forest": {"lattice": {"nx": 2, "ny": 2, "spacing": 6.0}, "steric": {"sigma": 1.0}}})
     res = simulate_forest_scene(fs, t_max=1.0)
     assert res.ok and res.phases.shape[1] == 4 and len(fs.layout()[1]) == 4
+
+
+def test_rft_mobility_anisotropy():
+    # resistive-force theory with zeta_par = zeta_perp / 2: on a straight chain along z an interior bead moves
+    # twice as fast along the chain as across it per unit force (1 / w_j = 1 / (nu b) across, 2 / w_j along)
+    sc = wf.paper_scene(links=6, dimension=3)
+    m = model_of(sc)
+    r = np.column_stack([np.zeros(6), np.zeros(6), np.arange(1, 7.0)])
+    M = HydroEuler(m, 0.01, drag="rft").mobility(r)
+    blk = M[6:9, 6:9]  # bead 3 (interior)
+    assert np.allclose(blk, np.diag([1.0, 1.0, 2.0]) / (m.nu * m.b), rtol=1e-15, atol=1e-15)
+    assert np.allclose(M[-3:, -3:], np.diag([1.0, 1.0, 2.0]) / (0.5 * m.nu * m.b))  # the half-drag free end
