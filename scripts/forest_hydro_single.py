@@ -5,7 +5,7 @@ Every point is a store memo (``wavefamily.store.Memo``, keyed by the case and th
 fingerprint of wavefamily.hydro.filament and wavefamily.chain.simulate): a kill loses at most the
 point in progress; a rerun serves the finished ones.
 
-    PYTHONPATH=$PWD python3 scripts/forest_hydro_single.py [OUT] [--quick]
+    PYTHONPATH=$PWD python3 scripts/forest_hydro_single.py [OUT] [--quick] [--case NAME] [--drags a,b] [--t-max T]
 
 Cases: the paper's planar filament (N = 64, h = 0, 2-D; its spiral) and a 3-D filament above the
 wall in a flow (N = 32, h = 0.3; alpha against h).  "local_sbdf2" is the package's own
@@ -25,6 +25,18 @@ from wavefamily import store
 from wavefamily.chain.simulate import simulate
 from wavefamily.hydro.filament import simulate_hydro
 
+def _opt(name, default=None):
+    if name in sys.argv:
+        i = sys.argv.index(name)
+        val = sys.argv[i + 1]
+        del sys.argv[i:i + 2]
+        return val
+    return default
+
+
+only_case = _opt("--case")
+only_drags = _opt("--drags")
+t_max_opt = _opt("--t-max")
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 OUT = args[0] if args else "forest_out/hydro_single"
 quick = "--quick" in sys.argv
@@ -36,7 +48,11 @@ CASES = [
 ]
 if quick:
     CASES = [dict(name="planar_N16", links=16, dimension=2, h=0.0, wall=False, t_max=200.0)]
-DRAGS = ["local_sbdf2", "local", "rft", "rpy"]
+DRAGS = ["local_sbdf2", "local", "rft", "rpy"] if only_drags is None else only_drags.split(",")
+if only_case is not None:
+    CASES = [c for c in CASES if c["name"] == only_case]
+if t_max_opt is not None:
+    CASES = [dict(c, t_max=float(t_max_opt)) for c in CASES]
 DT = 0.02
 
 rows = []

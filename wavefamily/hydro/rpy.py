@@ -181,7 +181,22 @@ def mobility_times(x, F, a: float, eta: float, *, wall: float | None = None, nor
     f = array_real("F", F, shape=(p.shape[0], 3))
     block = integer("block", block, 1)
     n = p.shape[0]
+    block = max(1, min(block, 2_000_000 // max(9 * n, 1)))  # a block's (m, n, 3, 3) array stays <~ 16 MB
     U = np.empty_like(p)
+    if wall is None:  # free space: scalar coefficients only, U_i = sum_j c1 F_j + c2 (e_ij . F_j) e_ij
+        for s in range(0, n, 4 * block):
+            rows = slice(s, min(n, s + 4 * block))
+            rij = p[rows, None, :] - p[None, :, :]
+            r = np.sqrt(np.einsum("mnk,mnk->mn", rij, rij))
+            q = r / a
+            far = q >= 2.0
+            qs = np.where(far, q, 2.0)
+            c1 = np.where(far, 0.75 / qs * (1.0 + 2.0 / (3.0 * qs**2)), 1.0 - 9.0 * q / 32.0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                c2 = np.where(far, 0.75 / qs * (1.0 - 2.0 / qs**2), 3.0 * q / 32.0) / np.where(r > 0, r * r, 1.0)
+            c2[r == 0] = 0.0  # the self pair (and coincident beads): c1 = 1, no rr term
+            U[rows] = c1 @ f + np.einsum("mn,mnk->mk", c2 * np.einsum("mnk,nk->mn", rij, f), rij)
+        return U / (6.0 * math.pi * eta * a)
     for s in range(0, n, block):
         rows = slice(s, min(n, s + block))
         m = rows.stop - rows.start
