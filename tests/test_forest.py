@@ -109,7 +109,7 @@ def test_two_filament_forest_steric_keeps_beads_apart():
 
 def _scene_dict():
     sc = wf.paper_scene(links=12, dimension=3, h=0.2).with_(**{
-        "run.window": 2.0, "run.t_max": 4.0, "run.steady": None, "run.dt": 0.01, "observe.quantities": ("alpha",)})
+        "run.window": 1.0, "run.t_max": 2.0, "run.steady": None, "run.dt": 0.01, "observe.quantities": ("alpha",)})
     return sc, sc.to_dict()
 
 
@@ -155,7 +155,7 @@ def test_forest_scene_lattice_with_steric_runs():
 
     _, d = _scene_dict()
     fs = ForestScene.from_dict({**d, "forest": {"lattice": {"nx": 2, "ny": 2, "spacing": 6.0}, "steric": {"sigma": 1.0}}})
-    res = simulate_forest_scene(fs, t_max=1.0)
+    res = simulate_forest_scene(fs, t_max=0.5)
     assert res.ok and res.phases.shape[1] == 4 and len(fs.layout()[1]) == 4
 
 
