@@ -109,7 +109,7 @@ def test_two_filament_forest_steric_keeps_beads_apart():
 
 def _scene_dict():
     sc = wf.paper_scene(links=12, dimension=3, h=0.2).with_(**{
-        "run.window": 1.0, "run.t_max": 2.0, "run.steady": None, "run.dt": 0.01, "observe.quantities": ("alpha",)})
+        "run.window": 2.0, "run.t_max": 2.0, "run.steady": None, "run.dt": 0.01, "observe.quantities": ("alpha",)})
     return sc, sc.to_dict()
 
 
