@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wavefamily._validate import Budget, BudgetExceeded, ValidationError, array_real, choice, integer, real
+from wavefamily._validate import Budget, BudgetExceeded, ValidationError, array_real, boolean, choice, integer, real
 from wavefamily.chain.integrators import _LinearSolve
 from wavefamily.chain.model import ProjectionFailed
 from wavefamily.errors import SolverError
@@ -315,7 +315,7 @@ class ForestScene:
                     raise bad("forest.steric", steric, "a table {sigma, strength, self_avoid}")
                 steric = {"sigma": real("forest.steric.sigma", steric.get("sigma", scene.filament.b), 0.0, lo_open=True),
                           "strength": real("forest.steric.strength", steric.get("strength", 50.0), 0.0),
-                          "self_avoid": bool(steric.get("self_avoid", False))}
+                          "self_avoid": boolean("forest.steric.self_avoid", steric.get("self_avoid", False))}
             lat, rnd = fo.get("lattice"), fo.get("random")
             if lat is not None and rnd is not None or (specs and (lat is not None or rnd is not None)):
                 raise bad("forest", fo, "at most one of: [[filaments]], forest.lattice, forest.random")
