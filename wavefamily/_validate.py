@@ -219,7 +219,9 @@ class Budget:
         else:
             self.progress(message)
 
-    def tick(self, n: int = 1, note: str = "") -> None:
+    def tick(self, n: int = 1, note: "str | Callable[[], str]" = "") -> None:
+        """Count ``n`` units (0: only check the wall clock); ``note`` (a string, or a callable
+        returning one, evaluated only when a progress line is due) is appended to the line."""
         if self._t0 is None:
             self.start()
         self.used += n
@@ -227,8 +229,29 @@ class Budget:
         if self.progress is not None and now - self._last >= self.progress_every:
             self._last = now
             cap = f"/{self.max_units}" if self.max_units is not None else ""
+            note = note() if callable(note) else note
             self.report(f"  {self.used}{cap} {self.unit}, {now - self._t0:.1f} s" + (f": {note}" if note else ""))
         if self.max_units is not None and self.used > self.max_units:
             raise BudgetExceeded(self.unit, self.max_units, self.used)
         if self.max_seconds is not None and now - self._t0 > self.max_seconds:
             raise BudgetExceeded("wall-time", f"{self.max_seconds:g} s", f"{now - self._t0:.1f} s")
+
+    def wrap(self, fun: Callable, n: int = 1, note: "str | Callable[..., str]" = "") -> Callable:
+        """``fun`` with this budget checked at every call: ``tick(n, note)`` before ``fun(*args)``.
+
+        The one mechanism by which a budget reaches inside a solver that calls back (e.g. the
+        right-hand side of ``scipy.integrate.solve_bvp``): :class:`BudgetExceeded` propagates out
+        of the solver to the caller, which sets its status.  ``n = 0`` checks the wall clock only
+        (when the budget counts other units, e.g. whole BVP solves).  ``note``: a string, or a
+        callable ``note(*args)`` evaluated only when a progress line is due.
+        """
+        if not callable(fun):
+            raise ValidationError("Budget.wrap fun", fun, "a callable")
+        integer("Budget.wrap n", n, 0)
+
+        def wrapped(*args, **kwargs):
+            self.tick(n, (lambda: note(*args)) if callable(note) else note)
+            return fun(*args, **kwargs)
+
+        wrapped.__wrapped__ = fun
+        return wrapped

@@ -535,7 +535,6 @@ def _solve(fam, parameter, value, guess, options, budget) -> WaveSolution:
 
         def fun(x, y, pf):
             counter["nfev"] += 1
-            budget.tick(note=f"{note}: mesh of {x.size} nodes")
             return planar_rhs(x, y, (pf[0], value))
 
         def fun_jac(x, y, pf):
@@ -560,7 +559,6 @@ def _solve(fam, parameter, value, guess, options, budget) -> WaveSolution:
 
         def fun(x, y, pf):
             counter["nfev"] += 1
-            budget.tick(note=f"{note}: mesh of {x.size} nodes")
             return wave_rhs(x, y, full(pf), fam.unfold_Lz)
 
         def bc(ya, yb, pf):
@@ -571,6 +569,7 @@ def _solve(fam, parameter, value, guess, options, budget) -> WaveSolution:
 
     err = ""
     over_budget = None
+    fun = budget.wrap(fun, note=lambda x, *_: f"{note}: mesh of {x.size} nodes")
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         try:
             res = solve_bvp(fun, bc, x0s, y0s, p=pfree0, tol=options.tol, bc_tol=options.bc_tol,

@@ -41,11 +41,13 @@ class SpecialPoint:
     Attributes
     ----------
     kind : str
-        ``"fold"``.
+        ``"fold"`` (a turning point of the parameter), or the label a problem kind gives a sign
+        change of one of its test functions (periodic orbits: ``"branch_point"``,
+        ``"period_doubling"``, ``"torus"``; see :mod:`wavefamily.continuation.core`).
     index : int
-        The special point lies between branch points ``index`` and ``index + 2``: the secant
-        tangents ``index -> index+1`` and ``index+1 -> index+2`` have parameter components of
-        opposite sign.
+        A fold lies between branch points ``index`` and ``index + 2`` (the secant tangents
+        ``index -> index+1`` and ``index+1 -> index+2`` have parameter components of opposite
+        sign); any other special point between ``index`` and ``index + 1``.
     lam : float
         The located value of the continuation parameter at the point.
     s : float
@@ -55,13 +57,19 @@ class SpecialPoint:
     p : numpy.ndarray, shape (k,)
         All BVP parameters at the located point.
     located : bool
-        True if the location converged to ``ContinuationOptions.fold_tol`` in arclength.
+        True if the location converged: a fold to ``ContinuationOptions.fold_tol`` in
+        arclength, any other point to ``ContinuationOptions.bifurcation_tol`` in the parameter.
     width : float
-        Final width (arclength) of the location bracket.
+        Final width of the location bracket (a fold: arclength; otherwise: the parameter).
     evaluations : int
         Corrector solves spent locating it.
     data : dict[str, float]
-        The problem's observables (``ContinuationProblem.observe``) at the point.
+        The problem's observables (``ContinuationProblem.observe``) at the point (and
+        ``test_function``, its value there, for a bifurcation).
+    solution : object
+        The problem kind's solution at the located point (e.g. a ``PeriodicOrbit``), or None.
+    test : str
+        The test function whose sign change found it ("" for a fold).
     """
 
     kind: str
@@ -74,6 +82,8 @@ class SpecialPoint:
     width: float
     evaluations: int
     data: dict = field(default_factory=dict)
+    solution: object = field(default=None, repr=False, compare=False)
+    test: str = ""
 
 
 @dataclass(frozen=True)
@@ -117,6 +127,8 @@ class Branch:
         Number of mesh re-adaptations.
     name : str
         Problem name.
+    test_values : tuple[dict[str, float], ...]
+        The problem kind's bifurcation test functions at each point (empty dicts if none).
     """
 
     status: ContinuationStatus
@@ -137,6 +149,7 @@ class Branch:
     nfev_solves: int
     remeshes: int
     name: str = ""
+    test_values: tuple = ()
 
     def __getattr__(self, name):
         # observables (``alpha``, ``energy_ratio``, ...) are attributes too
@@ -151,6 +164,11 @@ class Branch:
     @property
     def folds(self) -> tuple:
         return tuple(sp for sp in self.special_points if sp.kind == "fold")
+
+    @property
+    def bifurcations(self) -> tuple:
+        """The special points other than folds (sign changes of the test functions)."""
+        return tuple(sp for sp in self.special_points if sp.kind != "fold")
 
     def columns(self) -> dict:
         """All per-point 1-D arrays as a dict (for CSV output): lam, s, p_j, ... and observables."""
@@ -218,19 +236,21 @@ def check_branch(branch: Branch, *, rms_tol: float | None = None, bc_tol: float 
         fails.append(f"points {bad.tolist()} have bc residual > {bc_tol:g} (max {branch.max_bc_residual.max():.3g})")
     for sp in branch.special_points:
         lo, hi = sp.bracket
-        if not (0 <= sp.index < n - 2):
+        span = 2 if sp.kind == "fold" else 1  # a fold between index and index + 2, else index + 1
+        if not (0 <= sp.index < n - span):
             fails.append(f"{sp.kind} index {sp.index} outside the branch")
             continue
         if not lo <= sp.s <= hi:
             fails.append(f"{sp.kind} at s={sp.s} outside its bracket [{lo}, {hi}]")
-        if lo < branch.s[sp.index] - 1e-12 or hi > branch.s[sp.index + 2] + 1e-12:
+        if lo < branch.s[sp.index] - 1e-12 or hi > branch.s[sp.index + span] + 1e-12:
             fails.append(f"{sp.kind} bracket [{lo}, {hi}] not between its branch points")
         if sp.kind == "fold":
             near = branch.lam[sp.index: sp.index + 3]
             if not (sp.lam >= near.max() - 1e-12 or sp.lam <= near.min() + 1e-12):
                 fails.append(f"fold lam={sp.lam} is not an extremum of its neighbours {near.tolist()}")
         if not sp.located:
-            fails.append(f"{sp.kind} near s={sp.s} not located to fold_tol (width {sp.width:g})")
+            tol = "fold_tol" if sp.kind == "fold" else "bifurcation_tol"
+            fails.append(f"{sp.kind} near s={sp.s} not located to {tol} (width {sp.width:g})")
     for name, bound in (bounds or {}).items():
         if name not in branch.data:
             fails.append(f"no observable {name!r} to bound")

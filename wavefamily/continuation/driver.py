@@ -66,14 +66,13 @@ from typing import Callable
 
 import numpy as np
 from scipy.integrate import solve_bvp
-from scipy.optimize import minimize_scalar
 
 from wavefamily import _validate as V
-from wavefamily.continuation.branch import Branch, ContinuationStatus, SpecialPoint
+from wavefamily.continuation import core
+from wavefamily.continuation.branch import Branch
 from wavefamily.continuation.options import ContinuationOptions
-from wavefamily.errors import SolverError
 
-__all__ = ["ContinuationProblem", "continuation", "solve_fixed", "remesh"]
+__all__ = ["ContinuationProblem", "BVPKind", "continuation", "solve_fixed", "remesh"]
 
 
 @dataclass(frozen=True)
@@ -175,24 +174,15 @@ class _Restricted:
         return self._sol(x, nu)[: self._n]
 
 
-# the budget of the running continuation (set by continuation(); solve_fixed alone has none)
-_BUDGET: list = []
-
-
-def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None):
+def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None):
     """solve_bvp with the driver's tolerances; floating-point trouble is a failed solve.
 
-    The wall-time budget of the running continuation is checked at every right-hand-side
-    evaluation (:class:`wavefamily._validate.BudgetExceeded` propagates to the driver).
+    ``budget`` (the running continuation's): its wall time is checked at every right-hand-side
+    evaluation (:meth:`Budget.wrap`; :class:`wavefamily._validate.BudgetExceeded` propagates to
+    the core).
     """
-    budget = _BUDGET[-1] if _BUDGET else None
     if budget is not None:
-        inner = fun
-
-        def fun(*a):
-            budget.tick(note=f"solve_bvp on {a[0].size} nodes")
-            return inner(*a)
-
+        fun = budget.wrap(fun, note=lambda xx, *_: f"solve_bvp on {xx.size} nodes")
     kw = {}
     if fun_jac is not None:
         kw["fun_jac"] = fun_jac
@@ -262,7 +252,7 @@ def _point(problem, res, options) -> _Point:
     return pt
 
 
-def solve_fixed(problem: ContinuationProblem, x, y, p, options: ContinuationOptions):
+def solve_fixed(problem: ContinuationProblem, x, y, p, options: ContinuationOptions, budget=None):
     """Solve the problem at fixed ``lam = p[index]`` (the other parameters free).
 
     Parameters
@@ -272,6 +262,8 @@ def solve_fixed(problem: ContinuationProblem, x, y, p, options: ContinuationOpti
         Initial guess.
     p : numpy.ndarray, shape (k,)
         Guess of all parameters; ``p[index]`` is held fixed.
+    budget : wavefamily._validate.Budget or None
+        Checked at every right-hand-side evaluation (None: none).
 
     Returns
     -------
@@ -305,11 +297,11 @@ def solve_fixed(problem: ContinuationProblem, x, y, p, options: ContinuationOpti
             return (A, B, P[:, free]) if free else (A, B)
     pf0 = p[free] if free else None
     if free:
-        res = _solve(fun, bc, x, y, pf0, options, fun_jac, bc_jac)
+        res = _solve(fun, bc, x, y, pf0, options, fun_jac, bc_jac, budget)
     else:
         res = _solve(lambda xx, yy: fun(xx, yy), lambda ya, yb: bc(ya, yb), x, y, None, options,
                      None if fun_jac is None else (lambda xx, yy: fun_jac(xx, yy)),
-                     None if bc_jac is None else (lambda ya, yb: bc_jac(ya, yb)))
+                     None if bc_jac is None else (lambda ya, yb: bc_jac(ya, yb)), budget)
     if res is None:
         return None
     # re-insert lam so that the point carries every parameter
@@ -332,7 +324,7 @@ def _distance(problem, a: _Point, b: _Point) -> float:
 
 
 def _arclength_solve(problem, base: _Point, t0: _Point, t1: _Point, dt: float, ds: float,
-                     guess: tuple, options):
+                     guess: tuple, options, budget=None):
     """Corrector: solve with lam free and the pseudo-arclength condition.
 
     The unit tangent is ``(X(t1) - X(t0)) / dt``; the condition is <X - X(base), t>_W = ds.
@@ -356,7 +348,7 @@ def _arclength_solve(problem, base: _Point, t0: _Point, t1: _Point, dt: float, d
                     np.vstack([P, tan[None, 2 * n:]]))
 
     x, y, p = guess
-    res = _solve(problem.fun, bc, x, y, p, options, problem.fun_jac, bc_jac)
+    res = _solve(problem.fun, bc, x, y, p, options, problem.fun_jac, bc_jac, budget)
     if res is None:
         return None
     return _point(problem, res, options)
@@ -403,203 +395,60 @@ def continuation(problem: ContinuationProblem, x0, y0, p0, lam_min: float, lam_m
     p0 = np.asarray(p0, dtype=float)
     if p0.shape != (problem.k,):
         raise V.ValidationError("p0", f"<array of shape {p0.shape}>", f"an array of shape ({problem.k},)")
-    if direction not in (1, -1):
-        raise V.ValidationError("direction", direction, "+1 or -1")
     if not isinstance(options, ContinuationOptions):
         raise V.ValidationError("options", options, "a ContinuationOptions")
-    lam0 = float(p0[problem.index])
-    lam_min = V.real("lam_min", lam_min)
-    lam_max = V.real("lam_max", lam_max)
-    if not lam_min < lam_max:
-        raise V.ValidationError("(lam_min, lam_max)", (lam_min, lam_max), "finite with lam_min < lam_max")
-    if not lam_min <= lam0 <= lam_max:
-        raise V.ValidationError("p0[index]", lam0, f"the start, inside [lam_min, lam_max] = [{lam_min}, {lam_max}]", "the start is outside")
-    o = options
-    idx = problem.index
-    points: list[_Point] = []
-    ds_used: list[float] = []
-    specials: list[SpecialPoint] = []
-    s_acc = [0.0]
-    counters = {"solves": 0, "rejected": 0, "remeshes": 0}
-
-    def finish(status):
-        return _make_branch(problem, points, s_acc, ds_used, specials, status, o, counters)
-
-    budget = V.Budget(max_units=None, max_seconds=o.max_seconds, unit="right-hand-side evaluations",
-                      progress=o.progress, progress_every=o.progress_every).start()
-    _BUDGET.append(budget)
-    try:
-        status = _run(problem, x0, y0, p0, lam0, lam_min, lam_max, o, direction, points, ds_used, specials,
-                      s_acc, counters)
-    except V.BudgetExceeded:
-        status = ContinuationStatus.BUDGET_EXCEEDED
-    finally:
-        _BUDGET.pop()
-    if o.progress is not None:
-        budget.report(f"{problem.name or 'continuation'}: {status.name}, {len(points)} points, "
-                      f"{counters['solves']} solves in {budget.elapsed:.1f} s")
-    return _fail_or_return(finish(status), o)
+    kind = BVPKind(problem, options)
+    return core.run(kind, lam_min, lam_max, options, guess=(np.asarray(x0, dtype=float), np.asarray(y0, dtype=float), p0),
+                    lam0=float(p0[problem.index]), direction=direction)
 
 
-def _run(problem, x0, y0, p0, lam0, lam_min, lam_max, o, direction, points, ds_used, specials, s_acc, counters):
-    """The continuation loop; returns the final status (the lists are filled in place)."""
-    idx = problem.index
+class BVPKind:
+    """The solve_bvp problem kind of the continuation core (:mod:`wavefamily.continuation.core`).
 
-    def fixed(x, y, p):
-        counters["solves"] += 1
-        return solve_fixed(problem, x, y, p, o)
+    A point is a :class:`_Point`; a guess is ``(x (m,), y (n, m), p (k,))``; the branch
+    coordinate is X = (y(a), y(b), p) with the weights of the problem (module docstring).
+    """
 
-    first = fixed(np.asarray(x0, dtype=float), np.asarray(y0, dtype=float), p0)
-    if first is None:
-        return ContinuationStatus.START_FAILED
-    points.append(first)
-    ds_used.append(0.0)
-    ds = o.ds
-    at_end = lam0 == (lam_max if direction > 0 else lam_min)
-    if at_end:
-        return ContinuationStatus.COMPLETED
-    # first step: a tiny natural-parameter step, only to get the first secant
-    step = 1e-3 * ds
-    while True:
-        dlam = direction * step / np.sqrt(problem.wp[idx])
-        lam1 = lam0 + dlam
-        landing = not lam_min < lam1 < lam_max
-        lam1 = min(max(lam1, lam_min), lam_max)
-        p = first.p.copy()
-        p[idx] = lam1
-        pt = fixed(first.guess_x, first.sol(first.guess_x), p)
-        if pt is not None:
-            break
-        counters["rejected"] += 1
-        step *= 0.5
-        if step < o.ds_min:
-            return ContinuationStatus.STEP_TOO_SMALL
-    _accept(problem, points, pt, s_acc, ds_used, step, counters)
-    if landing:
-        return ContinuationStatus.COMPLETED
-    prev_sign = np.sign(points[-1].p[idx] - points[-2].p[idx])
-    while len(points) < o.max_steps:
-        t0, t1 = points[-2], points[-1]
-        dt = _distance(problem, t1, t0)
-        guess = _predict(problem, t1, t0, t1, dt, ds)
-        counters["solves"] += 1
-        new = _arclength_solve(problem, t1, t0, t1, dt, ds, guess, o)
-        ok = new is not None
-        if ok:
-            pred = _Point(x=guess[0], y=guess[1], p=guess[2], sol=None, niter=0, rms=0.0, bc_res=0.0,
-                          guess_x=guess[0])
-            ok = _distance(problem, new, pred) <= o.max_corrector_distance * ds and _distance(problem, new, t1) > 0
-        if not ok:
-            counters["rejected"] += 1
-            ds *= 0.5
-            if ds < o.ds_min:
-                return ContinuationStatus.STEP_TOO_SMALL
-            continue
-        lam_new = new.p[idx]
-        if not lam_min < lam_new < lam_max:
-            bound = lam_max if lam_new >= lam_max else lam_min
-            f = (bound - t1.p[idx]) / (lam_new - t1.p[idx])
-            x, y, p = _blend(t1, new, f)
-            p[idx] = bound
-            land = fixed(x, y, p)
-            if land is None:
-                counters["rejected"] += 1
-                ds *= 0.5
-                if ds < o.ds_min:
-                    return ContinuationStatus.LAND_FAILED
-                continue
-            _accept(problem, points, land, s_acc, ds_used, ds * f, counters)
-            _check_fold(problem, points, s_acc, specials, prev_sign, o, counters)
-            return ContinuationStatus.COMPLETED
-        _accept(problem, points, new, s_acc, ds_used, ds, counters)
-        sign = _check_fold(problem, points, s_acc, specials, prev_sign, o, counters)
-        prev_sign = sign if sign != 0 else prev_sign
-        if new.niter <= o.easy_iterations:
-            ds = min(ds * o.grow, o.ds_max)
-        elif new.niter >= o.hard_iterations:
-            ds = max(ds * o.shrink, o.ds_min)
-    return ContinuationStatus.MAX_STEPS
+    def __init__(self, problem: ContinuationProblem, options: ContinuationOptions):
+        self.problem, self.options = problem, options
+        self.name = problem.name
+        self.lam_scale = 1.0 / float(np.sqrt(problem.wp[problem.index]))
+        self.budget = None
 
+    def lam(self, pt):
+        return float(pt.p[self.problem.index])
 
-def _accept(problem, points, pt, s_acc, ds_used, ds, counters):
-    if len(points):
-        s_acc.append(s_acc[-1] + _distance(problem, pt, points[-1]))
-    points.append(pt)
-    ds_used.append(float(ds))
-    if pt.guess_x is not pt.x:
-        counters["remeshes"] += 1
+    def distance(self, a, b):
+        return _distance(self.problem, a, b)
 
+    def distance_to_guess(self, pt, guess):
+        x, y, p = guess
+        pred = _Point(x=x, y=y, p=p, sol=None, niter=0, rms=0.0, bc_res=0.0, guess_x=x)
+        return _distance(self.problem, pt, pred)
 
-def _check_fold(problem, points, s_acc, specials, prev_sign, o, counters):
-    """Detect (and locate) a fold between the last three points; return the last secant sign."""
-    idx = problem.index
-    sign = np.sign(points[-1].p[idx] - points[-2].p[idx])
-    if not o.detect_folds or len(points) < 3 or sign == 0 or prev_sign == 0 or sign == prev_sign:
-        return sign
-    i = len(points) - 3
-    a, c = points[i], points[i + 2]
-    d_ac = _distance(problem, c, a)
-    turn = prev_sign  # +1: lam was increasing -> a maximum
-    evals = {"n": 0}
-    cache = {}
+    def solve_at(self, lam, guess):
+        x, y, p = guess
+        p = np.array(p, dtype=float)
+        p[self.problem.index] = lam
+        return solve_fixed(self.problem, x, y, p, self.options, self.budget)
 
-    def point_at(sig):
-        if sig in cache:
-            return cache[sig]
-        evals["n"] += 1
-        counters["solves"] += 1
-        guess = _blend(a, c, sig / d_ac)
-        pt = _arclength_solve(problem, a, a, c, d_ac, sig, guess, o)
-        cache[sig] = pt
-        return pt
+    def guess_of(self, pt, lam):
+        p = pt.p.copy()
+        p[self.problem.index] = lam
+        return pt.guess_x, pt.sol(pt.guess_x), p
 
-    def objective(sig):
-        pt = point_at(sig)
-        if pt is None:
-            return np.inf
-        return -turn * pt.p[idx]
+    def correct(self, base, t0, t1, dt, ds, guess):
+        return _arclength_solve(self.problem, base, t0, t1, dt, ds, guess, self.options, self.budget)
 
-    r = minimize_scalar(objective, bounds=(0.0, d_ac), method="bounded",
-                        options={"xatol": o.fold_tol, "maxiter": 200})
-    best = point_at(float(r.x))
-    located = bool(r.success) and best is not None
-    if best is None:  # fall back to the middle point of the bracket
-        best = points[i + 1]
-    s_fold = s_acc[i] + _distance(problem, best, a)
-    specials.append(SpecialPoint(kind="fold", index=i, lam=float(best.p[idx]), s=float(s_fold),
-                                 bracket=(float(s_acc[i]), float(s_acc[i + 2])), p=best.p.copy(),
-                                 located=located, width=float(o.fold_tol if located else d_ac),
-                                 evaluations=evals["n"], data=dict(best.data)))
-    return sign
+    def predict(self, base, t0, t1, dt, ds):
+        return _predict(self.problem, base, t0, t1, dt, ds)
 
+    def blend(self, a, b, f):
+        return _blend(a, b, f)
 
-def _make_branch(problem, points, s_acc, ds_used, specials, status, o, counters) -> Branch:
-    npts = len(points)
-    keys = sorted(points[0].data) if npts else []
-    return Branch(
-        status=status,
-        lam=np.array([pt.p[problem.index] for pt in points], dtype=float),
-        s=np.array(s_acc[:npts], dtype=float),
-        p=np.array([pt.p for pt in points], dtype=float).reshape(npts, problem.k),
-        niter=np.array([pt.niter for pt in points], dtype=int),
-        nodes=np.array([pt.x.size for pt in points], dtype=int),
-        max_rms_residual=np.array([pt.rms for pt in points], dtype=float),
-        max_bc_residual=np.array([pt.bc_res for pt in points], dtype=float),
-        converged=np.ones(npts, dtype=bool),
-        ds=np.array(ds_used[:npts], dtype=float),
-        data={k: np.array([pt.data[k] for pt in points], dtype=float) for k in keys},
-        special_points=tuple(specials),
-        solutions=tuple((pt.x, pt.y, pt.p, pt.sol) for pt in points),
-        options=o,
-        rejected_steps=counters["rejected"],
-        nfev_solves=counters["solves"],
-        remeshes=counters["remeshes"],
-        name=problem.name,
-    )
+    def niter(self, pt):
+        return pt.niter
 
-
-def _fail_or_return(branch: Branch, o: ContinuationOptions) -> Branch:
-    if o.raise_on_failure and not branch.status.ok:
-        raise SolverError(f"continuation of {branch.name or 'problem'} stopped after {len(branch)} points: "
-                          f"{branch.status.name}: {branch.status.message}", branch)
-    return branch
+    def record(self, pt):
+        return {"nodes": pt.x.size, "rms": pt.rms, "bc_res": pt.bc_res, "p": pt.p, "data": pt.data,
+                "solution": (pt.x, pt.y, pt.p, pt.sol), "remeshed": pt.guess_x is not pt.x}

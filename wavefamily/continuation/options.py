@@ -51,6 +51,11 @@ class ContinuationOptions:
     fold_tol : float
         Folds are located (Brent search for the extremum of the parameter along the local
         arclength) until the bracket in arclength is below ``fold_tol`` (> 0).
+    bifurcation_tol : float
+        A sign change of a problem kind's test function (a bifurcation) is located until the
+        bracket is below ``bifurcation_tol`` in the parameter (> 0; default 1e-5).
+    bifurcation_max_evaluations : int
+        Corrector solves allowed for locating one bifurcation (>= 1).
     max_seconds : float or None
         Wall-time budget of the whole continuation (default 1800 s; None: none), checked at every
         right-hand-side evaluation; when spent the status is BUDGET_EXCEEDED.
@@ -80,13 +85,15 @@ class ContinuationOptions:
     max_corrector_distance: float = 0.75
     detect_folds: bool = True
     fold_tol: float = 1e-6
+    bifurcation_tol: float = 1e-5
+    bifurcation_max_evaluations: int = 60
     max_seconds: float | None = 1800.0
     progress: object = None
     progress_every: float = 10.0
     raise_on_failure: bool = True
 
     def __post_init__(self):
-        for name in ("ds", "ds_min", "ds_max", "bvp_tol", "fold_tol", "max_corrector_distance"):
+        for name in ("ds", "ds_min", "ds_max", "bvp_tol", "fold_tol", "bifurcation_tol", "max_corrector_distance"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"ContinuationOptions.{name} must be finite and > 0, got {v!r}")
@@ -111,6 +118,8 @@ class ContinuationOptions:
             raise ValueError("ContinuationOptions.remesh_nodes must be an int in [10, max_nodes], got "
                              f"{self.remesh_nodes!r} (max_nodes={self.max_nodes})")
         from wavefamily import _validate as V
+
+        V.integer("ContinuationOptions.bifurcation_max_evaluations", self.bifurcation_max_evaluations, 1, 10_000)
 
         if self.max_seconds is not None:
             V.real("ContinuationOptions.max_seconds", self.max_seconds, 0.0, lo_open=True)

@@ -326,10 +326,8 @@ def _funs(mode: _Mode, budget: Budget | None = None, note: str = ""):
     """(fun, bc, fun_jac) of solve_bvp for this mode.  ``budget``: its wall-time limit is
     checked at every evaluation of fun (tick(0)), so that one long solve_bvp call also stops
     on time (BudgetExceeded propagates out of solve_bvp)."""
-    check = (lambda: budget.tick(0, note=note)) if budget is not None else (lambda: None)
     if mode.model == PLANAR:
         def fun(x, y, p):
-            check()
             L = p[1] if mode.free == "L" else mode.L
             return planar_rhs(x, y, p[0], L)
 
@@ -348,7 +346,6 @@ def _funs(mode: _Mode, budget: Budget | None = None, note: str = ""):
         keep = [6 + i for i in range(3) if i != mode.mj]
 
         def fun(x, y, p):
-            check()
             L = p[1] if mode.free == "L" else mode.L
             h = p[1] if mode.free == "h" else mode.h
             return spatial_rhs(x, y, p[0], L, h)
@@ -366,6 +363,8 @@ def _funs(mode: _Mode, budget: Budget | None = None, note: str = ""):
             if mode.free is not None:
                 base.append(mode.extra(p, yb))
             return np.array(base)
+    if budget is not None:  # wall time checked at every evaluation (tick(0): the unit is a solve)
+        fun = budget.wrap(fun, 0, note)
     return fun, bc, fun_jac
 
 
