@@ -306,12 +306,9 @@ def _check_tests(st):
         if not (math.isfinite(ga) and math.isfinite(gb)) or ga == 0.0 or np.sign(ga) == np.sign(gb):
             continue
         j = len(st.points) - 2
-        near_fold = any(sp.kind == "fold" and sp.index in (j - 1, j) for sp in st.specials)
-        classify = getattr(st.kind, "classify", None)
-        label = classify(name, near_fold) if classify is not None else name
-        if label is None:
-            continue
-        _locate(st, j, name, label, ga, gb)
+        # labelled when the branch is assembled (a fold on this interval may be detected one
+        # step later): see _label
+        _locate(st, j, name, name, ga, gb)
 
 
 def _locate(st, j, name, label, ga, gb):
@@ -363,8 +360,26 @@ def _locate(st, j, name, label, ga, gb):
                                     evaluations=evals, data=data, solution=rec.get("solution"), test=name))
 
 
+def _label(st):
+    """Label the test-function crossings (``kind.classify(name, near_fold)``; None drops one)."""
+    from dataclasses import replace
+
+    classify = getattr(st.kind, "classify", None)
+    folds = [sp for sp in st.specials if sp.kind == "fold"]
+    out = list(folds)
+    for sp in st.specials:
+        if sp.kind == "fold":
+            continue
+        near_fold = any(f.index in (sp.index - 1, sp.index) for f in folds)
+        label = classify(sp.test, near_fold) if classify is not None else sp.test
+        if label is not None:
+            out.append(replace(sp, kind=label))
+    return out
+
+
 def _make_branch(st, status) -> Branch:
     kind, points = st.kind, st.points
+    st.specials = _label(st)
     npts = len(points)
     recs = [kind.record(pt) for pt in points]
     keys = sorted(recs[0].get("data", {})) if npts else []

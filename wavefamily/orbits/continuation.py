@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wavefamily._validate import Budget, BudgetExceeded, ValidationError, boolean, integer, real
+from wavefamily._validate import Budget, BudgetExceeded, ValidationError, boolean, choice, integer, real
 from wavefamily.errors import SolverError
 from wavefamily.orbits.core import OrbitKind, OrbitOptions, OrbitStatus, PeriodicOrbit, shoot
 
@@ -57,7 +57,8 @@ class OrbitBranch:
     """Points (lam, PeriodicOrbit) in continuation order, bifurcations, and how the run ended.
 
     status : "done" (reached lam_end) | "corrector_failed" (a fold or the end of the basin:
-    see ``bifurcations``) | "budget".
+    see ``bifurcations``) | "budget" | "turned" (method="arclength": the branch turned at a fold
+    and left the interval at its other end).
     """
 
     lams: tuple
@@ -107,8 +108,17 @@ def _g(orbit, kind):
 
 def continue_orbits(family, orbit0: PeriodicOrbit, lam0: float, lam_end: float, dlam: float, *,
                     options: OrbitOptions | None = None, locate_tol: float = 1e-5, max_points: int = 200,
-                    max_seconds: float | None = None, raise_on_failure: bool = False, progress=None) -> OrbitBranch:
+                    max_seconds: float | None = None, raise_on_failure: bool = False, progress=None,
+                    method: str = "natural", lam_other: float | None = None) -> OrbitBranch:
     """Continue ``orbit0`` (a converged orbit of ``family(lam0)``) to ``lam_end`` in steps ``dlam``.
+
+    ``method="arclength"`` runs the package's continuation core instead
+    (:func:`wavefamily.continuation.orbits.continue_orbit_branch`: pseudo-arclength through
+    folds, bifurcations located on the multipliers' test functions to ``locate_tol``, first step
+    ``dlam``); the branch then ends where it leaves [min(lam0, lam_end), max(lam0, lam_end)] (or
+    [lam_other, lam_end] if ``lam_other`` is given, for a branch that turns at a fold and runs
+    back past lam0).  Kind PERIODIC only.  "natural" (the default): natural-parameter steps
+    as below, stopping at a fold.
 
     Parameters
     ----------
@@ -134,8 +144,12 @@ def continue_orbits(family, orbit0: PeriodicOrbit, lam0: float, lam_end: float, 
     locate_tol = real("locate_tol", locate_tol, 0.0, lo_open=True)
     integer("max_points", max_points, 2)
     boolean("raise_on_failure", raise_on_failure)
+    choice("method", method, ("natural", "arclength"))
     if not isinstance(orbit0, PeriodicOrbit) or not _usable(orbit0):
         raise ValidationError("orbit0", orbit0, "a converged PeriodicOrbit")
+    if method == "arclength":
+        return _arclength(family, orbit0, lam0, lam_end, dlam, options, locate_tol, max_points, max_seconds,
+                          raise_on_failure, progress, lam_other)
     opts = options if options is not None else OrbitOptions()
     kind = orbit0.kind
     direction = 1.0 if lam_end >= lam0 else -1.0
@@ -203,6 +217,50 @@ def continue_orbits(family, orbit0: PeriodicOrbit, lam0: float, lam_end: float, 
                     f"(h = {', '.join(f'{v:.6g}' for v in flagged[:5])}): refine the flow map's steps there")
     branch = OrbitBranch(lams=tuple(lams), orbits=tuple(orbits), bifurcations=tuple(bifs), status=status,
                          message=message)
+    if raise_on_failure and status != "done":
+        raise SolverError(f"continue_orbits: {status}: {message}", branch)
+    return branch
+
+
+def _arclength(family, orbit0, lam0, lam_end, dlam, options, locate_tol, max_points, max_seconds,
+               raise_on_failure, progress, lam_other):
+    """continue_orbits(method="arclength"): the continuation core, its Branch as an OrbitBranch."""
+    from wavefamily.continuation import ContinuationOptions, ContinuationStatus
+    from wavefamily.continuation.orbits import continue_orbit_branch
+
+    if orbit0.kind is not OrbitKind.PERIODIC:
+        raise ValidationError("orbit0", orbit0.kind.value, "an orbit of kind periodic for method='arclength'")
+    other = lam0 if lam_other is None else real("lam_other", lam_other)
+    lo, hi = min(other, lam_end), max(other, lam_end)
+    if not lo < hi or not lo <= lam0 <= hi:
+        raise ValidationError("lam_other", lam_other, f"a value that puts lam0 = {lam0} inside [lam_other, lam_end]")
+    direction = 1 if lam_end >= lam0 else -1
+    ds = max(dlam, 1e-6)
+    copts = ContinuationOptions(ds=ds, ds_min=min(1e-7, ds), ds_max=max(4 * ds, ds), max_steps=max(max_points, 3),
+                                bifurcation_tol=locate_tol, max_seconds=max_seconds, progress=progress,
+                                progress_every=10.0, raise_on_failure=False)
+    br = continue_orbit_branch(family, orbit0, lam0, lo, hi, direction=direction, orbit_options=options,
+                               options=copts)
+    orbits = tuple(p.orbit for p in br.solutions)
+    bifs = []
+    for sp in br.special_points:
+        mu = sp.solution.multipliers if sp.solution is not None else np.zeros(0)
+        m = complex(mu[int(np.argmin(np.abs(np.abs(mu) - 1.0)))]) if mu.size else complex(math.nan)
+        width = sp.width if sp.kind != "fold" else 0.0
+        bifs.append(OrbitBifurcation(sp.kind, sp.lam, (sp.lam - width / 2, sp.lam + width / 2), m, sp.located))
+    reached = br.status is ContinuationStatus.COMPLETED and abs(br.lam[-1] - lam_end) <= 1e-12 * max(1.0, abs(lam_end))
+    if br.status is ContinuationStatus.BUDGET_EXCEEDED:
+        status = "budget"
+    elif reached:
+        status = "done"
+    elif br.status is ContinuationStatus.COMPLETED:
+        status = "turned"
+    else:
+        status = "corrector_failed"
+    message = f"{br.status.name}: {br.status.message}" + (
+        f"; folds at lam = {', '.join(f'{f.lam:.10g}' for f in br.folds)}" if br.folds else "")
+    branch = OrbitBranch(lams=tuple(float(v) for v in br.lam), orbits=orbits, bifurcations=tuple(bifs),
+                         status=status, message=message)
     if raise_on_failure and status != "done":
         raise SolverError(f"continue_orbits: {status}: {message}", branch)
     return branch

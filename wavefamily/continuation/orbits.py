@@ -1,0 +1,457 @@
+"""Periodic orbits as a problem kind of the continuation core (:mod:`wavefamily.continuation.core`).
+
+F(x, T, lam) = phi^T_lam(x) - x = 0 for a flow map phi of a :class:`wavefamily.orbits.FlowSystem`
+family ``lam -> system`` (kind PERIODIC: time-periodic orbits, e.g. the chain in the wall scene).
+
+Corrector (pseudo-arclength): Newton-Krylov on the bordered system in z = (x, T, lam), n + 2
+equations,
+
+    phi^T_lam(x) - x = 0,                  (n)   the shooting equations
+    <f(x_b), x - x_b> = 0,                  (1)   phase condition (x_b: the base point)
+    <X - X_b, tau>_W - ds = 0,              (1)   arclength row, X = (x, T, lam)
+
+with the Jacobian applied matrix-free (J v by a forward difference of the flow map, the T and lam
+columns by forward differences), restarted GMRES on a ``LinearOperator`` and a backtracking line
+search -- the same ingredients as :func:`wavefamily.orbits.shoot`, which is the corrector at
+fixed lam.  Arclength norm: |dX|_W^2 = state_weight |dx|^2 / n + period_weight dT^2 + dlam^2.
+
+Test functions (the Floquet multipliers of the monodromy with the trivial multiplier deflated:
+the operator v -> P M P v, P = I - f f^T / |f|^2, f = f(x), whose spectrum is the non-trivial
+multipliers and 0): for each class c of non-trivial multipliers -- real > 0 (``mu_plus``),
+real < 0 (``mu_minus``), complex with Im > 0 (``mu_complex``) -- the signed distance
+
+    g_c = (-1)^(N_c) * min_{mu in c} |log |mu||,   N_c = number of class-c multipliers outside,
+
+which passes through zero (changing sign) exactly when a multiplier of the class crosses the
+unit circle and is continuous when the nearest multiplier changes without crossing.  Labels:
+``mu_plus`` -> ``"branch_point"`` (a real multiplier through +1 without a turning point; at a
+fold the fold detector reports it), ``mu_minus`` -> ``"period_doubling"``, ``mu_complex`` ->
+``"torus"``.  Each is located by the core to ``bifurcation_tol`` (default 1e-5) in lam.
+
+Branch switching: :func:`switch_branch` starts the new branch at a located branch point along
+the critical eigenvector (the monodromy's eigenvector for the multiplier nearest +1).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse.linalg import LinearOperator, eigs, gmres
+
+from wavefamily import _validate as V
+from wavefamily.continuation import core
+from wavefamily.continuation.branch import Branch
+from wavefamily.continuation.options import ContinuationOptions
+from wavefamily.orbits.core import (FlowFailed, OrbitKind, OrbitOptions, OrbitStatus, PeriodicOrbit, Stability,
+                                    monodromy_operator, shoot)
+
+__all__ = ["OrbitPoint", "OrbitKindProblem", "continue_orbit_branch", "switch_branch", "orbit_multipliers"]
+
+_LABELS = {"mu_plus": "branch_point", "mu_minus": "period_doubling", "mu_complex": "torus"}
+
+
+@dataclass
+class OrbitPoint:
+    """One converged orbit of the branch (internal to the kind, exposed in ``Branch.solutions``).
+
+    x : (n,) state on the orbit; T : period; lam : parameter; niter : Newton iterations;
+    residual : |phi^T(x) - x| / |x|; multipliers : (k,) non-trivial multipliers (trivial one
+    deflated), by decreasing modulus; trivial_error : |<f, M f> / |f|^2 - 1|; vectors : (n, k)
+    their eigenvectors or None; orbit : the PeriodicOrbit of the point.
+    """
+
+    x: np.ndarray
+    T: float
+    lam: float
+    niter: int
+    residual: float
+    multipliers: np.ndarray
+    trivial_error: float
+    vectors: np.ndarray | None
+    flow_maps: int
+    orbit: PeriodicOrbit | None = None
+
+
+def orbit_multipliers(system, x, T, options: OrbitOptions, *, vectors: bool = False):
+    """The non-trivial Floquet multipliers (trivial multiplier deflated), by decreasing modulus.
+
+    Returns (mu (k,), trivial_error, V (n, k) or None): k = min(n_multipliers, n - 1); dense
+    (n central-difference columns) for n <= dense_max, else Arnoldi on v -> P M P v.
+    """
+    op = monodromy_operator(system, x, T, None, options)
+    n = system.n
+    f = system.vector_field(x)
+    fn = f / max(np.linalg.norm(f), 1e-300)
+    Mf = op.matvec(fn)
+    triv_err = abs(float(fn @ Mf) - 1.0)
+
+    def P(v):
+        return v - fn * (fn @ v)
+
+    k = max(1, min(options.n_multipliers, n - 1))
+    if n <= max(options.dense_max, k + 2):
+        M = np.column_stack([op.matvec(e) for e in np.eye(n)])
+        Pm = np.eye(n) - np.outer(fn, fn)
+        A = Pm @ M @ Pm
+        if vectors:
+            mu, W = np.linalg.eig(A)
+        else:
+            mu, W = np.linalg.eigvals(A), None
+        # drop the deflated direction (eigenvalue ~0 with eigenvector ~f)
+        if W is not None:
+            drop = int(np.argmax(np.abs(fn @ W)))
+        else:
+            drop = int(np.argmin(np.abs(mu)))
+        keep = [i for i in range(n) if i != drop]
+        mu = mu[keep]
+        W = W[:, keep] if W is not None else None
+    else:
+        A = LinearOperator((n, n), matvec=lambda v: P(op.matvec(P(np.asarray(v).ravel()))), dtype=float)
+        res = eigs(A, k=k, which="LM", tol=1e-10, ncv=min(n - 1, max(2 * k + 1, 20)), maxiter=200,
+                   return_eigenvectors=vectors)
+        mu, W = (res if vectors else (res, None))
+    order = np.argsort(-np.abs(mu), kind="stable")[:k]
+    mu = np.asarray(mu, dtype=complex)[order]
+    W = None if W is None else np.asarray(W)[:, order]
+    return mu, triv_err, W
+
+
+def _classes(mu, imag_tol=1e-6):
+    mu = np.asarray(mu, dtype=complex)
+    real_ = np.abs(mu.imag) <= imag_tol * np.maximum(1.0, np.abs(mu))
+    return {"mu_plus": mu[real_ & (mu.real > 0)], "mu_minus": mu[real_ & (mu.real < 0)],
+            "mu_complex": mu[~real_ & (mu.imag > 0)]}
+
+
+def test_values(mu) -> dict:
+    """The three signed test functions g_c of the module docstring (nan for an empty class)."""
+    out = {}
+    for name, m in _classes(mu).items():
+        if m.size == 0:
+            out[name] = math.nan
+            continue
+        with np.errstate(divide="ignore"):
+            lg = np.log(np.abs(m))
+        n_out = int(np.sum(lg > 0))
+        out[name] = float((-1) ** n_out * np.min(np.abs(lg)))
+    return out
+
+
+class OrbitKindProblem:
+    """The periodic-orbit problem kind of the continuation core (module docstring).
+
+    Parameters
+    ----------
+    family : callable lam -> FlowSystem
+        Same state size for every lam; kind PERIODIC.
+    options : OrbitOptions
+        Tolerances of every shooting solve (``tol`` is the residual |phi^T(x) - x| / |x|),
+        multipliers (``n_multipliers``, ``dense_max``), the finite-difference step.
+    state_weight, period_weight : float
+        Arclength weights (module docstring).
+    name : str
+    """
+
+    def __init__(self, family, options: OrbitOptions | None = None, *, state_weight: float = 1.0,
+                 period_weight: float = 1.0, name: str = "periodic orbits", max_newton: int | None = None):
+        if not callable(family):
+            raise V.ValidationError("family", family, "a callable lam -> FlowSystem")
+        self.family = family
+        self.opts = options if options is not None else OrbitOptions()
+        if not isinstance(self.opts, OrbitOptions):
+            raise V.ValidationError("options", self.opts, "an OrbitOptions")
+        self.wx = V.real("state_weight", state_weight, 0.0)
+        self.wT = V.real("period_weight", period_weight, 0.0)
+        self.max_newton = self.opts.max_newton if max_newton is None else V.integer("max_newton", max_newton, 1, 1000)
+        self.name = name
+        self.budget = None
+        self.lam_scale = 1.0
+        self._systems = {}
+        self.flow_maps = 0
+
+    # -- helpers -------------------------------------------------------------------------
+    def system(self, lam):
+        lam = float(lam)
+        sys_ = self._systems.get(lam)
+        if sys_ is None:
+            if len(self._systems) > 64:
+                self._systems.clear()
+            sys_ = self._systems[lam] = self.family(lam)
+        return sys_
+
+    def _flow(self, lam, x, T):
+        if self.budget is not None:
+            self.budget.tick(1)
+        self.flow_maps += 1
+        try:
+            with np.errstate(over="raise", invalid="raise"):
+                y = self.system(lam).flow(x, T)
+        except (FloatingPointError, OverflowError, ZeroDivisionError) as exc:
+            raise FlowFailed(f"the flow map failed: {exc}") from None
+        if not np.all(np.isfinite(y)):
+            raise FlowFailed("the flow map produced non-finite values")
+        return y
+
+    def _W(self, n):
+        return np.concatenate([np.full(n, self.wx / n), [self.wT, 1.0]])
+
+    @staticmethod
+    def X(pt):
+        return np.concatenate([pt.x, [pt.T, pt.lam]])
+
+    def _finish(self, x, T, lam, niter, res, maps0):
+        system = self.system(lam)
+        mu, terr, W = orbit_multipliers(system, x, T, self.opts, vectors=True)
+        max_nt = float(np.max(np.abs(mu))) if mu.size else 0.0
+        tol = self.opts.stability_tol
+        stab = (Stability.STABLE if max_nt < 1 - tol else Stability.UNSTABLE if max_nt > 1 + tol
+                else Stability.CRITICAL)
+        status = OrbitStatus.CONVERGED if terr <= self.opts.trivial_tol else OrbitStatus.TRIVIAL_MULTIPLIER
+        orbit = PeriodicOrbit(
+            state=system.physical(x), vector=x, kind=OrbitKind.PERIODIC, period=T, rotation_rate=None,
+            rotation_period=None, multipliers=mu, trivial_multipliers=np.array([1.0 + 0j]), trivial_error=terr,
+            stability=stab, max_nontrivial=max_nt, residual=res, newton_iterations=niter, krylov_iterations=0,
+            flow_maps=self.flow_maps - maps0, residual_history=(res,), status=status, seconds=0.0,
+            steps=getattr(system, "steps", None),
+            info={"T_shoot": T, "theta": None, "nontrivial": mu, "lam": lam})
+        return OrbitPoint(x=x, T=T, lam=lam, niter=niter, residual=res, multipliers=mu, trivial_error=terr,
+                          vectors=W, flow_maps=self.flow_maps - maps0, orbit=orbit)
+
+    def point_from_orbit(self, orbit: PeriodicOrbit, lam: float) -> OrbitPoint:
+        """A converged :class:`PeriodicOrbit` of ``family(lam)`` as a point of the branch."""
+        if not isinstance(orbit, PeriodicOrbit) or orbit.kind is not OrbitKind.PERIODIC:
+            raise V.ValidationError("orbit", orbit, "a PeriodicOrbit of kind PERIODIC")
+        if not (orbit.ok or orbit.status is OrbitStatus.TRIVIAL_MULTIPLIER):
+            raise V.ValidationError("orbit", orbit.status.code, "a converged PeriodicOrbit")
+        return self._finish(np.array(orbit.vector, dtype=float), float(orbit.info["T_shoot"]), float(lam),
+                            orbit.newton_iterations, float(orbit.residual), self.flow_maps)
+
+    # -- the protocol ------------------------------------------------------------------
+    def lam(self, pt):
+        return pt.lam
+
+    def distance(self, a, b):
+        d = self.X(a) - self.X(b)
+        return float(np.sqrt(np.sum(self._W(a.x.size) * d * d)))
+
+    def distance_to_guess(self, pt, guess):
+        d = self.X(pt) - guess
+        return float(np.sqrt(np.sum(self._W(pt.x.size) * d * d)))
+
+    def solve_at(self, lam, guess):
+        """Fixed lam: :func:`wavefamily.orbits.shoot` (its own budget of flow maps)."""
+        n = guess.size - 2
+        x, T = guess[:n], float(guess[n])
+        if self.budget is not None:
+            self.budget.tick(0)
+        o = shoot(self.system(lam), x, T, kind=OrbitKind.PERIODIC, options=replace_n(self.opts, 0),
+                  raise_on_failure=False)
+        if o.status is not OrbitStatus.CONVERGED:
+            return None
+        self.flow_maps += o.flow_maps
+        return self._finish(np.array(o.vector), float(o.info["T_shoot"]), float(lam), o.newton_iterations,
+                            float(o.residual), self.flow_maps)
+
+    def guess_of(self, pt, lam):
+        return np.concatenate([pt.x, [pt.T, lam]])
+
+    def predict(self, base, t0, t1, dt, ds):
+        return self.X(base) + ds * (self.X(t1) - self.X(t0)) / dt
+
+    def blend(self, a, b, f):
+        return (1 - f) * self.X(a) + f * self.X(b)
+
+    def correct(self, base, t0, t1, dt, ds, guess):
+        tau = (self.X(t1) - self.X(t0)) / dt
+        return self.correct_tangent(base, tau, ds, guess)
+
+    def correct_tangent(self, base, tau, ds, guess):
+        """Newton-Krylov on the bordered system (module docstring) from ``guess`` = X, shape (n + 2,)."""
+        o = self.opts
+        n = base.x.size
+        Wt = self._W(n) * tau
+        Xb = self.X(base)
+        fb = self.system(base.lam).vector_field(base.x)
+        fb = fb / max(np.linalg.norm(fb), 1e-300)
+        z = np.array(guess, dtype=float)
+        maps0 = self.flow_maps
+
+        def resid(z, Gz=None):
+            x, T, lam = z[:n], z[n], z[n + 1]
+            if T <= 0:
+                raise FlowFailed("non-positive period")
+            G = self._flow(lam, x, T) if Gz is None else Gz
+            r = np.concatenate([G - x, [fb @ (x - base.x), Wt @ (z - Xb) - ds]])
+            return r, G
+
+        def size(r, x):
+            return float(np.linalg.norm(r[:n]) / max(np.linalg.norm(x), 1e-300)) + abs(r[n]) + abs(r[n + 1])
+
+        try:
+            r, G = resid(z)
+            err = size(r, z[:n])
+            it = 0
+            while err > o.tol:
+                if it >= self.max_newton:
+                    return None
+                it += 1
+                x, T, lam = z[:n], z[n], z[n + 1]
+                dT = 1e-6 * T
+                cT = (self._flow(lam, x, T + dT) - G) / dT
+                dl = 1e-6 * max(1.0, abs(lam))
+                cl = (self._flow(lam + dl, x, T) - G) / dl
+                eps = o.fd_eps * max(1.0, float(np.linalg.norm(x)))
+
+                def mv(v, x=x, T=T, lam=lam, G=G, cT=cT, cl=cl, eps=eps):
+                    v = np.asarray(v, dtype=float).ravel()
+                    dx = v[:n]
+                    nv = np.linalg.norm(dx)
+                    out = np.empty(n + 2)
+                    out[:n] = ((self._flow(lam, x + (eps / nv) * dx, T) - G) / (eps / nv) - dx) if nv > 0 else 0.0
+                    out[:n] += cT * v[n] + cl * v[n + 1]
+                    out[n] = fb @ dx
+                    out[n + 1] = Wt @ v
+                    return out
+
+                A = LinearOperator((n + 2, n + 2), matvec=mv, dtype=float)
+                dz, _ = gmres(A, -r, rtol=o.krylov_rtol, atol=0.0, restart=min(o.krylov_max, n + 2), maxiter=1)
+                if not np.all(np.isfinite(dz)):
+                    return None
+                scale = 1.0
+                if abs(dz[n]) > o.max_step_T * T:
+                    scale = o.max_step_T * T / abs(dz[n])
+                for _ in range(8):
+                    zn = z + scale * dz
+                    try:
+                        rn, Gn = resid(zn)
+                    except FlowFailed:
+                        scale *= 0.5
+                        continue
+                    errn = size(rn, zn[:n])
+                    if errn < (1.0 - 1e-4 * scale) * err:
+                        break
+                    scale *= 0.5
+                else:
+                    return None
+                z, r, G, err = zn, rn, Gn, errn
+        except FlowFailed:
+            return None
+        res = float(np.linalg.norm(r[:n]) / max(np.linalg.norm(z[:n]), 1e-300))
+        return self._finish(z[:n].copy(), float(z[n]), float(z[n + 1]), it, res, maps0)
+
+    def niter(self, pt):
+        return pt.niter
+
+    def record(self, pt):
+        mu = pt.multipliers
+        return {"nodes": pt.x.size, "rms": pt.residual, "bc_res": pt.trivial_error, "p": np.array([pt.lam, pt.T]),
+                "data": {"period": pt.T, "max_multiplier": float(np.max(np.abs(mu))) if mu.size else 0.0,
+                         "trivial_error": pt.trivial_error},
+                "solution": pt, "remeshed": False}
+
+    def test_functions(self, pt):
+        return test_values(pt.multipliers)
+
+    def classify(self, name, near_fold):
+        if name == "mu_plus" and near_fold:
+            return None  # the real multiplier through +1 of a fold: reported by the fold detector
+        return _LABELS[name]
+
+    def label(self, pt):
+        return f"lam = {pt.lam:.8g}, T = {pt.T:.8g}, |mu|max = {np.max(np.abs(pt.multipliers)):.6g}"
+
+
+def replace_n(opts: OrbitOptions, n_multipliers: int) -> OrbitOptions:
+    from dataclasses import replace
+
+    return replace(opts, n_multipliers=n_multipliers)
+
+
+def _options(options, tol):
+    o = options if options is not None else ContinuationOptions(ds=0.05, ds_max=0.2, max_steps=200,
+                                                                  bvp_tol=tol, easy_iterations=3, hard_iterations=6)
+    if not isinstance(o, ContinuationOptions):
+        raise V.ValidationError("options", o, "a ContinuationOptions")
+    return o
+
+
+def continue_orbit_branch(family, orbit0: PeriodicOrbit, lam0: float, lam_min: float, lam_max: float, *,
+                          direction: int = 1, orbit_options: OrbitOptions | None = None,
+                          options: ContinuationOptions | None = None, state_weight: float = 1.0,
+                          period_weight: float = 1.0) -> Branch:
+    """Pseudo-arclength continuation of a periodic orbit in lam (through folds), multipliers monitored.
+
+    Parameters
+    ----------
+    family : callable lam -> FlowSystem
+    orbit0 : PeriodicOrbit
+        A converged orbit (kind PERIODIC) of ``family(lam0)``.
+    lam0 : float
+    lam_min, lam_max : float
+        The branch ends (landing exactly) where it leaves [lam_min, lam_max].
+    direction : +1 or -1
+        Initial direction of lam.
+    orbit_options : OrbitOptions
+    options : ContinuationOptions
+        Step control (``ds`` in the arclength of the module docstring), ``fold_tol``,
+        ``bifurcation_tol`` (default 1e-5 in lam), ``max_seconds``, ``progress``,
+        ``raise_on_failure``; ``bvp_tol`` is not used by this kind (the tolerance is
+        ``orbit_options.tol``).
+    state_weight, period_weight : float
+
+    Returns
+    -------
+    Branch
+        ``lam``; ``p[:, 0]`` = lam, ``p[:, 1]`` = T; ``solutions``: :class:`OrbitPoint` (with
+        ``.orbit``, a PeriodicOrbit); ``special_points``: folds and bifurcations;
+        ``max_rms_residual``: the shooting residual; ``max_bc_residual``: the trivial
+        multiplier's error; ``data``: period, max_multiplier, trivial_error.
+    """
+    oo = orbit_options if orbit_options is not None else OrbitOptions()
+    opts = _options(options, oo.tol)
+    kind = OrbitKindProblem(family, oo, state_weight=state_weight, period_weight=period_weight)
+    lam0 = V.real("lam0", lam0)
+    p0 = kind.point_from_orbit(orbit0, lam0)
+    return core.run(kind, lam_min, lam_max, opts, guess=kind.X(p0), lam0=lam0, direction=direction)
+
+
+def switch_branch(branch: Branch, special, lam_min: float, lam_max: float, *, ds: float | None = None,
+                  sign: int = 1, family=None, orbit_options: OrbitOptions | None = None,
+                  options: ContinuationOptions | None = None, state_weight: float = 1.0,
+                  period_weight: float = 1.0) -> Branch:
+    """Continue the new branch born at a located ``branch_point`` of ``branch``.
+
+    The first point is the corrector from the branch point along the critical eigenvector v
+    (the monodromy's eigenvector for the multiplier nearest +1; tangent tau = (v, 0, 0) scaled
+    to unit W-norm, step ``sign * ds``); the core then continues from the two points.
+    ``family`` (and the weights) must be those of ``branch``'s run.
+    """
+    if special.kind != "branch_point" or special.solution is None:
+        raise V.ValidationError("special", special.kind, "a located branch_point of the branch")
+    if family is None:
+        raise V.ValidationError("family", family, "the family of the branch (lam -> FlowSystem)")
+    oo = orbit_options if orbit_options is not None else OrbitOptions()
+    opts = _options(options, oo.tol)
+    ds = opts.ds if ds is None else V.real("ds", ds, 0.0, lo_open=True)
+    if sign not in (1, -1):
+        raise V.ValidationError("sign", sign, "+1 or -1")
+    kind = OrbitKindProblem(family, oo, state_weight=state_weight, period_weight=period_weight)
+    bp = special.solution
+    mu, _, W = orbit_multipliers(kind.system(bp.lam), bp.x, bp.T, oo, vectors=True)
+    j = int(np.argmin(np.abs(mu - 1.0)))
+    v = np.real(W[:, j])
+    n = v.size
+    tau = np.concatenate([v, [0.0, 0.0]])
+    tau /= math.sqrt(float(np.sum(kind._W(n) * tau * tau)))
+    tau *= sign
+    budget = V.Budget(max_units=None, max_seconds=opts.max_seconds, unit="corrector evaluations").start()
+    kind.budget = budget
+    try:
+        bp = kind._finish(bp.x, bp.T, bp.lam, bp.niter, bp.residual, kind.flow_maps)
+        first = kind.correct_tangent(bp, tau, ds, kind.X(bp) + ds * tau)
+    finally:
+        kind.budget = None
+    return core.run(kind, lam_min, lam_max, opts, start_points=(bp, first))
