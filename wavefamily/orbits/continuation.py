@@ -16,8 +16,9 @@ points and located:
 Crossings are located by the Illinois (modified regula falsi) method on g(lam) = |mu(lam)| - 1
 for the crossing multiplier, each evaluation a shooting solve from the nearest point, until the
 bracket is below ``locate_tol`` (default 1e-5) in lam.  Natural-parameter continuation cannot
-turn at a fold (pseudo-arclength on the shooting corrector is the next step; see docs/orbits.md for
-what the package's continuation driver lacks for that).
+turn at a fold; ``continue_orbits(..., method="arclength")`` runs the package's continuation core
+(:mod:`wavefamily.continuation.orbits`: pseudo-arclength with the bordered Newton-Krylov
+corrector, through folds; docs/continuation.md).
 """
 
 from __future__ import annotations
