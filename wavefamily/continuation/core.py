@@ -48,7 +48,8 @@ Detectors
 ---------
 * Fold: sign change of d lam / d s (the lam component of consecutive secants), located as the
   extremum of lam along the local arclength by a bounded Brent search to
-  ``ContinuationOptions.fold_tol`` in arclength (the error in lam is then O(fold_tol^2)).
+  ``ContinuationOptions.fold_tol`` in arclength (the error in lam is then O(fold_tol^2)); with
+  ``locate_folds=False`` recorded at the middle point of the turn (``located`` False).
 * Bifurcation: sign change of a test function g between consecutive points, located by the
   Illinois method on g(sigma) along the arclength from the earlier point, each evaluation one
   corrector solve, until the bracket is below ``bifurcation_tol`` in lam (default 1e-5).
@@ -107,11 +108,13 @@ def _correct(st, base, t0, t1, dt, ds, guess):
 
 
 def run(kind, lam_min: float, lam_max: float, options: ContinuationOptions, *, guess=None, lam0=None,
-        direction: int = 1, start_points: tuple | None = None) -> Branch:
+        direction: int = 1, start_points: tuple | None = None, budget: V.Budget | None = None) -> Branch:
     """Trace the branch of ``kind`` from one point (``guess`` at ``lam0``, solved there exactly,
     then a tiny natural-parameter step in ``direction`` for the first secant) or from two
     converged points (``start_points = (pt0, pt1)``: the direction is pt0 -> pt1), until it
     leaves ``[lam_min, lam_max]`` (landing exactly on the end) or a budget stops it.
+    ``budget``: an enclosing computation's :class:`Budget` to run on (then
+    ``options.max_seconds`` and ``progress`` are not used); default: one made from the options.
 
     Returns
     -------
@@ -128,8 +131,9 @@ def run(kind, lam_min: float, lam_max: float, options: ContinuationOptions, *, g
     if not lam_min < lam_max:
         raise V.ValidationError("(lam_min, lam_max)", (lam_min, lam_max), "finite with lam_min < lam_max")
     st = _State(kind, options)
-    budget = V.Budget(max_units=None, max_seconds=options.max_seconds, unit="corrector evaluations",
-                      progress=options.progress, progress_every=options.progress_every).start()
+    if budget is None:
+        budget = V.Budget(max_units=None, max_seconds=options.max_seconds, unit="corrector evaluations",
+                          progress=options.progress, progress_every=options.progress_every).start()
     kind.budget = budget
     try:
         if start_points is not None:
@@ -280,10 +284,13 @@ def _check_fold(st, prev_sign):
             return np.inf
         return -turn * kind.lam(pt)
 
-    r = minimize_scalar(objective, bounds=(0.0, d_ac), method="bounded",
-                        options={"xatol": o.fold_tol, "maxiter": 200})
-    best = point_at(float(r.x))
-    located = bool(r.success) and best is not None
+    if o.locate_folds:
+        r = minimize_scalar(objective, bounds=(0.0, d_ac), method="bounded",
+                            options={"xatol": o.fold_tol, "maxiter": 200})
+        best = point_at(float(r.x))
+        located = bool(r.success) and best is not None
+    else:  # recorded at the middle point of the turn
+        best, located = None, False
     if best is None:  # fall back to the middle point of the bracket
         best = points[i + 1]
     rec = kind.record(best)

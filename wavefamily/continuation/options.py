@@ -51,6 +51,9 @@ class ContinuationOptions:
     fold_tol : float
         Folds are located (Brent search for the extremum of the parameter along the local
         arclength) until the bracket in arclength is below ``fold_tol`` (> 0).
+    locate_folds : bool
+        Locate each detected fold (Brent search, default True); False records it at the middle
+        point of the turn (e.g. where the fold is a singular point of the corrector).
     bifurcation_tol : float
         A sign change of a problem kind's test function (a bifurcation) is located until the
         bracket is below ``bifurcation_tol`` in the parameter (> 0; default 1e-5).
@@ -85,6 +88,7 @@ class ContinuationOptions:
     max_corrector_distance: float = 0.75
     detect_folds: bool = True
     fold_tol: float = 1e-6
+    locate_folds: bool = True
     bifurcation_tol: float = 1e-5
     bifurcation_max_evaluations: int = 60
     max_seconds: float | None = 1800.0
@@ -127,6 +131,7 @@ class ContinuationOptions:
         if not (self.progress is None or self.progress == "stderr" or callable(self.progress)):
             raise V.ValidationError("ContinuationOptions.progress", self.progress, 'None, "stderr" or a callable')
         V.boolean("ContinuationOptions.detect_folds", self.detect_folds)
+        V.boolean("ContinuationOptions.locate_folds", self.locate_folds)
         V.boolean("ContinuationOptions.raise_on_failure", self.raise_on_failure)
         if not 0.0 < self.remesh_threshold <= 1.0:
             raise ValueError(f"ContinuationOptions.remesh_threshold must be in (0, 1], got {self.remesh_threshold}")

@@ -215,72 +215,137 @@ def _extrap(r0: RotatingResult, r1: RotatingResult, s: float, to_spatial: bool =
     return lambda x: f1(x) + s * (f1(x) - f0(x))
 
 
+class _RotatingKind:
+    """The rotating-state BVP as a problem kind of the continuation core
+    (:mod:`wavefamily.continuation.core`).
+
+    A point is a :class:`RotatingResult`; the branch coordinate is X = (lam, weight * Omega) (the
+    plane of the free parameter lam = L or h and the rotation rate); the arclength corrector is
+    the BVP with lam free and ONE extra boundary condition <X - X(base), tau> = ds (the secant
+    tangent tau), its guess the secant extrapolation y1 + s (y1 - y0) of the whole state on the
+    mesh adapted to the base state (rotating.adapted_mesh), capped at max(5000, 4 x its nodes) so
+    that a step that is too long fails fast; a point with lam <= 0 (or h outside [0, 1)) is
+    rejected.  The fixed-lam solve (the landing on lam_end) interpolates the state linearly.
+    """
+
+    lam_scale = 1.0
+
+    def __init__(self, parameter, model, fixed, options, bopts):
+        self.parameter, self.model, self.fixed, self.options, self.w = parameter, model, fixed, options, bopts.weight
+        self.name = f"rotating states in {parameter}"
+        self.budget = None
+        self.last_failure = None
+
+    def lam(self, r):
+        return float(getattr(r, self.parameter))
+
+    def X(self, r):
+        return np.array([getattr(r, self.parameter), self.w * r.omega])
+
+    def distance(self, a, b):
+        return float(np.hypot(*(self.X(a) - self.X(b))))
+
+    def distance_to_guess(self, r, guess):
+        return 0.0  # the corrector distance is not limited (as before the port)
+
+    def _Lh(self, lam):
+        L = self.fixed.get("L", 0.0)
+        h = self.fixed.get("h", 0.0)
+        if self.parameter == "L":
+            L = lam
+        else:
+            h = lam
+        return L, h
+
+    def _mj(self, r):
+        return int(np.argmax(np.abs(r.t[-1]))) if self.model == SPATIAL else 2
+
+    def predict(self, base, t0, t1, dt, ds):
+        # (r0, r1, s): the state y1 + s (y1 - y0) with s = ds / |X1 - X0|
+        return ("extrap", t0, t1, ds / dt)
+
+    def blend(self, a, b, f):
+        return ("extrap", a, b, f - 1.0)
+
+    def guess_of(self, r, lam):  # pragma: no cover - the filament branches start from two points
+        return ("extrap", r, r, 0.0)
+
+    def correct(self, base, t0, t1, dt, ds, guess):
+        _, g0, g1, s = guess
+        z1 = self.X(base)
+        tau = (self.X(t1) - self.X(t0)) / dt
+        w = self.w
+
+        def extra(p, yb, z1=z1, tau=tau, ds=ds):
+            return (p[1] - z1[0]) * tau[0] + (w * p[0] - z1[1]) * tau[1] - ds
+
+        zp = z1 + ds * tau
+        L, h = self._Lh(zp[0])
+        mode = _Mode(model=self.model, L=L, h=h, free=self.parameter, extra=extra, mj=self._mj(base))
+        cap = max(5000, 4 * base.n_nodes)
+        x = adapted_mesh(base, self.options.tol, L_new=L, max_nodes=cap)
+        sol, status = _bvp(mode, _extrap(g0, g1, s), [zp[1] / w, zp[0]], self.options, node_cap=cap, x=x,
+                           budget=self.budget)
+        res = _result_from(sol, status, mode, self.options)
+        lam_new = getattr(res, self.parameter) if res.ok else float("nan")
+        if res.ok and (self.parameter != "h" or 0.0 <= lam_new < 1.0) and lam_new > 0:
+            return res
+        self.last_failure = res.status if not res.ok else RotatingStatus.NOT_CONVERGED
+        return None
+
+    def solve_at(self, target, guess):
+        _, r0, r1, s = guess
+        omega0 = r1.omega + s * (r1.omega - r0.omega)
+        L, h = self._Lh(target)
+        mode = _Mode(model=self.model, L=L, h=h, free=None, mj=self._mj(r1))
+        x = adapted_mesh(r1, solve_tol(self.options), L_new=L, max_nodes=self.options.max_nodes)
+        sol, status = _bvp(mode, _extrap(r0, r1, s), [omega0], self.options, x=x, budget=self.budget)
+        res = _result_from(sol, status, mode, self.options)
+        return res if res.ok else None
+
+    def niter(self, r):
+        return int(r.niter)
+
+    def record(self, r):
+        return {"nodes": r.n_nodes, "rms": 0.0, "bc_res": 0.0, "p": [self.lam(r), r.omega],
+                "data": {"omega": r.omega}, "solution": r}
+
+
 def _arc(parameter, points, lam_end, model, fixed, options, bopts, budget: Budget | None = None):
-    """Pseudo-arclength from the last two of `points` until lam crosses lam_end.
+    """Pseudo-arclength (the continuation core with :class:`_RotatingKind`) from the last two of
+    `points` until lam reaches lam_end (landing exactly on it).
 
-    Each trial step starts from the mesh adapted to the last state's residuals
-    (rotating.adapted_mesh), so that solve_bvp usually needs one round and the mesh follows
-    the branch without accumulating nodes.  Returns (points, status, folds, rejected);
-    status BUDGET if the budget ran out (the points so far are kept)."""
+    Step control as before the port: the step grows by ``bopts.grow`` after a solve of at most
+    ``bopts.easy_iterations`` iterations and is halved on failure down to ``bopts.ds_min``; folds
+    (sign changes of d lam / d s) are recorded at the middle point of the turn, not located (the
+    onset fold is where the branch meets the straight state, a singular point of the BVP).
+    Returns (points, status, folds, rejected); status BUDGET if the budget ran out (the points so
+    far are kept)."""
+    from wavefamily.continuation import ContinuationOptions, ContinuationStatus
+    from wavefamily.continuation import core
+
     points = list(points)
-    w = bopts.weight
-    ds = bopts.ds
-    folds = []
-    rejected = 0
+    kind = _RotatingKind(parameter, model, fixed, options, bopts)
     direction = np.sign(lam_end - getattr(points[-1], parameter)) or 1.0
-    try:
-        for _ in range(bopts.max_steps):
-            r0, r1 = points[-2], points[-1]
-            z0 = np.array([getattr(r0, parameter), w * r0.omega])
-            z1 = np.array([getattr(r1, parameter), w * r1.omega])
-            dz = z1 - z0
-            norm = float(np.hypot(*dz))
-            tau = dz / norm
-            lam1 = z1[0]
-            if (lam_end - lam1) * direction <= 0:
-                return points, RotatingStatus.CONVERGED, folds, rejected
-            while True:
-                zp = z1 + ds * tau
-                s = ds / norm
-
-                def extra(p, yb, z1=z1, tau=tau, ds=ds):
-                    return (p[1] - z1[0]) * tau[0] + (w * p[0] - z1[1]) * tau[1] - ds
-
-                L = fixed.get("L", 0.0)
-                h = fixed.get("h", 0.0)
-                if parameter == "L":
-                    L = zp[0]
-                else:
-                    h = zp[0]
-                mj = int(np.argmax(np.abs(r1.t[-1]))) if model == SPATIAL else 2
-                mode = _Mode(model=model, L=L, h=h, free=parameter, extra=extra, mj=mj)
-                # a good step needs about the mesh of the last state; 4x that (>= 5000) means the
-                # iterate is not converging: fail fast and halve the step
-                cap = max(5000, 4 * r1.n_nodes)
-                x = adapted_mesh(r1, options.tol, L_new=L, max_nodes=cap)
-                sol, status = _bvp(mode, _extrap(r0, r1, s), [zp[1] / w, zp[0]], options, node_cap=cap, x=x,
-                                   budget=budget)
-                res = _result_from(sol, status, mode, options, steps=len(points))
-                lam_new = getattr(res, parameter) if res.ok else float("nan")
-                sane = res.ok and (parameter != "h" or 0.0 <= lam_new < 1.0) and lam_new > 0
-                if sane:
-                    break
-                rejected += 1
-                ds /= 2
-                if ds < bopts.ds_min:
-                    return points, (res.status if not res.ok else RotatingStatus.NOT_CONVERGED), folds, rejected
-            # fold detection: the parameter component of the secant changes sign
-            dlam_new = lam_new - lam1
-            # (the end test keeps the initial direction: after a fold the branch runs back and
-            # must turn again before it can reach lam_end)
-            if dlam_new * dz[0] < 0:
-                folds.append(float(lam1))
-            points.append(res)
-            if res.niter <= bopts.easy_iterations:
-                ds = min(ds * bopts.grow, bopts.ds_max)
-    except BudgetExceeded:
-        return points, RotatingStatus.BUDGET, folds, rejected
-    return points, RotatingStatus.NOT_CONVERGED, folds, rejected
+    lam_end = float(lam_end)
+    lo, hi = (-1.0, lam_end) if direction > 0 else (lam_end, 1e12)
+    if not lo < hi:
+        return points, RotatingStatus.CONVERGED, [], 0
+    copts = ContinuationOptions(ds=bopts.ds, ds_min=bopts.ds_min, ds_max=bopts.ds_max, grow=bopts.grow,
+                                easy_iterations=bopts.easy_iterations, hard_iterations=10 ** 9,
+                                max_steps=bopts.max_steps + 2, bvp_tol=options.tol, max_corrector_distance=1.0,
+                                detect_folds=True, locate_folds=False, max_seconds=None, raise_on_failure=False)
+    br = core.run(kind, lo, hi, copts, start_points=tuple(points[-2:]), budget=budget)
+    new = list(br.solutions[2:])
+    head = points[:-2] + list(br.solutions[:2])
+    pts = head + [replace(r, steps=len(head) + i + (1 if i == len(new) - 1 and br.status.ok else 0))
+                  for i, r in enumerate(new)]
+    folds = [float(f.lam) for f in br.folds]
+    status = {ContinuationStatus.COMPLETED: RotatingStatus.CONVERGED,
+              ContinuationStatus.BUDGET_EXCEEDED: RotatingStatus.BUDGET,
+              ContinuationStatus.STEP_TOO_SMALL: kind.last_failure or RotatingStatus.NOT_CONVERGED,
+              }.get(br.status, RotatingStatus.NOT_CONVERGED)
+    return pts, status, folds, br.rejected_steps
 
 
 def _land(parameter, r0, r1, target, model, fixed, options, budget: Budget | None = None):
