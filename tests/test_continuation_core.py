@@ -283,3 +283,17 @@ def test_continue_orbits_arclength_keyword():
     assert list(br.stable) == [lam < 1.0 - 1e-4 for lam in br.lams]
     with pytest.raises(ValidationError, match="method"):
         continue_orbits(_pitchfork, o0, 0.5, 1.3, 0.1, method="newton")
+
+
+def test_orbit_branch_budget_stops_inside_a_solve_with_the_branch_attached():
+    from wavefamily.errors import SolverError
+
+    o0 = shoot(_pitchfork(0.5), [1.0, 0.0, 0.0], 2 * math.pi)
+    opts = ContinuationOptions(ds=0.1, ds_max=0.3, max_steps=60, max_seconds=0.3)
+    with pytest.raises(SolverError, match="BUDGET_EXCEEDED") as exc:
+        continue_orbit_branch(_pitchfork, o0, 0.5, 0.0, 1.3, options=opts)
+    br = exc.value.result
+    assert br.status is ContinuationStatus.BUDGET_EXCEEDED and len(br) >= 1
+    assert br.lam[0] == 0.5 and check_branch(br, require_completed=False) == ()
+    with pytest.raises(ValidationError, match="orbit"):
+        continue_orbit_branch(_pitchfork, "not an orbit", 0.5, 0.0, 1.3)
