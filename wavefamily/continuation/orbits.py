@@ -75,13 +75,14 @@ class OrbitPoint:
     orbit: PeriodicOrbit | None = None
 
 
-def orbit_multipliers(system, x, T, options: OrbitOptions, *, vectors: bool = False):
+def orbit_multipliers(system, x, T, options: OrbitOptions, *, vectors: bool = False, flow=None):
     """The non-trivial Floquet multipliers (trivial multiplier deflated), by decreasing modulus.
 
     Returns (mu (k,), trivial_error, V (n, k) or None): k = min(n_multipliers, n - 1); dense
-    (n central-difference columns) for n <= dense_max, else Arnoldi on v -> P M P v.
+    (n central-difference columns) for n <= dense_max, else Arnoldi on v -> P M P v.  ``flow``:
+    the flow map to use (e.g. one that ticks a budget; default ``system.flow``).
     """
-    op = monodromy_operator(system, x, T, None, options)
+    op = monodromy_operator(system, x, T, None, options, flow=flow)
     n = system.n
     f = system.vector_field(x)
     fn = f / max(np.linalg.norm(f), 1e-300)
@@ -187,8 +188,9 @@ class OrbitKindProblem:
             self.budget.tick(1)
         self.flow_maps += 1
         try:
-            with np.errstate(over="raise", invalid="raise"):
-                y = self.system(lam).flow(x, T)
+            y = self.system(lam).flow(x, T)
+        except FlowFailed:
+            raise
         except (FloatingPointError, OverflowError, ZeroDivisionError) as exc:
             raise FlowFailed(f"the flow map failed: {exc}") from None
         if not np.all(np.isfinite(y)):
@@ -204,7 +206,8 @@ class OrbitKindProblem:
 
     def _finish(self, x, T, lam, niter, res, maps0):
         system = self.system(lam)
-        mu, terr, W = orbit_multipliers(system, x, T, self.opts, vectors=True)
+        mu, terr, W = orbit_multipliers(system, x, T, self.opts, vectors=True,
+                                        flow=lambda y, t: self._flow(lam, y, t))
         max_nt = float(np.max(np.abs(mu))) if mu.size else 0.0
         tol = self.opts.stability_tol
         stab = (Stability.STABLE if max_nt < 1 - tol else Stability.UNSTABLE if max_nt > 1 + tol
@@ -245,15 +248,23 @@ class OrbitKindProblem:
         """Fixed lam: :func:`wavefamily.orbits.shoot` (its own budget of flow maps)."""
         n = guess.size - 2
         x, T = guess[:n], float(guess[n])
-        if self.budget is not None:
-            self.budget.tick(0)
-        o = shoot(self.system(lam), x, T, kind=OrbitKind.PERIODIC, options=replace_n(self.opts, 0),
-                  raise_on_failure=False)
+        opts = replace_n(self.opts, 0)
+        b = self.budget
+        if b is not None:
+            b.tick(0)
+            if b.max_seconds is not None:  # shoot has its own budget: give it the time that is left
+                from dataclasses import replace
+
+                left = max(b.max_seconds - b.elapsed, 1e-3)
+                opts = replace(opts, max_seconds=left if opts.max_seconds is None else min(left, opts.max_seconds))
+        o = shoot(self.system(lam), x, T, kind=OrbitKind.PERIODIC, options=opts, raise_on_failure=False)
+        self.flow_maps += o.flow_maps
+        if o.status is OrbitStatus.BUDGET and b is not None:
+            b.tick(0)  # raises BudgetExceeded if the wall time is spent (else: shoot's own cap)
         if o.status is not OrbitStatus.CONVERGED:
             return None
-        self.flow_maps += o.flow_maps
         return self._finish(np.array(o.vector), float(o.info["T_shoot"]), float(lam), o.newton_iterations,
-                            float(o.residual), self.flow_maps)
+                            float(o.residual), self.flow_maps - o.flow_maps)
 
     def guess_of(self, pt, lam):
         return np.concatenate([pt.x, [pt.T, lam]])
