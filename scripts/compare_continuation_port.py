@@ -8,7 +8,7 @@ rotating branch to L = 8, the onset-fold branch to L = 3.3 and the helix branch 
 all at tol 1e-6; with --alpha also trace_alpha_branch("rotating", 1.001, 3.0)) and prints the
 largest differences in lam, s / Omega, and whether the folds, solve counts and statuses agree.
 Measured 2026-12-16 (commit 0f1e865 and after against 8635350): Bratu and the alpha branch bitwise
-identical; planar and helix branches to 6e-17; the onset-fold branch identical but its last point
+identical; planar and helix branches to 1.4e-13 in L and 8e-16 in Omega (two runs); the onset-fold branch identical but its last point
 (now exactly L = 3.3, before the overshooting L = 3.30238).
 """
 
