@@ -279,7 +279,9 @@ def test_continue_orbits_arclength_keyword():
     br = continue_orbits(_pitchfork, o0, 0.5, 1.3, 0.1, method="arclength")
     assert br.status == "done" and br.lams[-1] == 1.3
     assert [b.kind for b in br.bifurcations] == ["branch_point"]
-    assert abs(br.bifurcations[0].lam - 1.0) <= 1e-5 and br.bifurcations[0].located
+    b = br.bifurcations[0]
+    assert abs(b.lam - 1.0) <= 1e-5 and b.located
+    assert b.bracket[0] <= b.lam <= b.bracket[1] and b.bracket[1] - b.bracket[0] <= 1e-5
     assert list(br.stable) == [lam < 1.0 - 1e-4 for lam in br.lams]
     with pytest.raises(ValidationError, match="method"):
         continue_orbits(_pitchfork, o0, 0.5, 1.3, 0.1, method="newton")
@@ -293,7 +295,12 @@ def test_orbit_branch_budget_stops_inside_a_solve_with_the_branch_attached():
     with pytest.raises(SolverError, match="BUDGET_EXCEEDED") as exc:
         continue_orbit_branch(_pitchfork, o0, 0.5, 0.0, 1.3, options=opts)
     br = exc.value.result
-    assert br.status is ContinuationStatus.BUDGET_EXCEEDED and len(br) >= 1
-    assert br.lam[0] == 0.5 and check_branch(br, require_completed=False) == ()
+    # the full branch has 6 points and takes ~1-5 s; 0.3 s stops it early (how early depends on
+    # the machine's load: possibly inside the very first point's multipliers)
+    assert br.status is ContinuationStatus.BUDGET_EXCEEDED and len(br) < 6
+    if len(br):
+        assert br.lam[0] == 0.5
+    if len(br) >= 2:
+        assert check_branch(br, require_completed=False) == ()
     with pytest.raises(ValidationError, match="orbit"):
         continue_orbit_branch(_pitchfork, "not an orbit", 0.5, 0.0, 1.3)

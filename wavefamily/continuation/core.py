@@ -361,6 +361,8 @@ def _locate(st, j, name, label, ga, gb):
     rec = kind.record(pt)
     data = dict(rec.get("data", {}))
     data["test_function"] = float(best[1])
+    lam_lo, lam_hi = sorted((float(kind.lam(lo[2])), float(kind.lam(hi[2]))))
+    data["lam_lo"], data["lam_hi"] = lam_lo, lam_hi  # the final bracket in the parameter
     st.specials.append(SpecialPoint(kind=label, index=j, lam=float(kind.lam(pt)), s=float(st.s[j] + best[0]),
                                     bracket=(float(st.s[j] + lo[0]), float(st.s[j] + hi[0])),
                                     p=np.array(rec["p"], dtype=float), located=bool(located), width=float(width),

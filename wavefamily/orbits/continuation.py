@@ -247,8 +247,8 @@ def _arclength(family, orbit0, lam0, lam_end, dlam, options, locate_tol, max_poi
     for sp in br.special_points:
         mu = sp.solution.multipliers if sp.solution is not None else np.zeros(0)
         m = complex(mu[int(np.argmin(np.abs(np.abs(mu) - 1.0)))]) if mu.size else complex(math.nan)
-        width = sp.width if sp.kind != "fold" else 0.0
-        bifs.append(OrbitBifurcation(sp.kind, sp.lam, (sp.lam - width / 2, sp.lam + width / 2), m, sp.located))
+        bracket = (sp.data.get("lam_lo", sp.lam), sp.data.get("lam_hi", sp.lam))  # a fold: its located lam
+        bifs.append(OrbitBifurcation(sp.kind, sp.lam, bracket, m, sp.located))
     reached = br.status is ContinuationStatus.COMPLETED and abs(br.lam[-1] - lam_end) <= 1e-12 * max(1.0, abs(lam_end))
     if br.status is ContinuationStatus.BUDGET_EXCEEDED:
         status = "budget"
