@@ -5,20 +5,27 @@ parameters; the problem interface is documented in :mod:`wavefamily.continuation
 :class:`ContinuationProblem`, :func:`continuation`, :class:`ContinuationOptions`,
 :class:`Branch`, :class:`SpecialPoint`, :func:`check_branch`.
 
+The one pseudo-arclength core is :mod:`wavefamily.continuation.core` (``core.run(kind, ...)``, the
+problem-kind protocol); problem kinds: :class:`BVPKind` (solve_bvp, used by :func:`continuation`),
+periodic orbits (:func:`continue_orbit_branch`, :func:`switch_branch`, :class:`OrbitKindProblem`
+in :mod:`wavefamily.continuation.orbits`) and the rotating-state BVP (``filament.continuation``).
+See docs/continuation.md.
+
 Travelling-wave families (Eq. sphericalmotion, :mod:`wavefamily.bvp`):
 :func:`trace_alpha_branch` (planar branches alpha(E/g)), :func:`trace_family` (helix and
 (p, q) families in alpha) and :func:`alpha_vs_e_points` (BVP points for Fig. AlphaVsE).
 """
 
 from wavefamily.continuation.branch import Branch, ContinuationStatus, SpecialPoint, check_branch
-from wavefamily.continuation.driver import ContinuationProblem, continuation, remesh, solve_fixed
+from wavefamily.continuation.driver import BVPKind, ContinuationProblem, continuation, remesh, solve_fixed
 from wavefamily.continuation.options import ContinuationOptions
 
-__all__ = ["Branch", "ContinuationStatus", "SpecialPoint", "check_branch", "ContinuationProblem",
+__all__ = ["Branch", "ContinuationStatus", "SpecialPoint", "check_branch", "ContinuationProblem", "BVPKind",
            "continuation", "remesh", "solve_fixed", "ContinuationOptions", "trace_alpha_branch",
-           "trace_family", "alpha_vs_e_points"]
+           "trace_family", "alpha_vs_e_points", "continue_orbit_branch", "switch_branch", "OrbitKindProblem"]
 
 _WAVES = ("trace_alpha_branch", "trace_family", "alpha_vs_e_points")
+_ORBITS = ("continue_orbit_branch", "switch_branch", "OrbitKindProblem")
 
 
 def __getattr__(name):
@@ -27,4 +34,8 @@ def __getattr__(name):
         from wavefamily.continuation import waves
 
         return getattr(waves, name)
+    if name in _ORBITS:
+        from wavefamily.continuation import orbits
+
+        return getattr(orbits, name)
     raise AttributeError(f"module 'wavefamily.continuation' has no attribute {name!r}")
