@@ -51,6 +51,14 @@ class ContinuationOptions:
     fold_tol : float
         Folds are located (Brent search for the extremum of the parameter along the local
         arclength) until the bracket in arclength is below ``fold_tol`` (> 0).
+    locate_folds : bool
+        Locate each detected fold (Brent search, default True); False records it at the middle
+        point of the turn (e.g. where the fold is a singular point of the corrector).
+    bifurcation_tol : float
+        A sign change of a problem kind's test function (a bifurcation) is located until the
+        bracket is below ``bifurcation_tol`` in the parameter (> 0; default 1e-5).
+    bifurcation_max_evaluations : int
+        Corrector solves allowed for locating one bifurcation (>= 1).
     max_seconds : float or None
         Wall-time budget of the whole continuation (default 1800 s; None: none), checked at every
         right-hand-side evaluation; when spent the status is BUDGET_EXCEEDED.
@@ -80,13 +88,16 @@ class ContinuationOptions:
     max_corrector_distance: float = 0.75
     detect_folds: bool = True
     fold_tol: float = 1e-6
+    locate_folds: bool = True
+    bifurcation_tol: float = 1e-5
+    bifurcation_max_evaluations: int = 60
     max_seconds: float | None = 1800.0
     progress: object = None
     progress_every: float = 10.0
     raise_on_failure: bool = True
 
     def __post_init__(self):
-        for name in ("ds", "ds_min", "ds_max", "bvp_tol", "fold_tol", "max_corrector_distance"):
+        for name in ("ds", "ds_min", "ds_max", "bvp_tol", "fold_tol", "bifurcation_tol", "max_corrector_distance"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"ContinuationOptions.{name} must be finite and > 0, got {v!r}")
@@ -112,12 +123,15 @@ class ContinuationOptions:
                              f"{self.remesh_nodes!r} (max_nodes={self.max_nodes})")
         from wavefamily import _validate as V
 
+        V.integer("ContinuationOptions.bifurcation_max_evaluations", self.bifurcation_max_evaluations, 1, 10_000)
+
         if self.max_seconds is not None:
             V.real("ContinuationOptions.max_seconds", self.max_seconds, 0.0, lo_open=True)
         V.real("ContinuationOptions.progress_every", self.progress_every, 0.0, lo_open=True)
         if not (self.progress is None or self.progress == "stderr" or callable(self.progress)):
             raise V.ValidationError("ContinuationOptions.progress", self.progress, 'None, "stderr" or a callable')
         V.boolean("ContinuationOptions.detect_folds", self.detect_folds)
+        V.boolean("ContinuationOptions.locate_folds", self.locate_folds)
         V.boolean("ContinuationOptions.raise_on_failure", self.raise_on_failure)
         if not 0.0 < self.remesh_threshold <= 1.0:
             raise ValueError(f"ContinuationOptions.remesh_threshold must be in (0, 1], got {self.remesh_threshold}")
