@@ -304,3 +304,21 @@ def test_orbit_branch_budget_stops_inside_a_solve_with_the_branch_attached():
         assert check_branch(br, require_completed=False) == ()
     with pytest.raises(ValidationError, match="orbit"):
         continue_orbit_branch(_pitchfork, "not an orbit", 0.5, 0.0, 1.3)
+
+
+def test_wf_continuation_stays_the_driver_after_the_subpackage_is_imported():
+    # importing wavefamily.continuation rebinds wf.continuation to the module (the import system's
+    # setattr on the parent); the module must then still call the driver, with the same result
+    import importlib
+
+    import wavefamily as wf
+
+    importlib.import_module("wavefamily.continuation")
+    from wavefamily.continuation import continuation as driver
+
+    assert callable(wf.continuation)
+    with pytest.raises(TypeError) as a:  # the driver's own signature error, reached through the module
+        wf.continuation()
+    with pytest.raises(TypeError) as b:
+        driver()
+    assert str(a.value) == str(b.value)

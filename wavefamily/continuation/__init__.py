@@ -39,3 +39,19 @@ def __getattr__(name):
 
         return getattr(orbits, name)
     raise AttributeError(f"module 'wavefamily.continuation' has no attribute {name!r}")
+
+
+# ``wavefamily.continuation`` names both this subpackage and its driver function (the top-level
+# export ``wf.continuation(problem, ...)``).  Importing the subpackage rebinds the attribute
+# ``wavefamily.continuation`` to the module, so the module itself must be callable: calling it is
+# calling :func:`continuation`, whichever of the two a user's ``wf.continuation`` currently is.
+import sys as _sys
+import types as _types
+
+
+class _CallableModule(_types.ModuleType):
+    def __call__(self, *args, **kwargs):
+        return continuation(*args, **kwargs)
+
+
+_sys.modules[__name__].__class__ = _CallableModule
