@@ -39,7 +39,8 @@ from wavefamily._validate import ValidationError, integer
 from wavefamily.filament.onset import _check_L, _cheb_on
 from wavefamily.filament.rotating import PLANAR, RotatingResult, planar_rhs
 
-__all__ = ["PlanarStability", "default_degree", "out_of_plane_operator", "planar_stability", "stability_operator"]
+__all__ = ["PlanarStability", "RotatingStability", "default_degree", "operator_3d", "out_of_plane_operator",
+           "planar_stability", "rotating_stability", "stability_operator"]
 
 #: |lambda| of the rotation zero mode left by rounding (4th-order collocation, n <= 120):
 #: measured <= 2e-4; eigenvalues with Re lambda above this (other than the zero mode) count
@@ -194,3 +195,220 @@ def out_of_plane_operator(L, T, dT, n):
         A[r] = v
         B[r] = 0.0
     return A, B
+
+
+# ---------------------------------------------------------------------------------------------
+# the rotating state in 3-D (any h): vector form with the tension as Lagrange multiplier
+
+
+#: |lambda| of a symmetry mode (the rotation about k: lambda = 0; at h = 0 the tilts of the plane
+#: of rotation: lambda = +-i Omega in the co-rotating frame) left by discretisation and by the
+#: BVP state's own error (tol 1e-6 .. 1e-8).  Measured <= 3e-5 at n <= 160 away from onset
+#: (docs/filament.md "Stability in 3-D"); eigenvalues other than the symmetry modes with
+#: Re lambda > ZERO_MODE_TOL count as unstable.
+SYMMETRY_TOL = 1e-3
+
+
+@dataclass(frozen=True)
+class RotatingStability:
+    """Linear stability of a rotating (h = 0) or helical (0 < h < 1) state in 3-D (Eq. S4).
+
+    Growth rates lambda are those of the co-rotating frame, in which the state is steady; a
+    perturbation grows like exp(lambda tau) there.  The Floquet multipliers of the state seen
+    as a relative equilibrium over one rotation period P' = 2 pi / |Omega| are exp(lambda P')
+    (``multipliers``), which is what shooting on the chain gives (wavefamily.orbits.helical).
+
+    Attributes
+    ----------
+    eigenvalues : numpy.ndarray, shape (k,), complex
+        Leading eigenvalues, largest real part first, the symmetry modes included.
+    symmetry_modes : numpy.ndarray, complex
+        The eigenvalues identified with the symmetries: the rotation about k (nearest 0), and at
+        h = 0 the two tilts of the plane of rotation (nearest +-i Omega).
+    symmetry_error : float
+        max |lambda_sym - exact| over the symmetry modes (0 and +-i Omega).
+    nontrivial : numpy.ndarray, complex
+        The other eigenvalues (largest real part first).
+    leading : complex
+        nontrivial[0]: the leading non-trivial growth rate (its real part decides stability).
+    n_unstable : int
+        Non-trivial eigenvalues with Re lambda > SYMMETRY_TOL.
+    n : int
+        Chebyshev degree used.
+    L, h, omega, period : float
+        The state's length, flow, rotation rate Omega and P' = 2 pi / |Omega|.
+    """
+
+    eigenvalues: np.ndarray
+    symmetry_modes: np.ndarray
+    symmetry_error: float
+    nontrivial: np.ndarray
+    n_unstable: int
+    n: int
+    L: float
+    h: float
+    omega: float
+    period: float
+
+    @property
+    def leading(self) -> complex:
+        return complex(self.nontrivial[0]) if self.nontrivial.size else complex("nan")
+
+    @property
+    def stable(self) -> bool:
+        """No non-trivial eigenvalue with Re lambda > SYMMETRY_TOL."""
+        return self.n_unstable == 0
+
+    @property
+    def multipliers(self) -> np.ndarray:
+        """exp(lambda P') of the non-trivial eigenvalues: the Floquet multipliers per rotation period."""
+        return np.exp(self.nontrivial * self.period)
+
+    def summary(self) -> dict:
+        """JSON-able summary."""
+        c = lambda z: [float(np.real(z)), float(np.imag(z))]
+        return {"L": self.L, "h": self.h, "omega": self.omega, "period": self.period, "n": self.n,
+                "leading": c(self.leading), "nontrivial": [c(z) for z in self.nontrivial],
+                "symmetry_modes": [c(z) for z in self.symmetry_modes], "symmetry_error": self.symmetry_error,
+                "n_unstable": self.n_unstable, "stable": self.stable,
+                "mu_lead_period": float(abs(np.exp(self.leading * self.period)))}
+
+
+def _base_3d(result: RotatingResult, n: int):
+    """t, e1, e2 (a parallel-transported normal frame) and T of a converged state on the n + 1
+    Chebyshev points (shapes (3, n+1) and (n+1,)).
+
+    The frame solves e1' = -(e1 . t') t from e1(0) perpendicular to t(0) (DOP853, rtol 1e-12, on
+    the state's interpolant), so it is as smooth as t and spectral differentiation applies."""
+    from scipy.integrate import solve_ivp
+
+    from wavefamily.filament.rotating import planar_to_spatial
+
+    L = result.L
+    _, sigma = _cheb_on(L, n)
+    x = sigma / L
+
+    def state(xx):
+        y = result.state(np.atleast_1d(np.asarray(xx, dtype=float)))
+        return planar_to_spatial(y) if result.model == PLANAR else y
+
+    y0 = state(0.0)[:, 0]
+    t0 = y0[3:6] / np.linalg.norm(y0[3:6])
+    a = np.array([0.0, 0.0, 1.0]) if abs(t0[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    e0 = a - (a @ t0) * t0
+    e0 /= np.linalg.norm(e0)
+
+    def rhs(xx, e):
+        y = state(xx)[:, 0]
+        tp = np.cross(y[6:9], y[3:6]) * L  # dt/dx = L m x t (Eq. R3)
+        return -(e @ tp) * y[3:6]
+
+    sol = solve_ivp(rhs, (0.0, 1.0), e0, method="DOP853", rtol=1e-12, atol=1e-13, dense_output=True)
+    if not sol.success:  # pragma: no cover - a smooth linear ODE on a converged state
+        raise ValidationError("result", result.status, "a state whose frame can be transported", sol.message)
+    y = state(x)
+    t = y[3:6] / np.linalg.norm(y[3:6], axis=0)
+    e1 = sol.sol(x)
+    e1 = e1 - np.sum(e1 * t, axis=0) * t  # re-orthonormalise (the transport keeps it to ~1e-12)
+    e1 /= np.linalg.norm(e1, axis=0)
+    e2 = np.cross(t, e1, axis=0)
+    m, F = y[6:9], y[9:12]
+    T = np.sum(F * t, axis=0) - np.sum(m * m, axis=0)
+    return t, e1, e2, T
+
+
+def operator_3d(L, t, e1, e2, T, omega, n):
+    r"""Matrices (A, B) of the generalised eigenproblem lambda B X = A X of Eq. (S4) on the n + 1
+    Chebyshev points (sigma from 0 to L), X = (a, b, q) of size 3 (n + 1).
+
+    Eq. (S4) linearises u_tau = F' - u' + h k, F = -u''' + T' u', |u'| = 1 (Eq. dimensionless) in
+    the frame rotating at Omega about k, about a steady state U (tangent t, tension T): the
+    displacement v (v(0) = 0) and the tension perturbation q obey
+
+        lambda v = R := -Omega k x v - v'''' + (T v')' + (q t)' - v',      t . v' = 0.
+
+    The constraint is solved by writing the tangent perturbation w = v' = a e1 + b e2 in a normal
+    frame (e1, e2) of t; then lambda w = R' has no integral of w left (k x v' = k x w):
+
+        lambda a = e1 . R',  lambda b = e2 . R',  0 = t . R'  (the last: the tension equation),
+        R' = -Omega k x w - w'''' + (T w')' + (T' w)' + (q t)'' - w',
+
+    with the hinge e_j . w'(0) = 0 (zero moment) and R(0) = 0 (v_tau(0) = 0: 3 conditions), and
+    the free end e_j . w'(L) = 0 (zero moment) and F(L) = -w''(L) + T(L) w(L) + q(L) t(L) = 0: 10
+    conditions for two fourth-order fields (a, b) and one second-order one (q).  h only enters
+    through the state.  Inputs t, e1, e2 of shape (3, n+1), T of shape (n+1,); pure."""
+    L = _check_L(L)
+    D1, _ = _cheb_on(L, n)
+    D2 = D1 @ D1
+    D3 = D2 @ D1
+    D4 = D2 @ D2
+    m = n + 1
+    dg = np.diag
+    I = np.eye(m)
+    Zm = np.zeros((m, m))
+    P = [np.hstack([dg(e1[i]), dg(e2[i]), Zm]) for i in range(3)]  # w_i = P_i X
+    Qs = np.hstack([Zm, Zm, I])                                    # q = Qs X
+    Lw = -D4 + D1 @ dg(T) @ D1 + D1 @ dg(D1 @ T) - D1              # w -> -w'''' + (T w')' + (T' w)' - w'
+    Rp = [Lw @ P[i] + D2 @ dg(t[i]) @ Qs for i in range(3)]
+    Rp[0] = Rp[0] + omega * P[1]   # -Omega k x w = Omega (w_y, -w_x, 0)
+    Rp[1] = Rp[1] - omega * P[0]
+    A = np.vstack([sum(dg(e[i]) @ Rp[i] for i in range(3)) for e in (e1, e2, t)])
+    B = np.zeros_like(A)
+    B[:2 * m, :2 * m] = np.eye(2 * m)
+    # boundary rows (sigma[0] = 0, sigma[n] = L)
+    R0 = [(-D3 + D1 @ dg(T) - I) @ P[i] + D1 @ dg(t[i]) @ Qs for i in range(3)]  # R at 0 (k x v(0) = 0)
+    FL = [(-D2 + dg(T)) @ P[i] + dg(t[i]) @ Qs for i in range(3)]
+    W1 = [D1 @ P[i] for i in range(3)]
+
+    def proj(e, Ms, j):
+        return sum(e[i, j] * Ms[i][j] for i in range(3))
+
+    rows = [(0, proj(e1, W1, 0)), (1, proj(e1, R0, 0)), (n - 1, proj(e1, FL, n)), (n, proj(e1, W1, n)),
+            (m, proj(e2, W1, 0)), (m + 1, proj(e2, R0, 0)), (m + n - 1, proj(e2, FL, n)), (m + n, proj(e2, W1, n)),
+            (2 * m, proj(t, R0, 0)), (2 * m + n, proj(t, FL, n))]
+    for r, v in rows:
+        A[r] = v
+        B[r] = 0.0
+    return A, B
+
+
+def rotating_stability(result: RotatingResult, n: int | None = None, k: int = 8) -> RotatingStability:
+    """Linear stability in 3-D of a converged rotating (h = 0, planar or spatial form) or helical
+    (0 < h < 1) state: the leading eigenvalues of Eq. (S4) (:func:`operator_3d`), in and out of
+    the plane of rotation at once.
+
+    Parameters
+    ----------
+    result : RotatingResult
+        Converged (:func:`wavefamily.filament.rotating.rotating_filament`, a branch point).
+    n : int, optional
+        Chebyshev degree (24 .. 400); default :func:`default_degree` (L).  The dense problem has
+        size 3 (n + 1).
+    k : int
+        Number of leading eigenvalues kept (>= 4).
+
+    Returns
+    -------
+    RotatingStability
+    """
+    if not isinstance(result, RotatingResult) or not result.ok:
+        raise ValidationError("result", getattr(result, "status", result), "a converged RotatingResult")
+    n = default_degree(result.L) if n is None else n
+    n = integer("n", n, 24, 400)
+    k = integer("k", k, 4, 3 * n)
+    t, e1, e2, T = _base_3d(result, n)
+    A, B = operator_3d(result.L, t, e1, e2, T, result.omega, n)
+    w = _leading(A, B, k + 3)
+    W = abs(result.omega)
+    exact = [0.0] + ([1j * W, -1j * W] if result.h == 0.0 else [])
+    left = list(range(w.size))
+    picked, err = [], 0.0
+    for e in exact:
+        j = min(left, key=lambda i: abs(w[i] - e))
+        err = max(err, abs(w[j] - e))
+        picked.append(j)
+        left.remove(j)
+    rest = w[left][:k]
+    return RotatingStability(eigenvalues=w[:k], symmetry_modes=w[picked], symmetry_error=float(err), nontrivial=rest,
+                             n_unstable=int(np.sum(rest.real > SYMMETRY_TOL)), n=n, L=result.L, h=result.h,
+                             omega=result.omega, period=result.period)
