@@ -1,0 +1,106 @@
+"""3-D linear stability of the rotating (h = 0) and helical (0 < h < 1) states
+(wavefamily.filament.stability.rotating_stability, Eq. S4).
+
+References come from code that does not share the 3-D operator: the scalar transverse operator
+of the straight state (onset.straight_spectrum, onset.critical_length by mpmath's Airy/Scorer
+closed form, onset.onset_length), and the planar theta-Lambda operator with its separate
+out-of-plane equation (S3) (stability.planar_stability)."""
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from wavefamily.filament.onset import _cheb_on, critical_length, onset_length, straight_spectrum
+from wavefamily.filament.rotating import RotatingOptions, rotating_filament
+from wavefamily.filament.stability import _leading, operator_3d, planar_stability, rotating_stability
+
+FAST = RotatingOptions(tol=1e-6)  # as tests/test_stability.py: the L = 10 state is shared in the process
+
+
+def _straight(L, h, n):
+    """Eq. (S4) about the straight state along k in the flow h: t = k, T' = (1 - h)(sigma - L)."""
+    _, s = _cheb_on(L, n)
+    one = np.ones(n + 1)
+    z = np.zeros(n + 1)
+    t, e1, e2 = np.array([z, z, one]), np.array([one, z, z]), np.array([z, one, z])
+    return operator_3d(L, t, e1, e2, (1.0 - h) * (s - L), 0.0, n)
+
+
+@pytest.mark.parametrize("h", [0.0, 0.5])
+def test_straight_state_spectrum_is_the_scalar_one_twice(h):
+    # about the straight state the two transverse directions decouple, each is Eq. (1) of onset.py
+    # (with the flow: A_h); the tension mode is not an eigenvalue.  Both Chebyshev, n = 48:
+    # measured agreement 1e-9; 1e-6 allows the rounding of two 4th-order collocations
+    L, n = 6.0, 48
+    w = _leading(*_straight(L, h, n), 8)
+    ref = straight_spectrum(L, n=n, k=4, h=h)
+    ref2 = np.sort_complex(np.repeat(ref, 2))
+    np.testing.assert_allclose(np.sort_complex(w), ref2, atol=1e-6)
+
+
+def test_planar_onset_crossing_at_L_c():
+    # the leading non-rotation eigenvalue of the straight state crosses 0 at L_c (drift
+    # bifurcation).  At h = 0 the rigid rotations about the hinge are the exact double zero,
+    # so the crossing eigenvalue is the third: brentq on it.  Reference: L_c by mpmath (Airy/Scorer
+    # closed form, 14 digits).  Tolerance 1e-7: the collocation at n = 40 resolves L_c to ~1e-9
+    # (onset.py's collocation D(L) test) and brentq's xtol is 1e-12.
+    def third(L):
+        w = _leading(*_straight(L, 0.0, 40), 4)
+        w = w[np.argsort(np.abs(w))]
+        return float(w[2].real)
+
+    Lc = brentq(third, 2.8, 3.5, xtol=1e-12)
+    assert abs(Lc - critical_length()) < 1e-7
+
+
+def test_hopf_crossing_with_flow():
+    # with the flow (h = 0.4) the straight state along k loses stability at a Hopf point: the
+    # leading pair crosses the imaginary axis at L_H(h) with frequency omega_H (onset_length,
+    # scalar operator, n = 64, quoted ~1e-5 in L).  Our 3-D operator at n = 48 (a bracket of
+    # +-0.05 about L_H: the root must lie in it): 1e-5 in L, 1e-5 relative in omega.
+    h = 0.4
+    LH, wH = onset_length(h)
+    lead = lambda L: float(_leading(*_straight(L, h, 48), 1)[0].real)
+    L0 = brentq(lead, LH - 0.05, LH + 0.05, xtol=1e-9)
+    assert abs(L0 - LH) < 1e-5
+    w = _leading(*_straight(L0, h, 48), 2)
+    assert abs(abs(w[0].imag) - wH) < 1e-5 * wH
+
+
+@pytest.fixture(scope="module")
+def planar10():
+    return rotating_filament(10.0, options=FAST)
+
+
+def test_h0_spectrum_is_in_plane_union_out_of_plane(planar10):
+    # at h = 0 the 3-D spectrum splits into the planar theta-Lambda operator's (co-rotating) and
+    # the out-of-plane Eq. (S3)'s (z is unchanged by rotations about k): two independent
+    # discretisations of different equations about the same state.  Measured agreement 4e-5
+    # with this tol 1e-6 state (2e-7 with tol 1e-8): the two operators use different derived
+    # quantities of the state (T by spectral differentiation of F.t - |m|^2 against the BVP's
+    # Lambda'), so its error does not cancel; 2e-4 = 5x that.
+    r = planar10
+    s = rotating_stability(r, n=50, k=9)
+    p = planar_stability(r, n=50, k=6)
+    ref = np.concatenate([p.eigenvalues[:5], p.out_of_plane[:4]])
+    got = np.sort_complex(s.eigenvalues)
+    ref = np.sort_complex(ref)
+    np.testing.assert_allclose(got.real, ref.real, atol=2e-4)
+    np.testing.assert_allclose(np.abs(got.imag), np.abs(ref.imag), atol=2e-4)
+
+
+def test_h0_symmetry_modes(planar10):
+    # the rotation about k (lambda = 0) and the two tilts of the plane of rotation
+    # (lambda = +-i Omega in the co-rotating frame).  Measured error 6e-6 at n = 50 (L = 10,
+    # state tol 1e-6; 2e-7 with tol 1e-8): 1e-4 allows the state's tol amplified by the
+    # 4th-order operator.
+    s = rotating_stability(planar10, n=50)
+    assert s.symmetry_error < 1e-4
+    assert s.stable and s.leading.real < -0.1  # the planar state is stable in 3-D (measured -0.336)
+
+
+def test_bad_input(planar10):
+    with pytest.raises(ValueError, match="n must be"):
+        rotating_stability(planar10, n=10)
+    with pytest.raises(ValueError, match="converged RotatingResult"):
+        rotating_stability("state")
