@@ -2,7 +2,13 @@
 continued in h from the planar spiral at the paper's chain lengths (64 and 128 links, C = 20,
 f_k = 2, link length 1: L = 64/rho0 and 128/rho0 with rho0 = 10^(1/3)).  Rc_mid(h), P'(h),
 alpha (mean t_z over the middle half) against h, and the test of Eq. PvsRc,
-P' = 2 pi R_c' sqrt(1 - alpha^2)."""
+P' = 2 pi R_c' sqrt(1 - alpha^2).
+
+Stability: every state of the branch is linearised in 3-D (Eq. S4,
+wavefamily.filament.stability.rotating_stability, in and out of the plane); the curves are solid
+where the state is stable and dashed where it is not, the points where the verdict changes are
+marked, and panels (e), (f) show the leading non-trivial growth rate (co-rotating frame) and the
+Floquet multiplier per rotation period |exp(lambda P')|."""
 
 from __future__ import annotations
 
@@ -43,11 +49,31 @@ def verdicts(num: dict) -> dict:
 
 def params(level: str) -> dict:
     if level == "quick":
-        return {"links": [64, 128], "h_end": 0.9, "tol": 1e-6, "ds_max": 0.06, "shape_h": [0.3, 0.6, 0.9]}
-    return {"links": [64, 128], "h_end": 0.995, "tol": 1e-8, "ds_max": 0.02, "shape_h": [0.2, 0.5, 0.8, 0.9]}
+        return {"links": [64, 128], "h_end": 0.9, "tol": 1e-6, "ds_max": 0.06, "shape_h": [0.3, 0.6, 0.9],
+                "stability": True}
+    return {"links": [64, 128], "h_end": 0.995, "tol": 1e-8, "ds_max": 0.02, "shape_h": [0.2, 0.5, 0.8, 0.9],
+            "stability": True}
 
 
-def _helix(links, h_end, tol, ds_max, shape_h):
+def _stability(pts):
+    """The 3-D linear stability (Eq. S4) of each branch point: leading non-trivial growth rate,
+    multiplier per period, symmetry-mode error, verdict (JSON-able lists)."""
+    from wavefamily.filament.stability import degree_3d, rotating_stability
+
+    out = {"lead_re": [], "lead_im": [], "mu_period": [], "symmetry_error": [], "stable": [], "n_unstable": []}
+    for p in pts:
+        st = rotating_stability(p, n=degree_3d(p.L), k=6)
+        out["lead_re"].append(float(st.leading.real))
+        out["lead_im"].append(float(st.leading.imag))
+        out["mu_period"].append(float(abs(np.exp(st.leading * st.period))))
+        out["symmetry_error"].append(st.symmetry_error)
+        out["stable"].append(bool(st.stable))
+        out["n_unstable"].append(int(st.n_unstable))
+    out["n"] = degree_3d(pts[0].L) if pts else None
+    return out
+
+
+def _helix(links, h_end, tol, ds_max, shape_h, stability=False):
     from wavefamily.filament.continuation import BranchOptions, _land, helix_branch, planar_at
     from wavefamily.filament.rotating import SPATIAL, RotatingOptions
 
@@ -60,6 +86,8 @@ def _helix(links, h_end, tol, ds_max, shape_h):
            "Rc_mid": [p.Rc_mid for p in pts], "alpha_mid": [p.alpha_mid for p in pts],
            "n_nodes": [p.n_nodes for p in pts], "status": br.status.name, "folds": list(br.folds),
            "max_nodes_used": br.max_nodes_used, "h_last": pts[-1].h if pts else float("nan"), "shapes": {}}
+    if stability:
+        out["stability"] = _stability(pts)
     hs = np.array(out["h"])
     for hv in shape_h:
         if not pts or hv > hs.max():
@@ -73,14 +101,55 @@ def _helix(links, h_end, tol, ds_max, shape_h):
     return out
 
 
+def _changes(h, stable, lead_re):
+    """h where the verdict changes: the zero of Re lambda_lead interpolated between the two points."""
+    out = []
+    for i in range(len(h) - 1):
+        if stable[i] != stable[i + 1]:
+            a, b = lead_re[i], lead_re[i + 1]
+            out.append(float(h[i] + (h[i + 1] - h[i]) * (-a) / (b - a)) if b != a else float(h[i]))
+    return out
+
+
+def _stability_meta(r, h):
+    sb = r["stability"]
+    st = np.array(sb["stable"], dtype=bool)
+    lre = np.array(sb["lead_re"])
+    inner = (h > 0)
+    return {"n": sb["n"], "all_stable": bool(st.all()), "n_points": int(h.size), "n_stable": int(st.sum()),
+            "changes_h": _changes(h, st, lre), "max_symmetry_error": float(np.max(sb["symmetry_error"])),
+            "max_lead_re_h_gt_0": float(lre[inner].max()) if inner.any() else float("nan"),
+            "h_of_max_lead_re": float(h[inner][np.argmax(lre[inner])]) if inner.any() else float("nan"),
+            "lead_re_last": float(lre[-1]), "h_last": float(h[-1]),
+            "max_mu_period_h_gt_0": float(np.max(np.array(sb["mu_period"])[inner])) if inner.any() else float("nan")}
+
+
+def _stability_row(n, r, h) -> Comparison:
+    """The REPORT row: which helical states are stable (the verdict computed from the eigenvalues)."""
+    m = _stability_meta(r, h)
+    if m["all_stable"]:
+        ours = (f"all {m['n_points']} states stable, 0 <= h <= {m['h_last']:.4f} (largest non-trivial Re lambda "
+                f"{m['max_lead_re_h_gt_0']:.2e} at h = {m['h_of_max_lead_re']:.4f}, {m['lead_re_last']:.2e} at the "
+                f"last h)")
+    else:
+        ours = (f"{m['n_stable']} of {m['n_points']} states stable; the verdict changes at h = "
+                + ", ".join(f"{x:.4f}" for x in m["changes_h"]))
+    return Comparison(f"(added) which helical states are stable ({n} links, L = {r['L']:.4f}): 3-D linearisation "
+                      "Eq. S4 of every branch state", "- (simulations reach them: attractors)", ours,
+                      m["max_symmetry_error"],
+                      f"rotating_stability, Chebyshev n = {m['n']}; uncertainty: the largest error of the symmetry "
+                      "modes (rotation about k; tilts at h = 0)", None)
+
+
 def compute(p: dict, ctx) -> FigureData:
     t0 = time.perf_counter()
     runs = {}
     for n in p["links"]:
         ctx.progress(f"helix branch, {n} links (L = {n / RHO0:.4f}) to h = {p['h_end']}")
+        stab = bool(p.get("stability", False))
         runs[n] = ctx.memo({"fig": NAME, "links": n, "h_end": p["h_end"], "tol": p["tol"], "ds_max": p["ds_max"],
-                            "shape_h": p["shape_h"]},
-                           lambda n=n: _helix(n, p["h_end"], p["tol"], p["ds_max"], p["shape_h"]))
+                            "shape_h": p["shape_h"], "stability": stab},
+                           lambda n=n, stab=stab: _helix(n, p["h_end"], p["tol"], p["ds_max"], p["shape_h"], stab))
     tables = {}
     meta = {"level_note": ("quick: tol 1e-6, h up to 0.9, steps <= 0.06; full: tol 1e-8, h up to 0.995 "
                            "(or the end of the helix), steps <= 0.02"), "rho0": RHO0}
@@ -97,6 +166,14 @@ def compute(p: dict, ctx) -> FigureData:
         tables[f"links{n}"] = {"h": h, "omega": np.array(r["omega"]), "period": P, "Rc_mid": Rc, "alpha_mid": a,
                                "P_PvsRc_alpha": P_alpha, "P_PvsRc_h": P_h,
                                "n_nodes": np.array(r["n_nodes"], dtype=float)}
+        if "stability" in r:
+            sb = r["stability"]
+            tables[f"links{n}"].update({"lead_re": np.array(sb["lead_re"]), "lead_im": np.array(sb["lead_im"]),
+                                        "mu_period": np.array(sb["mu_period"]),
+                                        "symmetry_error": np.array(sb["symmetry_error"]),
+                                        "stable": np.array(sb["stable"], dtype=float)})
+            comps.append(_stability_row(n, r, h))
+            meta[f"stability{n}"] = _stability_meta(r, h)
         for k, s in r["shapes"].items():
             tables[f"shape{n}_h{float(k):g}"] = {"x": np.array(s["x"]), "y": np.array(s["y"]), "z": np.array(s["z"])}
         low = h <= 0.7 + 1e-12
@@ -158,32 +235,70 @@ def compute(p: dict, ctx) -> FigureData:
     return FigureData(tables=tables, meta=meta, comparisons=tuple(comps))
 
 
+def _styled(ax, x, y, stable, color, label):
+    """Solid where stable, dashed where not (each segment takes the verdict of its left point)."""
+    x, y = np.asarray(x), np.asarray(y)
+    if stable is None:
+        ax.plot(x, y, "-", color=color, label=label)
+        return
+    st = np.asarray(stable) > 0.5
+    first = True
+    i = 0
+    while i < x.size - 1:
+        j = i
+        while j < x.size - 1 and st[j] == st[i]:
+            j += 1
+        ax.plot(x[i:j + 1], y[i:j + 1], "-" if st[i] else "--", color=color, label=label if first else None)
+        first = False
+        i = j
+
+
 def plot(data: FigureData, stem) -> None:
     import matplotlib.pyplot as plt
 
-    fig = plt.figure(figsize=(15, 4.3))
-    ax = [fig.add_subplot(1, 4, i + 1) for i in range(3)]
-    ax3 = fig.add_subplot(1, 4, 4, projection="3d")
+    fig = plt.figure(figsize=(15, 8.4))
+    ax = [fig.add_subplot(2, 3, i + 1) for i in range(3)]
+    ax3 = fig.add_subplot(2, 3, 4, projection="3d")
+    ax5 = fig.add_subplot(2, 3, 5)
+    ax6 = fig.add_subplot(2, 3, 6)
     runs = sorted((int(k[5:]), v) for k, v in data.tables.items() if k.startswith("links"))
     for j, (n, t) in enumerate(runs):
         c = f"C{j}"
-        ax[0].plot(t["h"], t["Rc_mid"], "-", color=c, label=f"{n} links (L = {data.meta[f'links{n}']['L']:.2f})")
-        ax[1].plot(t["h"], t["period"], "-", color=c, label=f"P' (BVP), {n} links")
-        ax[1].plot(t["h"], t["P_PvsRc_alpha"], "--", color=c, lw=1, label=f"2 pi Rc sqrt(1-alpha^2), {n}")
+        stable = t.get("stable")
+        _styled(ax[0], t["h"], t["Rc_mid"], stable, c, f"{n} links (L = {data.meta[f'links{n}']['L']:.2f})")
+        _styled(ax[1], t["h"], t["period"], stable, c, f"P' (BVP), {n} links")
+        ax[1].plot(t["h"], t["P_PvsRc_alpha"], ":", color=c, lw=1, label=f"2 pi Rc sqrt(1-alpha^2), {n}")
         ax[2].plot(t["h"], t["alpha_mid"] - t["h"], "-", color=c, label=f"{n} links")
+        if "lead_re" in t:
+            _styled(ax5, t["h"], t["lead_re"], stable, c, f"{n} links")
+            _styled(ax6, t["h"], t["mu_period"], stable, c, f"{n} links")
+            for hc in data.meta.get(f"stability{n}", {}).get("changes_h", []):
+                for a in (ax[1], ax5):
+                    a.axvline(hc, color=c, lw=0.8, ls="-.")
+                    a.plot([hc], [0 if a is ax5 else np.interp(hc, t["h"], t["period"])], "kx", ms=8)
     ax[0].set_xlabel("h")
     ax[0].set_ylabel("Rc_mid / rho0")
     ax[0].set_yscale("log")  # Rc_mid -> inf where the helix ends on the straight state
-    ax[0].set_title("(a) radius of curvature at L/2")
+    ax[0].set_title("(a) radius of curvature at L/2 (solid: stable, dashed: unstable)")
     ax[1].set_xlabel("h")
     ax[1].set_ylabel("P'")
-    ax[1].set_title("(b) period and Eq. PvsRc")
+    ax[1].set_title("(b) period and Eq. PvsRc (x: change of stability)")
     ax[2].set_xlabel("h")
     ax[2].set_ylabel("<t_z>_mid - h")
     ax[2].axhline(0, color="k", lw=0.5)
     ax[2].set_title("(c) alpha (mean t_z, middle half) - h")
-    for a in ax:
-        a.legend(fontsize=7)
+    ax5.set_xlabel("h")
+    ax5.set_ylabel("Re lambda (leading non-trivial)")
+    ax5.set_yscale("symlog", linthresh=1e-3)
+    ax5.axhline(0, color="k", lw=0.5)
+    ax5.set_title("(e) leading growth rate, 3-D linearisation (Eq. S4)")
+    ax6.set_xlabel("h")
+    ax6.set_ylabel("|exp(lambda P')|")
+    ax6.axhline(1, color="k", lw=0.5)
+    ax6.set_title("(f) leading Floquet multiplier per rotation period")
+    for a in ax + [ax5, ax6]:
+        if a.get_legend_handles_labels()[0]:
+            a.legend(fontsize=7)
     shapes = sorted((k, v) for k, v in data.tables.items() if k.startswith("shape"))
     for j, (k, s) in enumerate(shapes[:4]):
         ax3.plot(s["x"], s["y"], s["z"], lw=0.8, label=k.replace("shape", "").replace("_", " links, "))

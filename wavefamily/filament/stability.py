@@ -412,3 +412,11 @@ def rotating_stability(result: RotatingResult, n: int | None = None, k: int = 8)
     return RotatingStability(eigenvalues=w[:k], symmetry_modes=w[picked], symmetry_error=float(err), nontrivial=rest,
                              n_unstable=int(np.sum(rest.real > SYMMETRY_TOL)), n=n, L=result.L, h=result.h,
                              omega=result.omega, period=result.period)
+
+
+def degree_3d(L: float) -> int:
+    """Chebyshev degree of :func:`rotating_stability` for a state of length L: 2 L + 20 clipped
+    to [40, 160].  Short states need few points and suffer from rounding at many (~(n^2/L)^4 eps:
+    at L = 4, n = 40 gives the symmetry modes to 1e-8, n = 120 to 3e-3); long ones wind more
+    (measured in docs/filament.md "Stability in 3-D")."""
+    return int(min(160, max(40, 2 * float(L) + 20)))
