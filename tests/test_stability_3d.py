@@ -12,9 +12,20 @@ from scipy.optimize import brentq
 
 from wavefamily.filament.onset import _cheb_on, critical_length, onset_length, straight_spectrum
 from wavefamily.filament.rotating import RotatingOptions, rotating_filament
-from wavefamily.filament.stability import _leading, operator_3d, planar_stability, rotating_stability
+from wavefamily.filament.stability import _leading, helical_stability, operator_3d, planar_stability, rotating_stability
 
 FAST = RotatingOptions(tol=1e-6)  # as tests/test_stability.py: the L = 10 state is shared in the process
+
+
+def _mismatch(got, ref):
+    """max over ref of the distance to its nearest unused eigenvalue in got (conjugates identified)."""
+    left = [complex(g.real, abs(g.imag)) for g in got]
+    worst = 0.0
+    for r in ref:
+        r = complex(r.real, abs(r.imag))
+        j = int(np.argmin([abs(g - r) for g in left]))
+        worst = max(worst, abs(left.pop(j) - r))
+    return worst
 
 
 def _straight(L, h, n):
@@ -83,10 +94,7 @@ def test_h0_spectrum_is_in_plane_union_out_of_plane(planar10):
     s = rotating_stability(r, n=50, k=9)
     p = planar_stability(r, n=50, k=6)
     ref = np.concatenate([p.eigenvalues[:5], p.out_of_plane[:4]])
-    got = np.sort_complex(s.eigenvalues)
-    ref = np.sort_complex(ref)
-    np.testing.assert_allclose(got.real, ref.real, atol=2e-4)
-    np.testing.assert_allclose(np.abs(got.imag), np.abs(ref.imag), atol=2e-4)
+    assert _mismatch(s.eigenvalues, ref) < 2e-4
 
 
 def test_h0_symmetry_modes(planar10):
@@ -104,3 +112,30 @@ def test_bad_input(planar10):
         rotating_stability(planar10, n=10)
     with pytest.raises(ValueError, match="converged RotatingResult"):
         rotating_stability("state")
+
+
+@pytest.fixture(scope="module")
+def helix6():
+    # a helix of the finite filament: L = 6 in the flow h = 0.3 (L_H(0.3) < 6: it exists)
+    return rotating_filament(6.0, 0.3, options=FAST)
+
+
+def test_helix_rotation_mode_and_resolution(helix6):
+    # 0 < h < 1: only the rotation about k is a symmetry (lambda = 0); measured 1e-6 at n = 36
+    # and 44; 1e-4 allows the state's tol 1e-6 amplified by the 4th-order operator.  Resolution:
+    # the leading non-trivial eigenvalue at n = 36 and 44 agree to 1e-7 (measured); 1e-5 is the
+    # state's error again.
+    a = rotating_stability(helix6, n=36)
+    b = rotating_stability(helix6, n=44)
+    assert a.symmetry_error < 1e-4 and b.symmetry_error < 1e-4
+    assert abs(a.leading - b.leading) < 1e-5 or abs(a.leading - np.conj(b.leading)) < 1e-5
+    assert b.stable and b.leading.real < 0
+
+
+def test_helical_stability_lands_on_the_grid():
+    # the along-h driver: states exactly at the requested h, beyond the end of the helix skipped
+    # (L = 4: the helix ends where L_H(h) = 4, h ~ 0.45 by onset_length)
+    out = helical_stability(4.0, [0.0, 0.2, 0.9], ds_max=0.1)
+    assert [s.h for s in out] == [0.0, 0.2]
+    # symmetry error measured 1.05e-4 (L = 4, h = 0, state tol 1e-6; 1e-8 with tol 1e-10): 1e-3
+    assert out[0].symmetry_error < 1e-3 and all(s.stable for s in out)

@@ -35,12 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from wavefamily._validate import ValidationError, integer
+from wavefamily._validate import ValidationError, integer, real
 from wavefamily.filament.onset import _check_L, _cheb_on
 from wavefamily.filament.rotating import PLANAR, RotatingResult, planar_rhs
 
 __all__ = ["PlanarStability", "RotatingStability", "default_degree", "operator_3d", "out_of_plane_operator",
-           "planar_stability", "rotating_stability", "stability_operator"]
+           "planar_stability", "rotating_stability", "stability_operator", "helical_stability", "degree_3d"]
 
 #: |lambda| of the rotation zero mode left by rounding (4th-order collocation, n <= 120):
 #: measured <= 2e-4; eigenvalues with Re lambda above this (other than the zero mode) count
@@ -420,3 +420,60 @@ def degree_3d(L: float) -> int:
     at L = 4, n = 40 gives the symmetry modes to 1e-8, n = 120 to 3e-3); long ones wind more
     (measured in docs/filament.md "Stability in 3-D")."""
     return int(min(160, max(40, 2 * float(L) + 20)))
+
+
+def helical_stability(L: float, h_values, options=None, *, n: int | None = None, ds_max: float = 0.06,
+                      max_seconds: float | None = None, progress=None) -> list:
+    """The 3-D stability of the helical states of length L at the given h (continuation in h from
+    the planar state, :func:`wavefamily.filament.continuation.helix_branch`, landing exactly on
+    each h).
+
+    Parameters
+    ----------
+    L : float
+        Length (> L_c).
+    h_values : sequence of float
+        In [0, 1); values beyond the end of the helix (where L_H(h) = L) are skipped.
+    options : RotatingOptions, optional
+        BVP tolerances (default tol 1e-6, the helical_branch figure's quick level).
+    n : int, optional
+        Chebyshev degree (default :func:`degree_3d` (L)).
+    ds_max : float
+        Largest continuation step.
+    max_seconds : float, optional
+        Wall-time budget of the continuation (SolverError with the branch attached when it runs out).
+
+    Returns
+    -------
+    list of RotatingStability, by increasing h (one per h reached)
+    """
+    from wavefamily.errors import SolverError
+    from wavefamily.filament.continuation import BranchOptions, _land, helix_branch, planar_at
+    from wavefamily.filament.rotating import SPATIAL, RotatingOptions, RotatingStatus
+
+    L = _check_L(L)
+    hs = sorted(float(real("h_values", v, 0.0, 1.0, hi_open=True)) for v in h_values)
+    if not hs:
+        raise ValidationError("h_values", h_values, "a non-empty sequence in [0, 1)")
+    o = options or RotatingOptions(tol=1e-6)
+    n = degree_3d(L) if n is None else integer("n", n, 24, 400)
+    base = planar_at(L, o, max_seconds=max_seconds, progress=progress)
+    if not base.ok:
+        raise SolverError(f"helical_stability(L={L}): the planar state: {base.status.message}", base)
+    br = helix_branch(base, min(0.999, max(hs) + 0.02), o,
+                      BranchOptions(ds=min(0.03, ds_max), ds_max=ds_max, ds_min=1e-5, weight=1.0),
+                      max_seconds=max_seconds, progress=progress)
+    if br.status is RotatingStatus.BUDGET:
+        raise SolverError(f"helical_stability(L={L}): {br.status.message}", br)
+    pts = list(br.points)
+    ph = np.array([p.h for p in pts])
+    out = []
+    for hv in hs:
+        if hv > ph.max():
+            break
+        i = int(np.searchsorted(ph, hv))
+        i = min(max(i, 1), len(pts) - 1)
+        r = pts[i] if abs(ph[i] - hv) < 1e-12 else _land("h", pts[i - 1], pts[i], hv, SPATIAL, {"L": L}, o)
+        if r.ok:
+            out.append(rotating_stability(r, n=n))
+    return out
