@@ -133,9 +133,24 @@ def test_helix_rotation_mode_and_resolution(helix6):
 
 
 def test_helical_stability_lands_on_the_grid():
-    # the along-h driver: states exactly at the requested h, beyond the end of the helix skipped
-    # (L = 4: the helix ends where L_H(h) = 4, h ~ 0.45 by onset_length)
-    out = helical_stability(4.0, [0.0, 0.2, 0.9], ds_max=0.1)
+    # the along-h driver: states exactly at the requested h, all stable here
+    out = helical_stability(4.0, [0.0, 0.2], ds_max=0.1)
     assert [s.h for s in out] == [0.0, 0.2]
     # symmetry error measured 1.05e-4 (L = 4, h = 0, state tol 1e-6; 1e-8 with tol 1e-10): 1e-3
-    assert out[0].symmetry_error < 1e-3 and all(s.stable for s in out)
+    assert max(s.symmetry_error for s in out) < 1e-3 and all(s.stable for s in out)
+
+
+@pytest.mark.slow
+def test_helix_end_is_the_straight_states_hopf_point():
+    # at fixed L = 4 the helix ends where L_H(h) = L (onset_length: L_H(0.3664) = 4); there it merges
+    # with the straight state at its Hopf point, whose pair +-i omega_H (lab frame, omega_H = Omega)
+    # is seen in the co-rotating frame as 0 (the helix itself) and 2 i Omega: the leading
+    # non-trivial eigenvalue must tend to Re -> 0, Im -> 2 Omega.  Values beyond the end are skipped.
+    out = helical_stability(4.0, [0.20, 0.30, 0.34, 0.36, 0.95], ds_max=0.05)
+    assert all(s.h < 0.95 for s in out) and all(s.stable for s in out)
+    last = out[-1]
+    re = [s.leading.real for s in out]
+    assert all(b > a for a, b in zip(re, re[1:]))  # the margin shrinks towards the end
+    # at h = 0.36, 0.0064 before the end: the linear approach to the end bounds both by
+    # ~ (h_end - h) / h_end ~ 0.02 (relative to the values at h = 0.2)
+    assert abs(last.leading.real) < 0.02 and abs(abs(last.leading.imag) / (2 * abs(last.omega)) - 1) < 0.05

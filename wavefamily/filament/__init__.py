@@ -17,4 +17,10 @@ from wavefamily.filament.rotating import (  # noqa: F401,E402
     RotatingStatus,
     rotating_filament,
 )
-from wavefamily.filament.stability import PlanarStability, planar_stability  # noqa: F401,E402
+from wavefamily.filament.stability import (  # noqa: F401,E402
+    PlanarStability,
+    RotatingStability,
+    helical_stability,
+    planar_stability,
+    rotating_stability,
+)
