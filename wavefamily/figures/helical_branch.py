@@ -304,7 +304,8 @@ def plot(data: FigureData, stem) -> None:
         ax3.plot(s["x"], s["y"], s["z"], lw=0.8, label=k.replace("shape", "").replace("_", " links, "))
     ax3.set_box_aspect((1, 1, 2))
     ax3.set_title("(d) helices (tether at 0, k = z)")
-    ax3.legend(fontsize=6)
+    if shapes:
+        ax3.legend(fontsize=6)
     fig.tight_layout()
     fig.savefig(str(stem) + ".png", dpi=130)
     fig.savefig(str(stem) + ".pdf")
