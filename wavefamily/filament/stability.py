@@ -40,7 +40,7 @@ from wavefamily.filament.onset import _check_L, _cheb_on
 from wavefamily.filament.rotating import PLANAR, RotatingResult, planar_rhs
 
 __all__ = ["PlanarStability", "RotatingStability", "default_degree", "operator_3d", "out_of_plane_operator",
-           "planar_stability", "rotating_stability", "stability_operator", "helical_stability", "degree_3d"]
+           "planar_stability", "rotating_stability", "stability_operator", "helical_stability", "helix_end", "degree_3d"]
 
 #: |lambda| of the rotation zero mode left by rounding (4th-order collocation, n <= 120):
 #: measured <= 2e-4; eigenvalues with Re lambda above this (other than the zero mode) count
@@ -422,6 +422,23 @@ def degree_3d(L: float) -> int:
     return int(min(160, max(40, 2 * float(L) + 20)))
 
 
+def helix_end(L: float):
+    """The h at which the helix of length L ends on the straight state: L_H(h) = L (brentq on
+    onset_length, ~1e-5 in L); None if L_H(0.98) < L (the helix reaches beyond onset_length's
+    range, h <= 0.98)."""
+    from scipy.optimize import brentq
+
+    from wavefamily.filament.onset import H_MAX_ONSET, onset_length
+
+    L = _check_L(L)
+    f = lambda h: onset_length(h)[0] - L
+    if f(H_MAX_ONSET) < 0:
+        return None
+    if f(0.0) >= 0:
+        return 0.0
+    return float(brentq(f, 0.0, H_MAX_ONSET, xtol=1e-8))
+
+
 def helical_stability(L: float, h_values, options=None, *, n: int | None = None, ds_max: float = 0.06,
                       max_seconds: float | None = None, progress=None) -> list:
     """The 3-D stability of the helical states of length L at the given h (continuation in h from
@@ -433,7 +450,8 @@ def helical_stability(L: float, h_values, options=None, *, n: int | None = None,
     L : float
         Length (> L_c).
     h_values : sequence of float
-        In [0, 1); values beyond the end of the helix (where L_H(h) = L) are skipped.
+        In [0, 1); values beyond the end of the helix (where L_H(h) = L, :func:`helix_end`) less
+        2e-3 are skipped (the continuation would crawl into the end point).
     options : RotatingOptions, optional
         BVP tolerances (default tol 1e-6, the helical_branch figure's quick level).
     n : int, optional
@@ -460,7 +478,9 @@ def helical_stability(L: float, h_values, options=None, *, n: int | None = None,
     base = planar_at(L, o, max_seconds=max_seconds, progress=progress)
     if not base.ok:
         raise SolverError(f"helical_stability(L={L}): the planar state: {base.status.message}", base)
-    br = helix_branch(base, min(0.999, max(hs) + 0.02), o,
+    h_end = helix_end(L)
+    h_top = min(0.999, max(hs) + 0.02) if h_end is None else min(max(hs) + 0.02, h_end - 2e-3)
+    br = helix_branch(base, h_top, o,
                       BranchOptions(ds=min(0.03, ds_max), ds_max=ds_max, ds_min=1e-5, weight=1.0),
                       max_seconds=max_seconds, progress=progress)
     if br.status is RotatingStatus.BUDGET:
