@@ -291,7 +291,7 @@ def plot(data: FigureData, stem) -> None:
     ax5.set_ylabel("Re lambda (leading non-trivial)")
     ax5.set_yscale("symlog", linthresh=1e-3)
     ax5.axhline(0, color="k", lw=0.5)
-    ax5.set_title("(e) leading growth rate, 3-D linearisation (Eq. S4)")
+    ax5.set_title("(e) leading growth rate, Eq. S4 (h = 0: tilts excluded, symmetry)")
     ax6.set_xlabel("h")
     ax6.set_ylabel("|exp(lambda P')|")
     ax6.axhline(1, color="k", lw=0.5)
