@@ -18,8 +18,9 @@ from pathlib import Path
 import pytest
 
 from wavefamily.figures import _framework as fw
-from wavefamily.figures import (alpha_vs_e, chain_convergence, helical_branch, onset, period_vs_h, prolate, r_vs_l,
-                                rad_curv_vs_h, selection, wall_period_vs_h, wave_shapes, work_precision)
+from wavefamily.figures import (alpha_vs_e, chain_convergence, helical_branch, obstacles_chaos, onset, period_vs_h,
+                                prolate, r_vs_l, rad_curv_vs_h, selection, wall_multipliers, wall_period_vs_h,
+                                wave_shapes, work_precision)
 
 DATA = Path(__file__).resolve().parents[1] / "paper_figures" / "data"
 
@@ -264,11 +265,26 @@ def _from_work_precision(rec):
     return {"alpha_cost_ratio": a["ours"], "chain_speedup": b["ours"]}, ["alpha_cost", "chain_speedup"]
 
 
+def _from_wall_multipliers(rec):
+    # the figure's comparisons in its order: per chain size and transition the paper row, then the
+    # sweep-bracket row where the transition was located and a bracket exists (wall_multipliers.compute)
+    from wavefamily.figures import wall_multipliers as wm
+
+    num, keys = rec["meta"]["verdict_numbers"], []
+    for N in num["links"]:
+        for key, _, _, _ in wm.TRANSITIONS:
+            keys.append(f"{key}_{N}")
+            if num[f"{key}_{N}"] is not None and wm.SWEEP_BRACKETS.get(int(N), {}).get(key) is not None:
+                keys.append(f"{key}_{N}_in_sweep")
+    return num, keys
+
+
 SIM = {"rad_curv_vs_h": (rad_curv_vs_h, _from_rad_curv_vs_h), "period_vs_h": (period_vs_h, _from_period_vs_h),
        "wall_period_vs_h": (wall_period_vs_h, _from_wall_period_vs_h), "r_vs_l": (r_vs_l, _from_r_vs_l),
        "helical_branch": (helical_branch, _from_helical_branch),
        "chain_convergence": (chain_convergence, _from_chain_convergence), "onset": (onset, _from_onset),
-       "wave_shapes": (wave_shapes, _from_wave_shapes), "work_precision": (work_precision, _from_work_precision)}
+       "wave_shapes": (wave_shapes, _from_wave_shapes), "work_precision": (work_precision, _from_work_precision),
+       "wall_multipliers": (wall_multipliers, _from_wall_multipliers)}
 
 
 def _sim_numbers(fig):
@@ -334,6 +350,13 @@ WRONG_SIM = [
     ("wave_shapes", "printed_rotating_fast", "printed_rotating_fast", [0.0506, 0.0505750213]),  # 2.5e-5 off
     ("work_precision", "alpha_cost", "alpha_cost_ratio", 3.2),  # stable form 3.2x the naive one
     ("work_precision", "chain_speedup", "chain_speedup", 25.0),  # only 25x faster
+    # the committed 64-link study located neither transition (None: "not located", verdict no); a
+    # located one at the paper's h within its error must flip the verdict to yes
+    ("wall_multipliers", "flat_to_helix_64", "flat_to_helix_64", [0.385, 1e-5]),
+    ("wall_multipliers", "helix_to_flat_64", "helix_to_flat_64", [0.425, 1e-5]),
+    # located inside the 64-link sweep's brackets (0.30, 0.38) / (0.38, 0.42) but > 0.01 off the paper
+    ("wall_multipliers", "flat_to_helix_64_in_sweep", "flat_to_helix_64", [0.34, 1e-5]),
+    ("wall_multipliers", "helix_to_flat_64_in_sweep", "helix_to_flat_64", [0.40, 1e-5]),
     ("selection", "R_inf", "R_inf", 2.73),                      # 0.016 above 2.7144 +- 0.009
     ("selection", "R_inf", "R_inf", 2.70),                      # 0.014 below
 ]
@@ -383,3 +406,16 @@ def test_every_verdict_producing_figure_computes_through_verdicts():
         assert callable(getattr(mod, "verdicts", None)), name
         assert "verdicts(" in inspect.getsource(mod.compute) or "verdicts(num)" in src, name
         assert "verdict_numbers" in src, name
+
+
+def test_obstacle_chaos_verdict_follows_its_numbers():
+    # the committed quick run: no point has lambda_max above max(4 sigma, 0.005 omega0); one point with
+    # lambda_max = 0.05 +- 0.002 (25 sigma) must turn the answer to "chaos"
+    rec = _record("obstacles_chaos")
+    num = rec["meta"]["verdict_numbers"]
+    assert obstacles_chaos.verdicts(num) == {"chaos": False}
+    assert rec["comparisons"][0]["ours"].startswith("no chaos")
+    wrong = {"lambda_max": list(num["lambda_max"]) + [0.05], "lambda_err": list(num["lambda_err"]) + [0.002]}
+    assert obstacles_chaos.verdicts(wrong) == {"chaos": True}
+    # a failed point (NaN) never counts as chaos
+    assert obstacles_chaos.verdicts({"lambda_max": [float("nan")], "lambda_err": [float("nan")]}) == {"chaos": False}

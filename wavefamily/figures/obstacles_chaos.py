@@ -88,13 +88,13 @@ def compute(p: dict, ctx) -> FigureData:
     ours = (f"yes: {where}" if v["chaos"] else "no point completed" if best is None else
             f"no chaos at these points (largest lambda_max = {best['lambda'][0]:.4f} +- {best['lambda_err'][0]:.4f} "
             f"omega0 at {best['geometry']} {best['value']})")
-    verdicts = ", ".join(f"{r['geometry']} {r['value']}: {r.get('verdict')}" for r in recs)
+    per_point = ", ".join(f"{r['geometry']} {r['value']}: {r.get('verdict')}" for r in recs)
     comps = (Comparison(
         statement="chaos with obstacles (the paper's conclusion asks whether obstacles lead to chaotic behavior)",
         paper="open question", ours=ours, uncertainty=None,
         method=(f"{p['links']}-link planar chain, h = 0, SBDF2 dt = {p['dt']}; {k} Lyapunov exponent(s) by "
                 f"tangent propagation + QR over {p['t_max']:g} time units after {p['t_transient']:g}, block "
-                f"error bars; chaotic if lambda_max > max(4 sigma, 0.005 omega0). Verdicts: {verdicts}"),
+                f"error bars; chaotic if lambda_max > max(4 sigma, 0.005 omega0). Verdicts: {per_point}"),
         agrees=None),)
     meta = {"level_note": "quick: 2 points, k = 1, short averages (dt 0.05)" if len(recs) < 5 else
             "full: posts d = 3..8, square a = 6..12, hexagonal a = 7, 9, two random fields, k = 3",
