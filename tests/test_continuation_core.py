@@ -291,12 +291,14 @@ def test_orbit_branch_budget_stops_inside_a_solve_with_the_branch_attached():
     from wavefamily.errors import SolverError
 
     o0 = shoot(_pitchfork(0.5), [1.0, 0.0, 0.0], 2 * math.pi)
-    opts = ContinuationOptions(ds=0.1, ds_max=0.3, max_steps=60, max_seconds=0.3)
+    # 1 ms: far below one orbit solve (hundreds of RK4 flow-map steps in Python, >= 10 ms on any
+    # machine), so the budget is always exceeded inside the first solves, whatever the load (0.3 s
+    # was not: a quiet machine finished the 6-point branch in time)
+    opts = ContinuationOptions(ds=0.1, ds_max=0.3, max_steps=60, max_seconds=1e-3)
     with pytest.raises(SolverError, match="BUDGET_EXCEEDED") as exc:
         continue_orbit_branch(_pitchfork, o0, 0.5, 0.0, 1.3, options=opts)
     br = exc.value.result
-    # the full branch has 6 points and takes ~1-5 s; 0.3 s stops it early (how early depends on
-    # the machine's load: possibly inside the very first point's multipliers)
+    # the full branch has 6 points and takes ~1-5 s; 1 ms stops it inside the first point(s)
     assert br.status is ContinuationStatus.BUDGET_EXCEEDED and len(br) < 6
     if len(br):
         assert br.lam[0] == 0.5

@@ -82,7 +82,7 @@ def test_rpy_run_stable_at_large_step_and_first_order():
 def test_simulate_hydro_budget_and_bad_drag():
     sc = wf.paper_scene(links=8, dimension=2)
     with pytest.raises(SolverError) as exc:
-        simulate_hydro(sc, drag="rpy", dt=0.05, t_max=1e6, window=50.0, max_seconds=0.2)
+        simulate_hydro(sc, drag="rpy", dt=0.05, t_max=1e6, window=4e5, max_seconds=0.2)  # window: never steady before the budget
     assert exc.value.result.status == "budget"
     with pytest.raises(ValidationError, match="drag"):
         simulate_hydro(sc, drag="stokes")
