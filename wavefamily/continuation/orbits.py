@@ -46,7 +46,7 @@ from wavefamily.continuation import core
 from wavefamily.continuation.branch import Branch
 from wavefamily.continuation.options import ContinuationOptions
 from wavefamily.orbits.core import (FlowFailed, OrbitKind, OrbitOptions, OrbitStatus, PeriodicOrbit, Stability,
-                                    monodromy_operator, shoot)
+                                    checked_flow, monodromy_operator, shoot)
 
 __all__ = ["OrbitPoint", "OrbitKindProblem", "continue_orbit_branch", "switch_branch", "orbit_multipliers"]
 
@@ -187,15 +187,7 @@ class OrbitKindProblem:
         if self.budget is not None:
             self.budget.tick(1)
         self.flow_maps += 1
-        try:
-            y = self.system(lam).flow(x, T)
-        except FlowFailed:
-            raise
-        except (FloatingPointError, OverflowError, ZeroDivisionError) as exc:
-            raise FlowFailed(f"the flow map failed: {exc}") from None
-        if not np.all(np.isfinite(y)):
-            raise FlowFailed("the flow map produced non-finite values")
-        return y
+        return checked_flow(self.system(lam), x, T)
 
     def _W(self, n):
         return np.concatenate([np.full(n, self.wx / n), [self.wT, 1.0]])

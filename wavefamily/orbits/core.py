@@ -359,15 +359,22 @@ class _Counted:
     def __call__(self, x, T):
         self.budget.tick(1)
         self.maps += 1
-        try:
-            y = self.system.flow(x, T)
-        except FlowFailed:
-            raise
-        except (FloatingPointError, OverflowError, ZeroDivisionError) as exc:
-            raise FlowFailed(f"the flow map failed: {exc}") from None
-        if not np.all(np.isfinite(y)):
-            raise FlowFailed("the flow map produced non-finite values")
-        return y
+        return checked_flow(self.system, x, T)
+
+
+def checked_flow(system, x, T):
+    """``system.flow(x, T)``, shape (n,), with an integrator's failure (floating-point error,
+    overflow) or a non-finite result raised as :class:`FlowFailed` (the one guard of every flow map
+    that shooting and orbit continuation evaluate)."""
+    try:
+        y = system.flow(x, T)
+    except FlowFailed:
+        raise
+    except (FloatingPointError, OverflowError, ZeroDivisionError) as exc:
+        raise FlowFailed(f"the flow map failed: {exc}") from None
+    if not np.all(np.isfinite(y)):
+        raise FlowFailed("the flow map produced non-finite values")
+    return y
 
 
 def _fd_scale(opts, x):
