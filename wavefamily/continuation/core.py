@@ -13,6 +13,7 @@ The problem-kind protocol
 A point ``pt`` is whatever the kind returns from its solves (opaque to the core).  The kind has
 
 ``name`` : str
+    The kind's name (in messages).
 ``lam(pt) -> float``
     The continuation parameter of a point.
 ``distance(a, b) -> float``

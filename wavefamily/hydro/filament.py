@@ -238,7 +238,7 @@ class HydroResult:
     omega0 = f_k / (nu rho0), nu the local drag per length, as in :class:`ChainResult`).
 
     status : "steady" (the last two windows agree to rtol), "max_time", "budget" or "step_failed".
-    Rc_mid, period, alpha : last window (None if not measured); *_change: |last - previous|.
+    Rc_mid, period, alpha : last window (None if not measured); ``*_change``: |last - previous|.
     """
 
     status: str
