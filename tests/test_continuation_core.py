@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from _orbit_toys import mobius
 
 from wavefamily._validate import Budget, BudgetExceeded, ValidationError
 from wavefamily.continuation import ContinuationOptions, ContinuationStatus, check_branch
@@ -179,20 +180,7 @@ def _pitchfork(mu):
     return ODESystem(f, 3, steps=100)
 
 
-def _mobius(mu):
-    """The unit cycle with a transverse plane whose frame turns by phi/2 (monodromy R(pi) diag(e^{2 pi
-    (mu-1)}, e^{-2 pi})): multipliers -e^{2 pi (mu - 1)}, -e^{-2 pi}: period doubling at mu = 1."""
-    a, b = mu - 1.0, -1.0
-
-    def f(x):
-        r2 = x[0] ** 2 + x[1] ** 2
-        r = math.sqrt(r2)
-        c, s = x[0] / r, x[1] / r
-        u, w = x[2], x[3]
-        du = -0.5 * w + 0.5 * (a + b) * u + 0.5 * (a - b) * (c * u + s * w)
-        dw = 0.5 * u + 0.5 * (a + b) * w + 0.5 * (a - b) * (s * u - c * w)
-        return np.array([x[0] * (1 - r2) - x[1], x[1] * (1 - r2) + x[0], du, dw])
-    return ODESystem(f, 4, steps=100)
+_mobius = mobius  # tests/_orbit_toys.py
 
 
 def _torus(mu):

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from _orbit_toys import mobius
 
 from wavefamily import store
 from wavefamily._validate import ValidationError
@@ -21,17 +22,7 @@ def _transverse(mu, kind, steps=100):
     torus: (z, w)' = (mu - r^2)(z, w) + 0.3 (-w, z), multipliers exp(2 pi (mu - 1 +- 0.3 i));
     period_doubling: a plane whose frame turns by phi/2 (Moebius), multipliers -exp(2 pi (mu - 1)), -exp(-2 pi)."""
     if kind == "period_doubling":
-        a, b = mu - 1.0, -1.0
-
-        def f(x):
-            r2 = x[0] ** 2 + x[1] ** 2
-            r = math.sqrt(r2)
-            c, s = x[0] / r, x[1] / r
-            u, w = x[2], x[3]
-            du = -0.5 * w + 0.5 * (a + b) * u + 0.5 * (a - b) * (c * u + s * w)
-            dw = 0.5 * u + 0.5 * (a + b) * w + 0.5 * (a - b) * (s * u - c * w)
-            return np.array([x[0] * (1 - r2) - x[1], x[1] * (1 - r2) + x[0], du, dw])
-        return ODESystem(f, 4, steps=steps)
+        return mobius(mu, steps=steps)  # tests/_orbit_toys.py
     pair = kind == "torus"
 
     def f(x):
