@@ -169,3 +169,74 @@ def test_rft_mobility_anisotropy():
     blk = M[6:9, 6:9]  # bead 3 (interior)
     assert np.allclose(blk, np.diag([1.0, 1.0, 2.0]) / (m.nu * m.b), rtol=1e-15, atol=1e-15)
     assert np.allclose(M[-3:, -3:], np.diag([1.0, 1.0, 2.0]) / (0.5 * m.nu * m.b))  # the half-drag free end
+
+
+# ---- the stacked (vectorised over filaments) local-drag step -------------------------------------
+
+def _per_filament_reference(models, dt, anchors, steric, r0, n):
+    """Today's (before the stacking) per-filament path written out here: each filament's IMEXEuler step
+    (its banded solve and Newton projection, wavefamily.chain.model) plus the explicit steric force."""
+    from wavefamily.chain.integrators import _LinearSolve
+
+    sizes = [m.N for m in models]
+    starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+    rows = np.repeat(anchors, sizes, axis=0)
+    solves = [_LinearSolve(m, 1.0, dt) for m in models]
+    r = r0.copy()
+    lam = np.concatenate([m.multipliers(r[s:s + m.N]) for m, s in zip(models, starts)])
+    pairs = 0
+    for _ in range(n):
+        ext = steric(r + rows)
+        pairs += steric.n_pairs
+        out_r, out_l = [], []
+        for f, m in enumerate(models):
+            s = slice(starts[f], starts[f] + m.N)
+            x, l = r[s], lam[s]
+            e = m.links(x)
+            g = m.nonstiff_velocity(x) + m._apply_tension(l, e) / m.w[:, None] + ext[s] / m.w[:, None]
+            x_new, mu, _ = m.project(solves[f](x + dt * g), e, dt)
+            out_r.append(x_new)
+            out_l.append(l + mu)
+        r, lam = np.concatenate(out_r), np.concatenate(out_l)
+    return r, lam, pairs
+
+
+@pytest.mark.parametrize("dim,wall,h,mixed", [(3, False, 0.2, False), (2, False, 0.0, False), (3, True, 0.3, True)])
+def test_stacked_forest_step_is_the_per_filament_step(dim, wall, h, mixed):
+    # 9 filaments close enough to touch (steric active), stepped as one (G, N, d) array: the same numbers
+    # as the per-filament loop to rounding (1e-12 relative after 30 steps; the arithmetic is the same
+    # element for element -- measured: identical, 0.0 -- only a BLAS's einsum or a LAPACK's multi-column
+    # dpbtrs could round differently in the last bit elsewhere); `mixed`: two models
+    # (N = 10 and N = 12) interleaved, so the groups gather rows
+    F = 9
+    sc = wf.paper_scene(links=10, dimension=dim, wall=wall, h=h)
+    m1 = model_of(sc)
+    models = [m1] * F
+    if mixed:
+        m2 = model_of(sc.with_(**{"filament.links": 12}))
+        models = [m1 if f % 2 else m2 for f in range(F)]
+    if dim == 3 and not wall:
+        anchors = lattice_anchors(3, 3, 1.5)
+        dirs = np.array([[0.6 * (-1) ** f, 0.0, 1.0] for f in range(F)])  # neighbours lean together
+    elif dim == 3:
+        anchors = np.column_stack([np.zeros(F), 1.5 * np.arange(F), np.zeros(F)])  # a row on x = 0
+        dirs = np.array([[0.4, 0.25 * (-1) ** f, 1.0] for f in range(F)])
+    else:
+        anchors = lattice_anchors(F, 1, 1.5, dimension=2)
+        dirs = np.array([[0.6 * (-1) ** f, 1.0] for f in range(F)])
+    n = sum(m.N for m in models)
+    st = Steric(np.repeat(np.arange(F), [m.N for m in models]), np.concatenate([np.arange(m.N) for m in models]),
+                1.0, 20.0)  # dt k / (nu b / 2) = 0.4 at the free ends: the explicit steric step is stable
+    r0 = straight_state(models, dirs, amplitude=0.05, seed=3)
+    ref_r, ref_l, pairs = _per_filament_reference(models, 0.01, anchors, st, r0, 30)
+    assert pairs > 0  # the filaments do touch
+    integ = ForestLocalEuler(models, 0.01, anchors=anchors, extra_force=st)
+    assert len(integ._single) == 0 and len(integ._groups) == (2 if mixed else 1)
+    s = _run(integ, r0, 30)
+    assert s["r"].shape == (n, dim)
+    assert np.abs(s["r"] - ref_r).max() <= 1e-12 * np.abs(ref_r).max()
+    assert np.abs(s["lam"] - ref_l).max() <= 1e-9 * np.abs(ref_l).max()  # multipliers: ~1e3 cond. of dgtsv
+    if not mixed:
+        return
+    slow = _run(ForestLocalEuler(models, 0.01, anchors=anchors, extra_force=st, stacked=False), r0, 30)
+    assert np.abs(slow["r"] - ref_r).max() <= 1e-14 * np.abs(ref_r).max()  # the reference path is unchanged

@@ -29,32 +29,219 @@ import numpy as np
 
 from wavefamily._validate import Budget, BudgetExceeded, ValidationError, array_real, boolean, choice, integer, real
 from wavefamily.chain.integrators import _LinearSolve
-from wavefamily.chain.model import ProjectionFailed
+from wavefamily.chain.model import ProjectionFailed, WallContact
+from scipy.linalg import lapack
 from wavefamily.errors import SolverError
 
 __all__ = ["ForestLocalEuler", "simulate_forest", "ForestResult", "lattice_anchors", "straight_state",
            "tangent_phase", "ForestScene", "FilamentSpec", "ForestSpec", "simulate_forest_scene"]
 
 
+class _Stack:
+    """Stacking of F filaments' rows into one state (n, d), n = sum N_f, each relative to its anchor.
+
+    The helpers the forest steppers share (no dense matrix is built: O(n) memory): ``split``,
+    ``links``, ``world``, ``forces`` (motor + wall + extra, no bending, no tension), ``starts``,
+    ``anchors`` (F, d), ``n``, ``models``.
+    """
+
+    def __init__(self, models, anchors=None, extra_force=None):
+        models = list(models) if isinstance(models, (list, tuple)) else [models]
+        if not models:
+            raise ValidationError("models", models, "a non-empty list of ChainModel")
+        d = models[0].dimension
+        if any(m.dimension != d for m in models):
+            raise ValidationError("models", [m.dimension for m in models], "models of one dimension")
+        F = len(models)
+        self.models = models
+        self.anchors = np.zeros((F, d)) if anchors is None else array_real("anchors", anchors, shape=(F, d))
+        self.extra_force = extra_force
+        sizes = [m.N for m in models]
+        self.sizes = np.array(sizes, dtype=int)
+        self.starts = np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(int)
+        self.n = int(sum(sizes))
+        self._anchor_rows = np.repeat(self.anchors, sizes, axis=0)
+
+    def split(self, a: np.ndarray) -> list:
+        """The stacked rows of ``a`` per filament."""
+        return np.split(a, self.starts[1:])
+
+    def links(self, r: np.ndarray) -> np.ndarray:
+        """Link vectors of every filament, stacked (n, d): link 0 of each runs from its anchor."""
+        dl = r.copy()
+        dl[1:] -= r[:-1]
+        dl[self.starts] = r[self.starts]
+        return dl
+
+    def world(self, r: np.ndarray) -> np.ndarray:
+        """Bead positions in the scene (anchor + relative), shape (n, d)."""
+        return r + self._anchor_rows
+
+    def forces(self, r: np.ndarray) -> np.ndarray:
+        """Motor, wall and extra (steric) forces on every bead, stacked (n, d); no bending, no tension."""
+        F = np.concatenate([m.explicit_force(x, include_bending=False) for m, x in zip(self.models, self.split(r))])
+        if self.extra_force is not None:
+            F += self.extra_force(self.world(r))
+        return F
+
+    def start(self, r0, lam=None) -> dict:
+        """Initial state from the stacked beads ``r0`` (n, d); ``lam`` defaults to each filament's
+        velocity-level multipliers."""
+        r0 = np.array(r0, dtype=float)
+        if r0.shape != (self.n, self.models[0].dimension):
+            raise ValidationError("initial", f"<array of shape {r0.shape}>",
+                                  f"the stacked beads, shape ({self.n}, {self.models[0].dimension})")
+        if lam is None:
+            lam = np.concatenate([m.multipliers(x) for m, x in zip(self.models, self.split(r0))])
+        return {"r": r0, "lam": np.array(lam, dtype=float)}
+
+
+def _model_key(m):
+    """Filaments with equal keys have the same step operators and may be stacked into one array."""
+    return (m.N, m.b, m.C, m.f_k, m.nu, m.dimension, m.end_drag, m.kappa, repr(m.terms))
+
+
+class _StackedGroup:
+    """G filaments of one model (motor, flow, wall terms only) stepped as arrays of shape (G, N, d):
+    one banded Cholesky factor with G d right-hand sides, one block-tridiagonal Newton projection.
+
+    The arithmetic is IMEXEuler's, element for element: the block-diagonal tridiagonal system of the
+    G filaments has zero couplings between blocks, so LAPACK's dgtsv eliminates each block as it would
+    alone; a filament whose links have converged gets a zero right-hand side (its multipliers stay)."""
+
+    def __init__(self, model, rows: np.ndarray, G: int, dt: float):
+        self.m = model
+        self.rows = rows  # (G N,) row indices into the stacked state, filament-major; None: all rows in order
+        self.G = G
+        self.dt = dt
+        self.solve = _LinearSolve(model, 1.0, dt)
+        self.w = model.w[None, :, None]
+        self.inv_w = model._inv_w[None, :, None]
+        self.half = 0.5 * model.f_k
+        motors = [t for t in model.terms if type(t).__name__ == "Motor"]
+        self.has_motor = bool(motors)
+        self.wall = model._wall
+        self.v_s = model._v_s
+        neg_diag_w, off_w, c_w = model._scaled_inv_w(dt)
+        self._ndw, self._offw, self._cw = neg_diag_w[None, :, None], off_w[None, :, None], c_w[None]
+
+    def step(self, X, L, ext, tol=1e-12, max_iter=20):
+        """One IMEX Euler step of the group: X (G, N, d) relative beads, L (G, N) multipliers, ext
+        (G, N, d) or None.  Returns (X_new, L_new, Newton iterations summed over the filaments)."""
+        G, N, d = X.shape
+        dt = self.dt
+        e = np.empty_like(X)
+        e[:, 0] = X[:, 0]
+        np.subtract(X[:, 1:], X[:, :-1], out=e[:, 1:])
+        # nonstiff_velocity: motor (+ wall) force / w, + flow; then the tension of L along e
+        Fo = np.zeros_like(X)
+        if self.has_motor:
+            h = self.half
+            Fo[:, 1:-1] -= h * (X[:, 2:] - X[:, :-2])
+            Fo[:, 0] -= h * X[:, 1]
+            Fo[:, -1] -= h * (X[:, -1] - X[:, -2])
+        if self.wall is not None:
+            Fo[..., 0] += self.wall.force_x(X[..., 0])
+        g = Fo / self.w
+        if self.v_s != 0.0:
+            g[..., -1] += self.v_s
+        t = L[:, :, None] * e
+        f = -t
+        f[:, :-1] += t[:, 1:]
+        g = g + f / self.w
+        if ext is not None:
+            g = g + ext / self.w
+        y = X + dt * g
+        # banded implicit bending solve, all filaments as right-hand sides of one factor
+        z = (self.w * y).transpose(1, 0, 2).reshape(N, G * d)
+        r_star = self.solve.solve_w(z).reshape(N, G, d).transpose(1, 0, 2)
+        return self._project(r_star, e, tol, max_iter)
+
+    def _project(self, r_star, e, tol, max_iter):
+        G, N, d = r_star.shape
+        b2 = self.m.b * self.m.b
+        lim = tol * b2
+        E = np.empty((3,) + e.shape)
+        np.multiply(e, self._ndw, out=E[0])
+        np.multiply(e[:, 1:], self._offw, out=E[1, :, :-1])
+        np.multiply(e[:, :-1], self._offw, out=E[2, :, 1:])
+        E[1, :, -1] = 0.0
+        E[2, :, 0] = 0.0
+        lam = np.zeros((G, N))
+        r = r_star
+        d_ = np.empty_like(r)
+        done = np.zeros(G, dtype=bool)
+        its = np.zeros(G, dtype=int)
+        for it in range(1, max_iter + 2):
+            d_[:, 0] = r[:, 0]
+            np.subtract(r[:, 1:], r[:, :-1], out=d_[:, 1:])
+            g = np.einsum("gij,gij->gi", d_, d_)
+            g -= b2
+            if it > 1:
+                now = ~done & (np.abs(g).max(axis=1) <= lim)
+                its[now] = it - 1
+                done |= now
+                if done.all():
+                    return r, lam, int(its.sum())
+            if it > max_iter:
+                break
+            M = np.einsum("kgij,gij->kgi", E, d_).reshape(3, G * N)
+            np.negative(g, out=g)
+            g[done] = 0.0
+            _, _, _, dlam, info = lapack.dgtsv(M[2, 1:], M[0], M[1, :-1], g.reshape(G * N), overwrite_dl=1,
+                                               overwrite_d=1, overwrite_du=1, overwrite_b=1)
+            if info != 0 or not math.isfinite(dlam.sum()):
+                raise ProjectionFailed(f"tension system singular (LAPACK dgtsv info={info}); a filament "
+                                       "has folded onto itself or the step is too large: reduce dt")
+            lam += dlam.reshape(G, N)
+            f = lam[:, :, None] * e
+            t = -f
+            t[:, :-1] += f[:, 1:]
+            t *= self._cw
+            r = r_star + t
+        worst = int(np.argmax(np.where(done, -np.inf, np.abs(g).max(axis=1))))
+        raise ProjectionFailed(f"constraint projection did not converge in {max_iter} Newton iterations "
+                               f"(filament {worst} of a stacked group, max | |d|^2/b^2 - 1 | = "
+                               f"{np.abs(g).max() / b2:.3g}); reduce dt")
+
+
 class ForestLocalEuler:
-    """IMEX Euler for F filaments with local drag: each filament's banded implicit bending solve and
-    its projection (the steps of IMEXEuler), plus an explicit coupling force ``extra_force(X)`` on the
-    world positions X (n, d) of all beads (steric).  O(n) per step.  State ``{"r": (n, d), "lam": (n,)}``."""
+    """IMEX Euler for F filaments with local drag: implicit banded bending solve and link projection
+    per filament (IMEXEuler's step), plus an explicit coupling force ``extra_force(X)`` on the world
+    positions X (n, d) of all beads (steric).  O(n) per step and O(n) memory.
+
+    Filaments of one model (same N, b, C, f_k, nu, terms: every lattice or random forest) are stepped
+    together as one array of shape (G, N, d) (:class:`_StackedGroup`: no Python loop over filaments);
+    a model with other terms (obstacles) is stepped filament by filament (``stacked=False`` forces that
+    reference path for all).  Both give IMEXEuler's numbers to rounding (tests/test_forest.py).
+    State ``{"r": (n, d), "lam": (n,)}``."""
 
     name = "forest_local_euler"
     order = 1
 
-    def __init__(self, models, dt: float, anchors=None, extra_force=None):
-        from wavefamily.hydro.filament import HydroEuler  # the stacking helpers (links, world, split)
-
-        self._stack = HydroEuler(models, dt, drag="local", anchors=anchors, extra_force=extra_force, wall=None)
+    def __init__(self, models, dt: float, anchors=None, extra_force=None, *, stacked: bool = True):
+        self._stack = _Stack(models, anchors, extra_force)
         self.models = self._stack.models
-        self.dt = self._stack.dt
+        self.dt = real("dt", dt, 0.0, lo_open=True)
         self.extra_force = extra_force
-        self._solves = [_LinearSolve(m, 1.0, self.dt) for m in self.models]
+        self.stacked = boolean("stacked", stacked)
         self.n_steps = self.n_newton = 0
+        groups: dict = {}
+        self._single = []  # filaments stepped one by one (reference path)
+        for f, m in enumerate(self.models):
+            if self.stacked and m._fast_ok:
+                groups.setdefault(_model_key(m), []).append(f)
+            else:
+                self._single.append(f)
+        self._groups = []
+        st, sz = self._stack.starts, self._stack.sizes
+        for fs in groups.values():
+            rows = np.concatenate([np.arange(st[f], st[f] + sz[f]) for f in fs])
+            whole = len(fs) == len(self.models)  # every filament, in order: a reshape, no gather
+            self._groups.append(_StackedGroup(self.models[fs[0]], None if whole else rows, len(fs), self.dt))
+        self._solves = {f: _LinearSolve(self.models[f], 1.0, self.dt) for f in self._single}
 
-    def __getattr__(self, name):  # split, links, world, starts, anchors, n, start
+    def __getattr__(self, name):  # split, links, world, starts, anchors, n, start, forces
         if name.startswith("__") or name == "_stack":
             raise AttributeError(name)
         return getattr(self._stack, name)
@@ -63,19 +250,39 @@ class ForestLocalEuler:
         dt = self.dt
         r, lam = state["r"], state["lam"]
         ext = None if self.extra_force is None else self.extra_force(self._stack.world(r))
-        out_r, out_l = [], []
-        for f, (m, x, l) in enumerate(zip(self.models, self._stack.split(r), self._stack.split(lam))):
+        out_r = np.empty_like(r)
+        out_l = np.empty_like(lam)
+        d = r.shape[1]
+        for grp in self._groups:
+            N, G = grp.m.N, grp.G
+            if grp.rows is None:
+                X, L = r.reshape(G, N, d), lam.reshape(G, N)
+                E = None if ext is None else ext.reshape(G, N, d)
+            else:
+                X, L = r[grp.rows].reshape(G, N, d), lam[grp.rows].reshape(G, N)
+                E = None if ext is None else ext[grp.rows].reshape(G, N, d)
+            Xn, mu, it = grp.step(X, L, E)
+            self.n_newton += it
+            if grp.rows is None:
+                out_r[:] = Xn.reshape(-1, d)
+                out_l[:] = (L + mu).reshape(-1)
+            else:
+                out_r[grp.rows] = Xn.reshape(-1, d)
+                out_l[grp.rows] = (L + mu).reshape(-1)
+        for f in self._single:
+            m = self.models[f]
+            s = slice(self._stack.starts[f], self._stack.starts[f] + m.N)
+            x, l = r[s], lam[s]
             e = m.links(x)
             g = m.nonstiff_velocity(x) + m._apply_tension(l, e) / m.w[:, None]
             if ext is not None:
-                s = self._stack.starts[f]
-                g = g + ext[s:s + m.N] / m.w[:, None]
+                g = g + ext[s] / m.w[:, None]
             x_new, mu, it = m.project(self._solves[f](x + dt * g), e, dt)
             self.n_newton += it
-            out_r.append(x_new)
-            out_l.append(l + mu)
+            out_r[s] = x_new
+            out_l[s] = l + mu
         self.n_steps += 1
-        return {"r": np.concatenate(out_r), "lam": np.concatenate(out_l)}
+        return {"r": out_r, "lam": out_l}
 
 
 def lattice_anchors(nx: int, ny: int, spacing: float, dimension: int = 3) -> np.ndarray:
@@ -108,14 +315,15 @@ def straight_state(models, directions, *, amplitude: float = 0.01, seed: int = 0
 
 
 def tangent_phase(r: np.ndarray, integ, link: int | None = None) -> np.ndarray:
-    """Rotation phase of each filament (F,): the angle of its middle link's tangent in the plane of
-    its rotation -- (x, z) for planar forests, (x, y) (about the flow/tether axis z) in 3-D."""
-    out = []
-    for m, x in zip(integ.models, integ.split(r)):
-        i = m.N // 2 if link is None else link
-        t = x[i] - x[i - 1]
-        out.append(math.atan2(t[1], t[0]) if m.dimension == 2 else math.atan2(t[1], t[0]))
-    return np.array(out)
+    """Rotation phase of each filament (F,): the angle of its middle link's tangent (link N_f // 2, or
+    ``link``) in the plane of its rotation -- (x, z) for planar forests, (x, y) (about the flow/tether
+    axis z) in 3-D.  ``r`` is the stacked state (n, d); ``integ`` any forest stepper (its ``starts``,
+    ``models``)."""
+    starts = np.asarray(integ.starts)
+    sizes = np.array([m.N for m in integ.models])
+    i = starts + (sizes // 2 if link is None else int(link))
+    t = r[i] - r[i - 1]
+    return np.arctan2(t[:, 1], t[:, 0])
 
 
 @dataclass(frozen=True)
@@ -145,7 +353,8 @@ class ForestResult:
 
 
 def _bead_forces(integ, r, lam):
-    F = integ.forces(r) if hasattr(integ, "forces") else integ._stack.forces(r)
+    """Total force of every bead on the fluid (n, d): motor + wall + extra + bending + tension."""
+    F = integ.forces(r)
     out = []
     for m, x, l, f in zip(integ.models, integ.split(r), integ.split(lam), integ.split(F)):
         out.append(f - m.bending.matvec(x) + m._apply_tension(l, m.links(x)))
@@ -201,7 +410,7 @@ def simulate_forest(models, anchors, directions, *, drag: str = "local", steric=
                     forces.append(_bead_forces(integ, state["r"], state["lam"]))
     except BudgetExceeded:
         status = "budget"
-    except ProjectionFailed:
+    except (ProjectionFailed, WallContact):
         status = "step_failed"
     ph = np.unwrap(np.array(phases), axis=0)
     d = models[0].dimension
@@ -411,12 +620,11 @@ class _Independent:
 
     def __init__(self, models, dt, integrator, anchors):
         from wavefamily.chain.integrators import INTEGRATORS
-        from wavefamily.hydro.filament import HydroEuler
 
-        self._stack = HydroEuler(models, dt, drag="local", anchors=anchors, wall=None)
-        self.models = models
+        self._stack = _Stack(models, anchors)
+        self.models = self._stack.models
         self.dt = dt
-        self._ints = [INTEGRATORS[integrator](m, dt) for m in models]
+        self._ints = [INTEGRATORS[integrator](m, dt) for m in self.models]
         self.n_steps = 0
 
     def __getattr__(self, name):
