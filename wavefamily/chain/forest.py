@@ -334,7 +334,10 @@ class ForestResult:
     times : (S,);  phases : (S, F) unwrapped rotation phases (:func:`tangent_phase`);
     snapshots : (S', n, d) world positions every ``snapshot_every`` samples;
     forces : (S', n, d) the bead forces on the fluid at those snapshots (bending + motor + wall +
-    steric + tension);  steps, wall_time, final (state dict).
+    steric + tension);  steps, wall_time, final (state dict);
+    tips : (S, F, d) world position of every filament's free end at each sample;
+    contacts : (S,) fraction of beads with a steric partner (within sigma) at each sample, or None
+    without a steric term;  anchors : (F, d).
     """
 
     status: str
@@ -346,6 +349,9 @@ class ForestResult:
     steps: int
     wall_time: float
     final: dict
+    tips: np.ndarray | None = None
+    contacts: np.ndarray | None = None
+    anchors: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
@@ -393,7 +399,16 @@ def simulate_forest(models, anchors, directions, *, drag: str = "local", steric=
     per = max(1, int(round(sample_dt / integ.dt)))
     n_steps = int(round(t_max / integ.dt))
     budget = Budget(max_units=n_steps + 1, max_seconds=max_seconds, unit="steps", progress=progress).start()
+    tip_rows = np.asarray(integ.starts) + np.array([m.N for m in integ.models]) - 1
+
+    def contact(r):
+        if steric is None:
+            return None
+        P = steric.pairs(integ.world(r))
+        return np.unique(P).size / integ.n
+
     times, phases, st, snaps, forces = [0.0], [tangent_phase(state["r"], integ)], [], [], []
+    tips, contacts = [integ.world(state["r"])[tip_rows]], [contact(state["r"])]
     status = "done"
     t0 = time.perf_counter()
     k = 0
@@ -404,6 +419,8 @@ def simulate_forest(models, anchors, directions, *, drag: str = "local", steric=
             if k % per == 0:
                 times.append(k * integ.dt)
                 phases.append(tangent_phase(state["r"], integ))
+                tips.append(integ.world(state["r"])[tip_rows])
+                contacts.append(contact(state["r"]))
                 if (len(times) - 1) % snapshot_every == 0:
                     st.append(k * integ.dt)
                     snaps.append(integ.world(state["r"]))
@@ -416,7 +433,9 @@ def simulate_forest(models, anchors, directions, *, drag: str = "local", steric=
     d = models[0].dimension
     res = ForestResult(status=status, times=np.array(times), phases=ph, snapshot_times=np.array(st),
                        snapshots=np.array(snaps).reshape(-1, integ.n, d), forces=np.array(forces).reshape(-1, integ.n, d),
-                       steps=integ.n_steps, wall_time=time.perf_counter() - t0, final=state)
+                       steps=integ.n_steps, wall_time=time.perf_counter() - t0, final=state, tips=np.array(tips),
+                       contacts=None if steric is None else np.array(contacts, dtype=float),
+                       anchors=np.array(integ.anchors, dtype=float))
     if raise_on_failure and not res.ok:
         raise SolverError(f"simulate_forest: {status} after {integ.n_steps} steps", res)
     return res
