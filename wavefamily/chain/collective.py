@@ -153,7 +153,7 @@ def point_spec(*, layout: str = "lattice", n_side: int = 4, spacing: float = 8.0
                extent: float | None = None, min_distance: float = 1.0, links: int = 16, h: float = 0.3,
                dimension: int = 3, dt: float = 0.02, t_max: float = 200.0, sample_dt: float = 0.5,
                sigma: float = 1.0, strength: float = 20.0, seed: int = 0, amplitude: float = 0.01,
-               max_seconds: float | None = None) -> dict:
+               frames: int = 0, max_seconds: float | None = None) -> dict:
     """A validated point of a collective sweep (a JSON-able dict; the store key of its result).
 
     layout "lattice": n_side x n_side tethers ``spacing`` apart (3-D; a row of n_side in 2-D);
@@ -161,7 +161,8 @@ def point_spec(*, layout: str = "lattice", n_side: int = 4, spacing: float = 8.0
     The filaments are the paper's (C = 20, f_k = 2, nu = b = 1) with ``links`` links and flow h along
     z, started straight along z with a seeded transverse perturbation (``amplitude``, ``seed``);
     steric sigma, strength (keep dt strength / (nu b / 2) < 1: the explicit steric step).
-    ``max_seconds``: the point's wall-time budget (not part of the key).
+    ``frames`` > 0: keep the bead positions every ``frames`` samples (the last 60 such frames) for an
+    animation.  ``max_seconds``: the point's wall-time budget (not part of the key).
     """
     layout = choice("layout", layout, LAYOUTS)
     spec = {"layout": layout, "links": integer("links", links, 4, 100000), "h": real("h", h, -1.0, 1.0, lo_open=True, hi_open=True),
@@ -169,6 +170,8 @@ def point_spec(*, layout: str = "lattice", n_side: int = 4, spacing: float = 8.0
             "t_max": real("t_max", t_max, 0.0, lo_open=True), "sample_dt": real("sample_dt", sample_dt, 0.0, lo_open=True),
             "sigma": real("sigma", sigma, 0.0, lo_open=True), "strength": real("strength", strength, 0.0),
             "seed": integer("seed", seed, 0), "amplitude": real("amplitude", amplitude, 0.0)}
+    if frames:
+        spec["frames"] = integer("frames", frames, 0)
     if layout == "lattice":
         spec.update(n_side=integer("n_side", n_side, 1, 1000), spacing=real("spacing", spacing, 0.0, lo_open=True))
     else:
@@ -234,7 +237,7 @@ def run_point(spec: dict, keep_series: bool = True) -> dict:
     m, anchors, dirs, steric = _build(spec)
     F = len(anchors)
     res = simulate_forest([m] * F, anchors, dirs, drag="local", steric=steric if F > 1 else None, dt=spec["dt"],
-                          t_max=spec["t_max"], sample_dt=spec["sample_dt"], snapshot_every=10 ** 9,
+                          t_max=spec["t_max"], sample_dt=spec["sample_dt"], snapshot_every=spec.get("frames") or 10 ** 9,
                           amplitude=spec["amplitude"], seed=spec["seed"], max_seconds=spec.get("max_seconds"),
                           raise_on_failure=False)
     out = {"status": res.status, "steps": int(res.steps), "wall_time": float(res.wall_time), "F": F,
@@ -246,6 +249,9 @@ def run_point(spec: dict, keep_series: bool = True) -> dict:
         if keep_series:
             out["series"] = {k: np.asarray(v).tolist() for k, v in series.items()}
             out["final_tips"] = res.tips[-1].tolist()
+    if spec.get("frames"):
+        out["frame_times"] = res.snapshot_times[-60:].tolist()
+        out["frames"] = res.snapshots[-60:].tolist()
     return out
 
 

@@ -22,6 +22,7 @@ FIGURES = [
     "wavefamily.figures.obstacles_chaos",    # lambda_max near a post / among posts (issue 11)
     "wavefamily.figures.wall_multipliers",   # Floquet multipliers of the wall orbits along h (issue 10)
     "wavefamily.figures.forest_flow",        # flow driven by one filament and a small forest, tracer MSD (issue 12)
+    "wavefamily.figures.forest_states",      # collective states of a forest against density, animation (issue 12)
 ]
 
 GROUPS = {

@@ -1,0 +1,104 @@
+"""Order parameters and patterns of forest runs (wavefamily.chain.collective).
+
+References: synthetic runs whose order parameters are known in closed form (phases, tips and contacts
+written here by hand: equal phases, evenly spread phases, a rigid vortex of the tips, linear phases of
+known slopes), and a tiny real run of the package for the wiring."""
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from wavefamily._validate import ValidationError
+from wavefamily.chain.collective import classify, collective_sweep, order_parameters, point_spec
+
+
+def _fake(phases, tips, anchors, t, contacts=None):
+    return SimpleNamespace(times=t, phases=phases, tips=tips, anchors=anchors, contacts=contacts)
+
+
+def _ring(F, radius=5.0):
+    a = 2 * np.pi * np.arange(F) / F
+    return np.column_stack([radius * np.cos(a), radius * np.sin(a), np.zeros(F)]), a
+
+
+def test_in_phase_rotation_is_coherent_aligned_and_not_a_swirl():
+    # every filament rotates with the same phase omega t (omega = 0.3): coherence = polar = 1, nematic = 1,
+    # the tips move as one (uniform velocity): swirl = 0 (to rounding), spin = 1, omega_j = 0.3 (linear fit
+    # of exactly linear phases: rounding)
+    F, t = 16, np.linspace(0, 40, 161)
+    anc, _ = _ring(F)
+    ph = np.tile(0.3 * t[:, None], (1, F))
+    tips = anc[None] + np.stack([3 * np.cos(ph), 3 * np.sin(ph), np.full_like(ph, 5.0)], axis=-1)
+    op = order_parameters(_fake(ph, tips, anc, t, np.zeros(t.size)), omega_free=0.3)
+    assert op["coherence"] == pytest.approx(1.0, abs=1e-12) and op["polar"] == pytest.approx(1.0, abs=1e-12)
+    assert op["nematic"] == pytest.approx(1.0, abs=1e-12) and op["spin"] == 1.0
+    assert abs(op["swirl"]) <= 1e-12
+    assert np.allclose(op["omega"], 0.3, rtol=1e-10) and op["rate_ratio"] == pytest.approx(1.0, rel=1e-10)
+    assert classify(op)["patterns"] == ["phase-locked", "aligned"]
+
+
+def test_splay_state_has_no_order_and_is_independent_spirals():
+    # phases spread evenly, phi_j = omega t + 2 pi j / F: sum_j exp(i phi_j) = 0, so coherence = polar = 0
+    # (to rounding); the tips of filaments on a ring with phi_j = the ring angle + omega t turn about their
+    # own tethers, not about the centre: the swirl of their velocities is exactly 0 by symmetry?  No --
+    # v_j is perpendicular to (tip - anchor), at angle phi_j + pi/2; (a_j - c) at angle 2 pi j / F:
+    # cross = 3 * 5 * omega * cos(omega t) for every j, so swirl = cos(omega t), whose mean over the window is
+    # the closed form [sin(omega t)] / (omega T_window)
+    F, t = 12, np.linspace(0, 60, 601)
+    anc, a = _ring(F)
+    w = 0.25
+    ph = w * t[:, None] + a[None, :]
+    tips = anc[None] + np.stack([3 * np.cos(ph), 3 * np.sin(ph), np.zeros_like(ph)], axis=-1)
+    op = order_parameters(_fake(ph, tips, anc, t, np.zeros(t.size)), omega_free=w)
+    assert op["coherence"] <= 1e-12 and op["polar"] <= 1e-12
+    win = t >= 30
+    # the velocities are central differences of the sampled tips (np.gradient): the exact cos(w t) times
+    # sin(w dt)/(w dt) = 1 - 1e-4 inside, one-sided at the ends; 2e-3 covers both
+    expect = np.mean(np.cos(w * t[win]))
+    assert op["swirl"] == pytest.approx(expect, abs=2e-3)
+    assert classify(op)["patterns"] == ["independent spirals"]
+
+
+def test_rigid_vortex_is_a_swirl_and_slow_rotation_is_jammed():
+    # every tip drifting along the ring's tangent at its tether (counter-clockwise about the centre):
+    # v_j parallel to z x (a_j - c), so swirl = +1 exactly; filaments turning at 0.1 of the free rate:
+    # rate_ratio = 0.1 -> "jammed"
+    F, t = 20, np.linspace(0, 20, 201)
+    anc, a = _ring(F)
+    tangent = np.column_stack([-np.sin(a), np.cos(a), np.zeros(F)])
+    tips = anc[None] + 0.05 * t[:, None, None] * tangent[None] + [0.0, 0.0, 4.0]
+    rng = np.random.default_rng(1)
+    ph = 0.03 * t[:, None] + rng.uniform(0, 2 * np.pi, F)[None, :]
+    op = order_parameters(_fake(ph, tips, anc, t, np.full(t.size, 0.2)), omega_free=0.3)
+    assert op["swirl"] == pytest.approx(1.0, abs=1e-12)
+    assert op["rate_ratio"] == pytest.approx(0.1, rel=1e-10) and op["contacts"] == pytest.approx(0.2)
+    v = classify(op)
+    assert "jammed" in v["patterns"] and "swirl" in v["patterns"]
+    assert v["floor"] == pytest.approx(max(2 / math.sqrt(F), 0.3))
+
+
+def test_bad_inputs():
+    with pytest.raises(ValidationError, match="layout"):
+        point_spec(layout="hexagonal")
+    with pytest.raises(ValidationError, match="sample_dt"):
+        point_spec(dt=0.02, sample_dt=0.01)
+    with pytest.raises(ValidationError, match="res"):
+        order_parameters(_fake(np.zeros((2, 3)), np.zeros((2, 3, 3)), np.zeros((3, 3)), np.arange(2.0)))
+    with pytest.raises(ValidationError, match="specs"):
+        collective_sweep([{"n_side": 2}], "/tmp/unused-collective")
+
+
+def test_small_real_sweep_stores_and_resumes(tmp_path):
+    # a free filament and a 2 x 2 lattice (real runs, t = 4): the points are written, a second call reads
+    # them back (computed False) with the same numbers, and the free point's rate_ratio is 1 exactly
+    specs = [point_spec(n_side=1, spacing=1.0, t_max=4.0, links=8), point_spec(n_side=2, spacing=2.0, t_max=4.0, links=8)]
+    first = collective_sweep(specs, tmp_path)
+    assert [g["computed"] for g in first] == [True, True] and all(g["status"] == "done" for g in first)
+    assert len(list(tmp_path.glob("collective-*.json"))) == 2
+    again = collective_sweep(specs, tmp_path)
+    assert [g["computed"] for g in again] == [False, False]
+    for a, b in zip(first, again):
+        assert a["omega"] == b["omega"] and a["coherence"] == b["coherence"]
+    assert first[0]["rate_ratio"] == 1.0 and first[1]["F"] == 4 and first[0]["density"] == 0.0
+    assert len(first[1]["series"]["t"]) == 9  # samples at 0, 0.5, ..., 4
