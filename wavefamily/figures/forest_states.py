@@ -8,8 +8,9 @@ the tips, swirl of the tip velocities, steric contact fraction, rotation rate ag
 filament, and the patterns :func:`wavefamily.chain.collective.classify` computes from them.  The
 densest lattice's last frames are animated (GIF through matplotlib's PillowWriter, ``stem.gif``).
 
-quick: 3 x 3 lattices at two spacings + the free filament, t = 30; full: 8 x 8 lattices at seven
-spacings, 10 x 10 at two, random fields of 64 tethers (two seeds, two densities), t = 200.
+quick: 3 x 3 lattices at two spacings + the free filament, t = 30; full: 8 x 8 lattices at six
+spacings, 10 x 10 at one, random fields of 64 tethers at two densities, t = 120 (order parameters over
+t in [60, 120], about 3 free turns).
 """
 
 from __future__ import annotations
@@ -36,13 +37,12 @@ def specs(level: str) -> list:
         T = 30.0
         return [point_spec(n_side=1, spacing=1.0, t_max=T), point_spec(n_side=3, spacing=12.0, t_max=T),
                 point_spec(n_side=3, spacing=2.5, t_max=T, frames=1)]
-    T = 200.0
+    T = 120.0
     out = [point_spec(n_side=1, spacing=1.0, t_max=T)]
-    out += [point_spec(n_side=8, spacing=s, t_max=T, frames=4 if s == 2.5 else 0)
-            for s in (16.0, 10.0, 7.0, 5.0, 3.5, 2.5, 1.5)]
-    out += [point_spec(n_side=10, spacing=s, t_max=T) for s in (7.0, 2.5)]
-    out += [point_spec(layout="random", count=64, extent=e, min_distance=1.0, seed=sd, t_max=T)
-            for e in (56.0, 20.0) for sd in (1, 2)]
+    out += [point_spec(n_side=8, spacing=s, t_max=T, frames=2 if s == 2.5 else 0)
+            for s in (16.0, 7.0, 5.0, 3.5, 2.5, 1.5)]
+    out += [point_spec(n_side=10, spacing=2.5, t_max=T)]
+    out += [point_spec(layout="random", count=64, extent=e, min_distance=1.0, seed=1, t_max=T) for e in (56.0, 20.0)]
     return out
 
 
