@@ -23,3 +23,20 @@ def test_forest_states_quick(tmp_path):
     with Image.open(tmp_path / "forest_states.gif") as im:
         K = int(d.tables["frames"]["frame"].max()) + 1
         assert im.n_frames == K and K >= 20
+
+
+@pytest.mark.slow  # matplotlib's animation machinery: ~13 s on this loaded machine, too much for the default run
+def test_animation_is_written_and_decodes(tmp_path):
+    # write_animation on 6 frames of 2 filaments of 4 beads: a GIF whose 6 frames Pillow reads back
+    from PIL import Image
+
+    from wavefamily.figures.forest_states import write_animation
+
+    t = np.linspace(0, 1, 6)[:, None]
+    X = np.hstack([np.cos(t + np.arange(4)[None] * 0.3), 3 + np.cos(t - np.arange(4)[None] * 0.3)])
+    Y = np.hstack([np.sin(t + np.arange(4)[None] * 0.3), np.sin(t - np.arange(4)[None] * 0.3)])
+    write_animation(X, Y, 4, tmp_path / "a.gif")
+    with Image.open(tmp_path / "a.gif") as im:
+        assert im.n_frames == 6
+        im.seek(5)
+        im.convert("RGB").load()  # the last frame decodes
