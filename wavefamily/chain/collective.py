@@ -118,12 +118,16 @@ def classify(op: dict) -> dict:
     * "aligned": polar > floor (the tips point one way on average);
     * "swirl": |swirl| > floor (the tips circulate about the centre);
     * "independent spirals": none of those, |rate_ratio - 1| <= 0.2 and contacts <= 0.02;
-    * "disordered": none of those either (interacting, no order).
+    * "disordered": none of those either (interacting, no order);
+    * "unclassified": F <= 4 (the floor is >= 0.9: no room for a verdict).
 
     Returns {"patterns": [...], "floor": float, "why": {pattern: the inequality with its numbers}}.
     """
     F = int(op["F"])
     floor = max(2.0 / math.sqrt(F), THRESHOLDS["ordered"])
+    if floor >= 0.9:
+        return {"patterns": ["unclassified"], "floor": floor,
+                "why": {"unclassified": f"F = {F}: the noise floor 2 / sqrt(F) = {floor:.3f} leaves no room for order"}}
     why = {}
     rr = op.get("rate_ratio")
     if rr is not None and rr < THRESHOLDS["jammed_rate"]:

@@ -553,6 +553,8 @@ class ForestScene:
                 lat = {"nx": integer("forest.lattice.nx", lat.get("nx", 1), 1, 1000),
                        "ny": integer("forest.lattice.ny", lat.get("ny", 1), 1, 1000),
                        "spacing": real("forest.lattice.spacing", lat.get("spacing"), 0.0, lo_open=True)}
+                if d == 2 and lat["ny"] != 1:
+                    raise bad("forest.lattice.ny", lat["ny"], "1 for a planar (2-D) forest (a row along x)")
             if rnd is not None:
                 if not isinstance(rnd, dict) or set(rnd) - {"count", "extent", "min_distance", "seed"}:
                     raise bad("forest.random", rnd, "a table {count, extent, min_distance, seed}")
