@@ -6,15 +6,15 @@ tangent in the plane (c0, c1) of the first two coordinates: (x, y) in 3-D, (x, z
 end ("tip") and the fraction of beads in steric contact.  :func:`order_parameters` reduces it, over
 the window ``t >= t_from`` (default: the second half of the run), to
 
-* ``coherence`` R = |<exp(i phi_j)>_j| (time mean): phase coherence of the rotations, 1 when all
+* ``coherence`` ``R = |<exp(i phi_j)>_j|`` (time mean): phase coherence of the rotations, 1 when all
   rotate in phase, ~0.886 / sqrt(F) for independent phases;
-* ``polar`` |<u_j>| and ``nematic`` |<exp(2 i theta_j)>| of the tip directions u_j = (tip - anchor)
+* ``polar`` ``|<u_j>|`` and ``nematic`` ``|<exp(2 i theta_j)>|`` of the tip directions u_j = (tip - anchor)
   in the plane (angle theta_j): aligned filaments;
 * ``omega`` (F,): each filament's mean rotation rate (slope of its unwrapped phase), and
-  ``rate_ratio`` = <|omega_j|> / |omega_free| against one free filament of the same model:
-  jamming slows rotation;  ``spin`` = |<sign omega_j>|: do they turn the same way;
+  ``rate_ratio`` = ``<|omega_j|> / |omega_free|`` against one free filament of the same model:
+  jamming slows rotation;  ``spin`` = ``|<sign omega_j>|``: do they turn the same way;
 * ``contacts``: the mean fraction of beads with a steric partner;
-* ``swirl`` = sum_j (a_j - c) x v_j / sum_j |a_j - c| |v_j| (time mean), the circulation of the tip
+* ``swirl`` = ``sum_j (a_j - c) x v_j / sum_j |a_j - c| |v_j|`` (time mean), the circulation of the tip
   velocities v_j about the forest's centre c (a_j the tethers): +-1 for a rigid collective vortex,
   0 for uniform motion (all in phase) or independent spirals.
 
@@ -116,8 +116,8 @@ def classify(op: dict) -> dict:
     * "jammed": rate_ratio < 0.5 (the filaments turn at less than half the free rate);
     * "phase-locked": coherence > floor (the rotations keep a common phase);
     * "aligned": polar > floor (the tips point one way on average);
-    * "swirl": |swirl| > floor (the tips circulate about the centre);
-    * "independent spirals": none of those, |rate_ratio - 1| <= 0.2 and contacts <= 0.02;
+    * "swirl": ``|swirl| > floor`` (the tips circulate about the centre);
+    * "independent spirals": none of those, ``|rate_ratio - 1| <= 0.2`` and ``contacts <= 0.02``;
     * "disordered": none of those either (interacting, no order);
     * "unclassified": F <= 4 (the floor is >= 0.9: no room for a verdict).
 
