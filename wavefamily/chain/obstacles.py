@@ -40,11 +40,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.spatial import cKDTree
 
+from wavefamily._validate import choice
 from wavefamily.chain.model import ProjectionFailed, WallContact
 from wavefamily.scene import Obstacle, ObstacleField, Repulsion, Scene, SceneError
 
 __all__ = ["ObstacleContact", "ObstacleSet", "obstacle_term", "obstacle_model", "field_posts",
-           "ContactCheckedStepper", "ObstacleChainSystem"]
+           "ContactCheckedStepper", "ObstacleChainSystem", "ImplicitObstacleSBDF2", "ImplicitObstacleIMEXEuler",
+           "obstacle_integrator", "TREATMENTS"]
 
 
 class ObstacleContact(WallContact, ProjectionFailed):
@@ -272,6 +274,51 @@ class ObstacleSet:
         return out
 
 
+    def normal_stiffness(self, r: np.ndarray):
+        """The repulsion's normal stiffness at ``r`` (shape (N, d)): (rows, S) with S of shape (m, d, d),
+
+            S_j = sum over the obstacles within range of bead j of  -f'(s) n n^T,
+            -f'(s) = A p (l / s - 1)^(p - 1) l / s^2  (>= 0),
+
+        n the unit outward normal (in the plane normal to a cylinder's axis); ``rows`` the m beads
+        (0-based) that feel an obstacle.  This is the positive semi-definite (stiff) part of the
+        force's Jacobian dF/dr = f'(s) n n^T + (f(s) / D) (I - n n^T); the linearly implicit steps
+        (:class:`ImplicitObstacleSBDF2`) take -S into their implicit operator.  The tangential part
+        f / D (I - n n^T) (D the distance to the centre or axis, >= R) is bounded by A (l/s-1)^p / R,
+        not stiff in the same way (1/s^2 against 1/s^3), and stays explicit.  Raises
+        :class:`ObstacleContact` on contact."""
+        r = np.asarray(r, dtype=float)
+        d = r.shape[1]
+        rep = self.repulsion
+        rows_all, blocks = [], []
+        for g, (rows, jj, dist, off) in zip(self._groups, self._all_pairs(r)):
+            if rows.size == 0:
+                continue
+            s = dist - g.radii[jj]
+            if np.any(s <= 0.0):
+                i = int(np.argmin(s))
+                raise self._contact(float(s[i]), int(rows[i]), int(g.index[jj[i]]))
+            act = s < rep.range
+            if not np.any(act):
+                continue
+            sa = s[act]
+            y = rep.range / sa - 1.0
+            kn = rep.strength * rep.exponent * y ** (rep.exponent - 1.0) * rep.range / (sa * sa)
+            n = (off[act] / dist[act][:, None]) @ g.P  # (m, d) unit normals in the bead's space
+            rows_all.append(rows[act])
+            blocks.append(kn[:, None, None] * n[:, :, None] * n[:, None, :])
+        if not rows_all:
+            return np.zeros(0, dtype=np.int64), np.zeros((0, d, d))
+        rows = np.concatenate(rows_all)
+        B = np.concatenate(blocks)
+        mask = np.zeros(r.shape[0], dtype=bool)
+        mask[rows] = True
+        u = np.flatnonzero(mask)
+        S = np.zeros((u.size, d, d))
+        np.add.at(S, (np.cumsum(mask) - 1)[rows], B)
+        return u, S
+
+
 # ---- fields of posts --------------------------------------------------------------------------
 def field_posts(scene: Scene) -> tuple:
     """The posts of ``scene.obstacle_field`` as :class:`Obstacle` entries (discs in 2-D, cylinders
@@ -365,6 +412,160 @@ def obstacle_model(scene: Scene, kappa: float = 1.0, term: ObstacleSet | None = 
                        obstacles=term if term is not None else obstacle_term(scene))
 
 
+# ---- linearly implicit repulsion ---------------------------------------------------------------
+def _implicit_solve(model, S_rows, S, a: float, c: float, z: np.ndarray) -> np.ndarray:
+    """x of (a W + c K + c S) x = z for z of shape (N, d): K the bending matrix (the same on every
+    coordinate), S the per-bead d x d normal stiffness blocks at the beads ``S_rows``.
+
+    The beads' coordinates are interleaved (index j d + alpha), so the matrix is symmetric positive
+    definite and banded with kd = 2 d super-diagonals (K couples beads up to two apart, S the
+    coordinates of one bead): LAPACK dpbtrf/dpbtrs on an (2d + 1, N d) band, O(N d^3) work per step."""
+    from scipy.linalg import lapack
+
+    N, d = z.shape
+    n, kd = N * d, 2 * d
+    ab = np.zeros((kd + 1, n))
+    k0, k1, k2 = model.bending.bands
+    w = model.w
+    for al in range(d):
+        ab[kd, al::d] = a * w + c * k0
+        ab[kd - d, d + al::d] = c * k1
+        ab[kd - 2 * d, 2 * d + al::d] = c * k2
+    for al in range(d):
+        for be in range(al, d):
+            ab[kd + al - be, S_rows * d + be] += c * S[:, al, be]
+    chol, info = lapack.dpbtrf(ab)
+    if info != 0:
+        raise ProjectionFailed(f"the linearly implicit obstacle operator is not positive definite (LAPACK dpbtrf "
+                               f"info={info})")
+    x, info = lapack.dpbtrs(chol, z.reshape(n, 1))
+    return x.reshape(N, d)
+
+
+def _implicit_integrators():
+    from wavefamily.chain.integrators import SBDF2, IMEXEuler
+
+    class ImplicitObstacleIMEXEuler(IMEXEuler):
+        """IMEX Euler with the obstacle repulsion's normal stiffness S(r_n) (:meth:`ObstacleSet.normal_stiffness`)
+        in the implicit operator (linearly implicit: one linear solve, no Newton iteration):
+
+            (W + dt (K + S_n)) r* = W (r_n + dt g_n) + dt S_n r_n,   then the projection,
+
+        i.e. the repulsion F(r_{n+1}) ~ F(r_n) - S_n (r_{n+1} - r_n).  Order 1 (the scheme is IMEX Euler
+        for the splitting f = (f + W^-1 S_n r) - W^-1 S_n r with S_n frozen over the step).  Without a
+        bead in range S = 0 and the step is IMEX Euler's, with its constant factorisation."""
+
+        name = "imex_euler"
+
+        def __init__(self, model, dt: float, obstacles: "ObstacleSet"):
+            super().__init__(model, dt)
+            self.obstacles = obstacles
+            self.n_implicit = 0
+
+        def step(self, state: dict) -> dict:
+            m, dt = self.model, self.dt
+            r, lam = state["r"], state["lam"]
+            rows, S = self.obstacles.normal_stiffness(r)
+            if rows.size == 0:
+                return super().step(state)
+            e = m.links(r)
+            g = m.nonstiff_velocity(r) + m._apply_tension(lam, e) / m.w[:, None]
+            z = m.w[:, None] * (r + dt * g)
+            z[rows] += dt * np.einsum("mab,mb->ma", S, r[rows])
+            r_new, mu, it = m.project(_implicit_solve(m, rows, S, 1.0, dt, z), e, dt)
+            self.n_steps += 1
+            self.n_rhs += 1
+            self.n_newton += it
+            self.n_implicit += 1
+            return {"r": r_new, "lam": lam + mu}
+
+    class ImplicitObstacleSBDF2(SBDF2):
+        """SBDF2 with the obstacle repulsion's normal stiffness in the implicit operator (linearly
+        implicit, Eq. microtubule discretised with the obstacle term)::
+
+            (3 W + 2 dt (K + S_n)) r* = W (4 r_n - r_{n-1}) + 2 dt W (2 g_n - g_{n-1} + W^-1 G^T lam_hat)
+                                        + 2 dt S_n (2 r_n - r_{n-1}),
+
+        then the projection onto the links.  S_n = S(r_n) (:meth:`ObstacleSet.normal_stiffness`) is
+        frozen over the step, so this is SBDF2 for the splitting f = (f + W^-1 S_n r) - W^-1 S_n r:
+        the extra term is S_n (r_{n+1} - 2 r_n + r_{n-1}) = O(dt^2), and the order stays 2
+        (tests/test_obstacles.py::test_implicit_repulsion_order_near_a_post).  The stiff normal
+        rate -f'(s) / w ~ 2 A l^2 / (w s^3) of the explicit treatment (stable only for
+        dt ~< s^3 / (A l^2)) is then implicit.  g_{n-1} is kept from the previous step (one force
+        evaluation per step instead of two; recomputed when the state comes from elsewhere, to
+        the same bits).  A step without a bead in range is SBDF2's."""
+
+        name = "sbdf2"
+
+        def __init__(self, model, dt: float, obstacles: "ObstacleSet"):
+            super().__init__(model, dt)
+            self.obstacles = obstacles
+            self._euler = ImplicitObstacleIMEXEuler(model, dt, obstacles)
+            self.n_implicit = 0
+
+        def step(self, state: dict) -> dict:
+            new = super().step(state)
+            if state["r_old"] is None:
+                self.n_implicit += self._euler.n_implicit
+                self._euler.n_implicit = 0
+            return new
+
+        def _step_general(self, state: dict) -> dict:
+            m, dt = self.model, self.dt
+            r, r_old = state["r"], state["r_old"]
+            lam_hat = 2.0 * state["lam"] - state["lam_old"]
+            e_hat = 2.0 * state["d"] - state["d_old"]
+            g = m.nonstiff_velocity(r)
+            g_old = state.get("g")
+            if g_old is None:
+                g_old = m.nonstiff_velocity(r_old)
+                self.n_rhs += 1
+            rhs = 4.0 * r - r_old + (2.0 * dt) * (2.0 * g - g_old + m._apply_tension(lam_hat, e_hat) / m.w[:, None])
+            rows, S = self.obstacles.normal_stiffness(r)
+            if rows.size == 0:
+                x = self._solve(rhs)
+            else:
+                z = m.w[:, None] * rhs
+                z[rows] += (2.0 * dt) * np.einsum("mab,mb->ma", S, 2.0 * r[rows] - r_old[rows])
+                x = _implicit_solve(m, rows, S, 3.0, 2.0 * dt, z)
+                self.n_implicit += 1
+            r_new, mu, it, d_new = m._project(x, e_hat, 2.0 * dt / 3.0)
+            self.n_steps += 1
+            self.n_rhs += 1
+            self.n_newton += it
+            return {"r": r_new, "lam": lam_hat + mu, "r_old": r, "lam_old": state["lam"],
+                    "u_old": state["u_old"], "d": d_new, "d_old": state["d"], "g": g}
+
+        def counters(self) -> dict:
+            c = super().counters()
+            c["implicit_obstacle_steps"] = self.n_implicit
+            return c
+
+    return ImplicitObstacleIMEXEuler, ImplicitObstacleSBDF2
+
+
+ImplicitObstacleIMEXEuler, ImplicitObstacleSBDF2 = _implicit_integrators()
+
+#: how the obstacle repulsion enters the step: "implicit" (the default of the implicit integrators:
+#: its normal stiffness in the implicit operator, :class:`ImplicitObstacleSBDF2`) or "explicit" (a
+#: force term like the wall, extrapolated; RK4 is always explicit)
+TREATMENTS = ("implicit", "explicit")
+
+
+def obstacle_integrator(name: str, model, dt: float, obstacles: "ObstacleSet", treatment: str = "implicit"):
+    """The integrator ``name`` (rk4 | imex_euler | sbdf2) of a model with the obstacle term ``obstacles``:
+    with ``treatment="implicit"`` the linearly implicit SBDF2 / IMEX Euler of this module, else (and
+    for rk4) ``wavefamily.chain.integrators.INTEGRATORS[name]`` (the repulsion explicit)."""
+    from wavefamily.chain.integrators import INTEGRATORS
+
+    treatment = choice("treatment", treatment, TREATMENTS)
+    if treatment == "implicit" and name == "sbdf2":
+        return ImplicitObstacleSBDF2(model, dt, obstacles)
+    if treatment == "implicit" and name == "imex_euler":
+        return ImplicitObstacleIMEXEuler(model, dt, obstacles)
+    return INTEGRATORS[name](model, dt)
+
+
 # ---- contact-checked steps ----------------------------------------------------------------------
 class ContactCheckedStepper:
     """An integrator (``INTEGRATORS[name](model, dt)``) whose steps never end with a bead in a core.
@@ -376,11 +577,10 @@ class ContactCheckedStepper:
     ``n_reduced`` counts the reduced steps.
     """
 
-    def __init__(self, name: str, model, dt: float, obstacles: ObstacleSet, max_depth: int = 3, _depth: int = 0):
-        from wavefamily.chain.integrators import INTEGRATORS
-
-        self._cls = INTEGRATORS[name]
-        self.inner = self._cls(model, dt)
+    def __init__(self, name: str, model, dt: float, obstacles: ObstacleSet, max_depth: int = 3, _depth: int = 0,
+                 treatment: str = "implicit"):
+        self.inner = obstacle_integrator(name, model, dt, obstacles, treatment)
+        self.treatment = treatment if name != "rk4" else "explicit"
         self.name, self.model, self.dt, self.obstacles = name, model, self.inner.dt, obstacles
         self.explicit, self.order = self.inner.explicit, self.inner.order
         self.max_depth, self._depth = max_depth, _depth
@@ -410,7 +610,7 @@ class ContactCheckedStepper:
                                        "is stiff near contact)") from None
         if self._sub is None:
             self._sub = ContactCheckedStepper(self.name, self.model, self.dt / 4, self.obstacles, self.max_depth,
-                                              self._depth + 1)
+                                              self._depth + 1, self.treatment)
         s = self._sub.start(st["r"], st.get("lam"))
         for _ in range(4):
             s = self._sub.step(s)
@@ -423,9 +623,15 @@ class ContactCheckedStepper:
 
         return SBDF2.from_history(self.model, s["r"], st["r"], s["lam"], st["lam"])
 
+    @property
+    def n_reduced_total(self) -> int:
+        """Reduced steps at this level and inside the substeps (a substep can be reduced again)."""
+        return self.n_reduced + (self._sub.n_reduced_total if self._sub else 0)
+
     def counters(self) -> dict:
         c = self.inner.counters()
         c["reduced_steps"] = self.n_reduced
+        c["implicit_obstacle_steps"] = getattr(self.inner, "n_implicit", 0)
         return c
 
 
@@ -440,8 +646,9 @@ class ObstacleChainSystem(_orbit_chain_system()):
     obstacle term, every step is contact-checked (:class:`ContactCheckedStepper`), and there is no
     continuous symmetry (the obstacles break the rotations)."""
 
-    def __init__(self, scene: Scene, steps: int, integrator: str | None = None):
+    def __init__(self, scene: Scene, steps: int, integrator: str | None = None, treatment: str = "implicit"):
         super().__init__(scene, steps, integrator)
+        self.treatment = choice("treatment", treatment, TREATMENTS)
         self.obstacle_set = obstacle_term(scene)
         if self.obstacle_set is None:
             raise SceneError(f"scene {scene.name!r} names no obstacles", name="obstacles")
@@ -449,15 +656,20 @@ class ObstacleChainSystem(_orbit_chain_system()):
         self.group_dim = 0
         self.has_symmetry = False
         self._cache = {}
+        self._reduced_gone = 0
 
     @property
     def n_reduced(self) -> int:
-        return sum(s.n_reduced for s in self._cache.values())
+        """Steps refused (contact, failed projection) and redone as substeps, over every step size used;
+        counted since construction (a cleared stepper cache keeps its count in ``_reduced_gone``)."""
+        return self._reduced_gone + sum(s.n_reduced_total for s in self._cache.values())
 
     def _stepper(self, dt: float):
         integ = self._cache.get(dt)
         if integ is None:
             if len(self._cache) > 6:
+                self._reduced_gone += sum(s.n_reduced_total for s in self._cache.values())
                 self._cache.clear()
-            integ = self._cache[dt] = ContactCheckedStepper(self.integrator, self.model, dt, self.obstacle_set)
+            integ = self._cache[dt] = ContactCheckedStepper(self.integrator, self.model, dt, self.obstacle_set,
+                                                            treatment=self.treatment)
         return integ
