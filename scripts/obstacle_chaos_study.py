@@ -1,10 +1,16 @@
-"""The obstacle-chaos study (issue 11): lambda_max against the post distance d and the lattice spacing a.
+"""The obstacle-chaos study (issue 11): lambda_max against the post distance d (a fine grid between
+3.5 and 5.5 for a period-doubling cascade), against the lattice spacing a (square and hexagonal,
+a = 6..12) and for random fields (two densities, two seeds), with error bars, Poincare sections
+(the bifurcation diagram) and the verdict per regime.
 
-Every point goes through wavefamily.store.Memo (keyed by its inputs and the source fingerprint of
-wavefamily.dynamics.obstacle_study and its closure), so a killed run resumes at the point in
-progress.  Prints one row per point and the verdicts.
+Every point runs through wavefamily.dynamics.obstacle_study.run_points: the package's one point
+driver (wavefamily.chain.sweep.map_points, --jobs worker processes) with each finished point
+stored at once through wavefamily.store.Memo (keyed by its inputs and the source fingerprint of
+wavefamily.dynamics.obstacle_study and its closure), so a killed run resumes point by point.
+Prints one row per point and writes OUT/study.json (every record; sealed).
 
-    PYTHONPATH=$PWD python3 scripts/obstacle_chaos_study.py --out /tmp/chaos_study [--level full]
+    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/obstacle_chaos_study.py \
+        --out /tmp/chaos_study --level full --jobs 2 [--max-seconds 900]
 """
 
 import argparse
@@ -13,49 +19,60 @@ import sys
 import time
 
 from wavefamily import store
-from wavefamily.dynamics.obstacle_study import point
+from wavefamily.dynamics.obstacle_study import run_points
 
+SETTINGS = dict(k=2, t_transient=300.0, t_max=300.0, t_series=300.0, dt=0.05, links=64, n_blocks=10,
+                treatment="implicit")
 LEVELS = {
-    # (geometry, value) lists; per-point settings
-    "quick": dict(points=[("free", None), ("post", 5.0), ("post", 7.0), ("square", 8.0), ("random", 0.02)],
-                  settings=dict(k=2, t_transient=300.0, t_max=200.0, t_series=200.0, dt=0.05)),
-    # more geometries at the quick settings (what this session could afford on a shared machine)
-    "medium": dict(points=[("post", d) for d in (2.5, 3.5, 4.0, 6.0)]
-                   + [("square", a) for a in (6.0, 7.0, 10.0)] + [("hexagonal", a) for a in (7.0, 9.0)]
-                   + [("random", 0.04)],
-                   settings=dict(k=2, t_transient=300.0, t_max=200.0, t_series=200.0, dt=0.05)),
-    "full": dict(points=[("free", None)] + [("post", d) for d in (3.0, 4.0, 5.0, 6.0, 7.0, 8.0)]
-                 + [("square", a) for a in (6.0, 7.0, 8.0, 10.0, 12.0)] + [("hexagonal", a) for a in (7.0, 9.0)]
-                 + [("random", 0.02), ("random", 0.04)],
-                 settings=dict(k=3, t_transient=400.0, t_max=400.0, t_series=300.0, dt=0.02)),
+    "quick": dict(points=[("free", None), ("post", 4.0), ("post", 5.0), ("square", 8.0), ("random", 0.02)],
+                  settings=dict(SETTINGS, t_transient=150.0, t_max=100.0, t_series=100.0, n_blocks=6)),
+    # the fine d grid first (the route to chaos), then the lattices, then the random fields
+    "full": dict(points=[("post", d) for d in (3.5, 3.75, 4.0, 4.25, 4.5, 4.75, 5.0, 5.25, 5.5)]
+                 + [("square", a) for a in (6.0, 7.0, 8.0, 10.0, 12.0)]
+                 + [("hexagonal", a) for a in (6.0, 7.0, 8.0, 10.0, 12.0)]
+                 + [("random", rho, seed) for rho in (0.02, 0.04) for seed in (0, 1)]
+                 + [("free", None), ("post", 3.0), ("post", 6.0), ("post", 7.0), ("square", 9.0), ("hexagonal", 9.0)],
+                 settings=SETTINGS),
 }
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", required=True, help="folder of the point memos")
+    ap.add_argument("--out", required=True, help="folder of the point memos and study.json")
     ap.add_argument("--level", choices=sorted(LEVELS), default="quick")
-    ap.add_argument("--max-seconds", type=float, default=None, help="wall-time budget per point")
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes (map_points)")
+    ap.add_argument("--max-seconds", type=float, default=None, help="wall-time budget of each point's Lyapunov run")
     ap.add_argument("--force", action="store_true")
     a = ap.parse_args(argv)
-    memo = store.Memo(a.out, store.fingerprint("wavefamily.dynamics.obstacle_study"), force=a.force)
+    fp = store.fingerprint("wavefamily.dynamics.obstacle_study")
+    memo = store.Memo(a.out, fp, force=a.force)
     lv = LEVELS[a.level]
-    rows = []
     t0 = time.perf_counter()
-    for i, (geo, val) in enumerate(lv["points"]):
-        key = {"geometry": geo, "value": val, **lv["settings"]}
-        rec = memo(key, lambda: point(geo, val, max_seconds=a.max_seconds, **lv["settings"]))
+
+    def progress(msg, done, total):
+        print(f"  [{done}/{total}, {time.perf_counter() - t0:.0f} s] {msg}", file=sys.stderr, flush=True)
+
+    recs = run_points(lv["points"], lv["settings"], memo, max_workers=a.jobs, max_seconds=a.max_seconds,
+                      progress=progress)
+    rows = []
+    for rec in recs:
         lam, err = rec["lambda"], rec["lambda_err"]
-        row = (f"{geo:10s} {str(val):6s} {rec['status']:12s} lambda = "
-               + ", ".join(f"{x:+.4f}+-{e:.4f}" for x, e in zip(lam, err))
-               + f"  verdict {rec.get('verdict')}  peaks {[round(p, 4) for p in rec.get('peaks', [])[:3]]}"
-               + f"  broadband {rec.get('broadband', float('nan')):.3g}  section {rec.get('section_distinct')}"
-               + f"  ({rec['seconds']:.0f} s)")
-        print(row, flush=True)
-        print(f"  [{i + 1}/{len(lv['points'])}, {time.perf_counter() - t0:.0f} s]", file=sys.stderr, flush=True)
-        rows.append({k: rec.get(k) for k in ("geometry", "value", "status", "lambda", "lambda_err", "verdict",
-                                             "peaks", "broadband", "section_distinct", "seconds", "failure")})
-    print(json.dumps(rows))
+        print(f"{rec['geometry']:10s} {str(rec['value']):6s} s{rec.get('seed', 0)} {rec['status']:12s} lambda = "
+              + ", ".join(f"{x:+.4f}+-{e:.4f}" for x, e in zip(lam, err))
+              + f"  verdict {rec.get('verdict')}  peaks {[round(p, 4) for p in rec.get('peaks', [])[:3]]}"
+              + f"  broadband {rec.get('broadband', float('nan')):.3g}  section {rec.get('section_distinct')}"
+              + f"  reduced {rec.get('reduced_steps')}/{rec.get('reduced_steps_measured')}  ({rec['seconds']:.0f} s)",
+              flush=True)
+        rows.append({k: rec.get(k) for k in ("geometry", "value", "seed", "status", "lambda", "lambda_err", "verdict",
+                                             "peaks", "broadband", "section_distinct", "section", "return_times",
+                                             "reduced_steps", "reduced_steps_measured", "n_obstacles", "seconds",
+                                             "failure")})
+    store.write_json(f"{a.out}/study.json", {"kind": "obstacle_chaos_study", "level": a.level,
+                                             "settings": lv["settings"], "fingerprint": fp,
+                                             "environment": store.environment(), "created": store.utc_now(),
+                                             "points": store.jsonable(rows)})
+    print(f"# {len(rows)} points, {time.perf_counter() - t0:.0f} s wall; memos {memo.hits} read, "
+          f"{len(rows) - memo.hits} computed; fingerprint {fp[:12]}", flush=True)
     return 0
 
 

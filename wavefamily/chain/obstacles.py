@@ -424,13 +424,17 @@ def _implicit_solve(model, S_rows, S, a: float, c: float, z: np.ndarray) -> np.n
 
     N, d = z.shape
     n, kd = N * d, 2 * d
-    ab = np.zeros((kd + 1, n))
-    k0, k1, k2 = model.bending.bands
-    w = model.w
-    for al in range(d):
-        ab[kd, al::d] = a * w + c * k0
-        ab[kd - d, d + al::d] = c * k1
-        ab[kd - 2 * d, 2 * d + al::d] = c * k2
+    cache = model.__dict__.setdefault("_obstacle_band_cache", {})
+    base = cache.get((a, c))
+    if base is None:  # a W + c K in interleaved band storage, once per (a, c)
+        base = np.zeros((kd + 1, n))
+        k0, k1, k2 = model.bending.bands
+        for al in range(d):
+            base[kd, al::d] = a * model.w + c * k0
+            base[kd - d, d + al::d] = c * k1
+            base[kd - 2 * d, 2 * d + al::d] = c * k2
+        cache[(a, c)] = base
+    ab = base.copy()
     for al in range(d):
         for be in range(al, d):
             ab[kd + al - be, S_rows * d + be] += c * S[:, al, be]

@@ -51,9 +51,10 @@ class TipSeries:
 
 def tip_series(scene, *, t_transient: float, t_max: float, sample_dt: float | None = None, start=None,
                integrator: str | None = None, max_seconds: float | None = None, progress=None,
-               raise_on_failure: bool = True) -> TipSeries:
+               raise_on_failure: bool = True, treatment: str = "implicit") -> TipSeries:
     """Sample the free end of ``scene``'s chain every ``sample_dt`` (default run.sample_dt) for t_max
-    after a transient t_transient (simulation time units).  ``start``: bead positions (N, d)."""
+    after a transient t_transient (simulation time units).  ``start``: bead positions (N, d).
+    ``treatment``: the obstacle repulsion's, as in :func:`wavefamily.lyapunov`."""
     from wavefamily.chain.simulate import initial_state
     from wavefamily.dynamics.lyapunov import chain_system, start_vector
     from wavefamily.scene import Scene
@@ -66,7 +67,7 @@ def tip_series(scene, *, t_transient: float, t_max: float, sample_dt: float | No
     sample_dt = real("sample_dt", scene.run.sample_dt if sample_dt is None else sample_dt, 0.0, lo_open=True)
     M = max(1, int(round(sample_dt / dt)))
     sample_dt = M * dt
-    system = chain_system(scene, M, integrator)
+    system = chain_system(scene, M, integrator, treatment)
     r0 = initial_state(scene) if start is None else array_real("start", start, shape=(system.N, system.d))
     budget = Budget(max_seconds=max_seconds, max_units=None if max_seconds else 10**12, unit="samples",
                     progress=progress).start()

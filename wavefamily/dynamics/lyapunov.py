@@ -54,6 +54,10 @@ class LyapunovStatus(enum.Enum):
     FLOW_FAILED = ("flow_failed", "the flow map failed (an integrator step failed, a bead reached an "
                    "obstacle's core or the wall, or the state became non-finite); the exponents are those "
                    "of the time reached; reduce run.dt or move the obstacle", False)
+    REDUCED = ("reduced", "ran to t_max, but steps of the measured part were refused at an obstacle (contact or a "
+               "failed projection) and redone as substeps (info['reduced_steps_measured']): the flow map is not "
+               "smooth across such a step, so a finite-difference tangent through it may be off; the exponents "
+               "are kept, check them at a smaller run.dt", True)
     DEGENERATE = ("degenerate", "a tangent vector collapsed (|R_ii| = 0): k is larger than the dimension "
                   "of the dynamics (e.g. the chain's constraint manifold) or fd_eps is too small", False)
 
@@ -93,8 +97,9 @@ class LyapunovResult:
         The full state vector at the end (to continue from).
     info : dict
         For a scene: scene, integrator, dt, steps_per_interval, N, dimension, t_align; with
-        obstacles ``reduced_steps`` (steps refused at a core and redone as substeps); after a
-        failure ``failure`` (the flow map's message).
+        obstacles ``reduced_steps`` (steps refused at a core and redone as substeps, all of the run)
+        and ``reduced_steps_measured`` (those while the tangent vectors were carried: status
+        ``reduced`` if any); after a failure ``failure`` (the flow map's message).
     """
 
     exponents: np.ndarray
@@ -146,14 +151,15 @@ class LyapunovResult:
                                                                    if isinstance(v, (int, float, str, bool))}}
 
 
-def chain_system(scene, steps: int, integrator: str | None = None):
+def chain_system(scene, steps: int, integrator: str | None = None, treatment: str = "implicit"):
     """The flow map of ``scene``'s chain over ``steps`` steps: :class:`ChainSystem`, or, when the scene
-    names obstacles, :class:`wavefamily.chain.obstacles.ObstacleChainSystem` (contact-checked steps)."""
+    names obstacles, :class:`wavefamily.chain.obstacles.ObstacleChainSystem` (contact-checked steps;
+    ``treatment`` of the repulsion: "implicit" (linearly implicit, the default) or "explicit")."""
     fd = getattr(scene, "obstacle_field", None)
     if getattr(scene, "obstacles", None) or (fd is not None and fd.lattice is not None):
         from wavefamily.chain.obstacles import ObstacleChainSystem
 
-        return ObstacleChainSystem(scene, steps, integrator)
+        return ObstacleChainSystem(scene, steps, integrator, treatment=treatment)
     from wavefamily.orbits.chain import ChainSystem
 
     return ChainSystem(scene, steps, integrator)
@@ -169,7 +175,8 @@ def start_vector(system, scene, r0, t_settle: float = 10.0):
     try:
         return system.start_vector(r0, dt)
     except FlowFailed:
-        fine = chain_system(scene, max(1, int(round(8 * t_settle / dt))), system.integrator)
+        fine = chain_system(scene, max(1, int(round(8 * t_settle / dt))), system.integrator,
+                            getattr(system, "treatment", "implicit"))
         x = fine.flow(fine.start_vector(r0, dt / 8), t_settle)
         return system.start_vector(fine.physical(x), dt)
 
@@ -177,7 +184,7 @@ def start_vector(system, scene, r0, t_settle: float = 10.0):
 def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, tau: float | None = None,
              n_blocks: int = 10, start=None, seed: int = 0, fd_eps: float = 1e-7, integrator: str | None = None,
              vectorized: bool = False, max_seconds: float | None = None, max_flow_maps: int | None = None,
-             progress=None, raise_on_failure: bool = True) -> LyapunovResult:
+             progress=None, raise_on_failure: bool = True, treatment: str = "implicit") -> LyapunovResult:
     """The k largest Lyapunov exponents, with block-average error bars and running estimates.
 
     Parameters
@@ -213,7 +220,11 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
     max_seconds, max_flow_maps : budget; when spent the status is ``budget``.
     progress : callable(str), "stderr" or None
     raise_on_failure : bool
-        Raise :class:`SolverError` (result attached) unless the status is ``done``.
+        Raise :class:`SolverError` (result attached) unless the status is ``done`` (or ``reduced``).
+    treatment : str
+        A scene with obstacles: how the repulsion enters the step, "implicit" (its normal stiffness
+        in the implicit operator, :class:`wavefamily.chain.obstacles.ImplicitObstacleSBDF2`; the
+        default) or "explicit" (extrapolated like the wall).
 
     Returns
     -------
@@ -238,7 +249,7 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
     info: dict = {}
     if isinstance(system_or_scene, Scene):
         scene = system_or_scene
-        probe = chain_system(scene, 1, integrator)
+        probe = chain_system(scene, 1, integrator, treatment)
         omega0 = probe.model.omega0
         dt = scene.run.dt
         if tau is None:
@@ -246,7 +257,7 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
         tau = real("tau", tau, 0.0, lo_open=True)
         M = max(1, int(round(tau / dt)))
         tau = M * dt
-        system = chain_system(scene, M, integrator)
+        system = chain_system(scene, M, integrator, treatment)
         if start is None:
             from wavefamily.chain.simulate import initial_state
 
@@ -259,6 +270,8 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
             raise SolverError(f"lyapunov({scene.name!r}): the start state cannot be integrated: {exc}") from None
         info.update(scene=scene.name, integrator=system.integrator, dt=dt, steps_per_interval=M, N=system.N,
                     dimension=system.d)
+        if hasattr(system, "obstacle_set"):
+            info.update(treatment=system.treatment, n_obstacles=system.obstacle_set.n_obstacles)
     elif isinstance(system_or_scene, FlowSystem) or (hasattr(system_or_scene, "flow") and hasattr(system_or_scene, "n")):
         system = system_or_scene
         omega0 = 1.0
@@ -292,6 +305,7 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
     flows = 0
     t0 = time.perf_counter()
     x = np.asarray(x, dtype=float)
+    reduced_at_align = None
     try:
         for j in range(-n_transient, n_meas):
             if j < -n_align:  # the transient: the state only
@@ -299,6 +313,8 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
                 x = system.flow(x, tau)
                 flows += 1
                 continue
+            if reduced_at_align is None:
+                reduced_at_align = int(getattr(system, "n_reduced", 0))
             budget.tick(k + 1, f"t = {j * tau:.4g}/{n_meas * tau:.4g}")
             h = fd_eps * max(1.0, float(np.linalg.norm(x)))
             if vectorized:
@@ -329,6 +345,10 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
     seconds = time.perf_counter() - t0
     if hasattr(system, "n_reduced"):  # obstacle scenes: steps refused at a core and redone as substeps
         info["reduced_steps"] = int(system.n_reduced)
+        info["reduced_steps_measured"] = int(system.n_reduced) - (reduced_at_align or 0) \
+            if reduced_at_align is not None else 0
+        if status is LyapunovStatus.DONE and info["reduced_steps_measured"] > 0:
+            status = LyapunovStatus.REDUCED
     logs = logs[:done]
     times = tau * np.arange(1, done + 1)
     running = (np.cumsum(logs, axis=0) / times[:, None]) / omega0 if done else np.zeros((0, k))
