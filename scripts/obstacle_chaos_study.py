@@ -21,18 +21,22 @@ import time
 from wavefamily import store
 from wavefamily.dynamics.obstacle_study import run_points
 
-SETTINGS = dict(k=2, t_transient=300.0, t_max=300.0, t_series=300.0, dt=0.05, links=64, n_blocks=10,
+# what this session's shared machine could afford for ~20 points (load ~15 on 2 cores); the figure's
+# full level (wavefamily.figures.obstacles_chaos.FULL_SETTINGS) uses the same
+SETTINGS = dict(k=2, t_transient=200.0, t_max=150.0, t_series=200.0, dt=0.05, links=64, n_blocks=6,
                 treatment="implicit")
 LEVELS = {
     "quick": dict(points=[("free", None), ("post", 4.0), ("post", 5.0), ("square", 8.0), ("random", 0.02)],
                   settings=dict(SETTINGS, t_transient=150.0, t_max=100.0, t_series=100.0, n_blocks=6)),
     # the fine d grid first (the route to chaos), then the lattices, then the random fields
     "full": dict(points=[("post", d) for d in (3.5, 3.75, 4.0, 4.25, 4.5, 4.75, 5.0, 5.25, 5.5)]
-                 + [("square", a) for a in (6.0, 7.0, 8.0, 10.0, 12.0)]
-                 + [("hexagonal", a) for a in (6.0, 7.0, 8.0, 10.0, 12.0)]
-                 + [("random", rho, seed) for rho in (0.02, 0.04) for seed in (0, 1)]
-                 + [("free", None), ("post", 3.0), ("post", 6.0), ("post", 7.0), ("square", 9.0), ("hexagonal", 9.0)],
+                 + [("square", a) for a in (6.0, 8.0, 10.0, 12.0)]
+                 + [("hexagonal", a) for a in (6.0, 8.0, 10.0, 12.0)]
+                 + [("random", rho, seed) for rho in (0.02, 0.04) for seed in (0, 1)],
                  settings=SETTINGS),
+    # more points at the same settings (not run this session)
+    "extra": dict(points=[("free", None), ("post", 3.0), ("post", 6.0), ("post", 7.0), ("square", 7.0),
+                          ("square", 9.0), ("hexagonal", 7.0), ("hexagonal", 9.0)], settings=SETTINGS),
 }
 
 

@@ -184,7 +184,8 @@ def start_vector(system, scene, r0, t_settle: float = 10.0):
 def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, tau: float | None = None,
              n_blocks: int = 10, start=None, seed: int = 0, fd_eps: float = 1e-7, integrator: str | None = None,
              vectorized: bool = False, max_seconds: float | None = None, max_flow_maps: int | None = None,
-             progress=None, raise_on_failure: bool = True, treatment: str = "implicit") -> LyapunovResult:
+             progress=None, raise_on_failure: bool = True, treatment: str = "implicit", checkpoint=None,
+             checkpoint_every: float = 60.0) -> LyapunovResult:
     """The k largest Lyapunov exponents, with block-average error bars and running estimates.
 
     Parameters
@@ -225,6 +226,18 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
         A scene with obstacles: how the repulsion enters the step, "implicit" (its normal stiffness
         in the implicit operator, :class:`wavefamily.chain.obstacles.ImplicitObstacleSBDF2`; the
         default) or "explicit" (extrapolated like the wall).
+    checkpoint : path, optional
+        A file that holds the run's whole state (the system state, the k tangent vectors, the
+        logarithms so far, the counters), rewritten atomically (:func:`wavefamily.store.write_json`,
+        sealed) every ``checkpoint_every`` seconds of wall time and when the run ends.  If the file
+        exists, verifies and was written by a run with the same inputs (scene or system, k, tau,
+        times, n_blocks, seed, fd_eps, start), the run continues from it: a run killed at any moment
+        resumes at its last checkpoint and ends with the exponents of an uninterrupted run (the
+        arithmetic is the same; tests/test_lyapunov_checkpoint.py kills a subprocess).  A checkpoint
+        of other inputs is not used (a :class:`wavefamily.store.StoreWarning` if it is damaged) and is
+        overwritten.  A run stopped by its budget resumes the same way with a new budget.
+    checkpoint_every : float
+        Seconds of wall time between checkpoints (> 0).
 
     Returns
     -------
@@ -244,6 +257,14 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
         max_seconds = real("max_seconds", max_seconds, 0.0, lo_open=True)
     if max_flow_maps is not None:
         max_flow_maps = integer("max_flow_maps", max_flow_maps, 1)
+    checkpoint_every = real("checkpoint_every", checkpoint_every, 0.0, lo_open=True)
+    if checkpoint is not None:
+        from pathlib import Path
+
+        from wavefamily._validate import path_writable
+
+        checkpoint = Path(checkpoint)
+        path_writable("checkpoint", checkpoint.parent)  # its folder: created, writable, before computing
     if progress is not None and progress != "stderr" and not callable(progress):
         raise ValidationError("progress", progress, 'a callable taking one string, "stderr" or None')
     info: dict = {}
@@ -264,10 +285,15 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
             r0 = initial_state(scene)
         else:
             r0 = array_real("start", start, shape=(system.N, system.d))
-        try:
-            x = start_vector(system, scene, r0)
-        except FlowFailed as exc:
-            raise SolverError(f"lyapunov({scene.name!r}): the start state cannot be integrated: {exc}") from None
+        def make_start(system=system, scene=scene, r0=r0):
+            try:
+                return start_vector(system, scene, r0)
+            except FlowFailed as exc:
+                raise SolverError(f"lyapunov({scene.name!r}): the start state cannot be integrated: {exc}") from None
+
+        key_system = {"scene": scene.to_dict(), "integrator": system.integrator,
+                      "treatment": getattr(system, "treatment", None)}
+        key_start = np.asarray(r0, dtype=float)
         info.update(scene=scene.name, integrator=system.integrator, dt=dt, steps_per_interval=M, N=system.N,
                     dimension=system.d)
         if hasattr(system, "obstacle_set"):
@@ -280,7 +306,10 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
         tau = real("tau", tau, 0.0, lo_open=True)
         if start is None:
             raise ValidationError("start", None, "given for a FlowSystem (a state of shape (n,))")
-        x = array_real("start", start, shape=(system.n,))
+        x0 = array_real("start", start, shape=(system.n,))
+        make_start = lambda: x0  # noqa: E731
+        key_system = {"class": type(system).__name__, "n": int(system.n), "steps": getattr(system, "steps", None)}
+        key_start = x0
     else:
         raise ValidationError("system_or_scene", system_or_scene, "a wavefamily.Scene or a wavefamily.orbits.FlowSystem")
     n = int(system.n)
@@ -297,24 +326,75 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
     info["t_align"] = n_align * tau
     budget = Budget(max_units=max_flow_maps, max_seconds=max_seconds, unit="flow maps", progress=progress,
                     progress_every=10.0).start()
-    rng = np.random.default_rng(seed)
-    Q, _ = np.linalg.qr(rng.standard_normal((n, k)))
     logs = np.zeros((n_meas, k))
     status = LyapunovStatus.DONE
     done = 0
     flows = 0
-    t0 = time.perf_counter()
-    x = np.asarray(x, dtype=float)
+    j_first = -n_transient
     reduced_at_align = None
+    reduced_offset = 0  # reduced steps of the runs before the checkpoint this one resumed
+    seconds_before = 0.0
+    ck_key = None
+    resumed = None
+    if checkpoint is not None:
+        from wavefamily import store
+
+        ck_key = {"system": key_system, "k": k, "tau": tau, "n_transient": n_transient, "n_meas": n_meas,
+                  "n_blocks": n_blocks, "seed": seed, "fd_eps": fd_eps, "vectorized": bool(vectorized),
+                  "start": store.key_of(np.asarray(key_start, dtype=float).tolist())}
+        resumed = store.read_json(checkpoint, expect={"kind": "lyapunov-checkpoint", "key": ck_key}) \
+            if checkpoint.exists() else None
+    if resumed is not None:
+        st = resumed["state"]
+        x = np.array(st["x"], dtype=float)
+        Q = np.array(st["Q"], dtype=float).reshape(n, k)
+        done = int(st["done"])
+        logs[:done] = np.array(st["logs"], dtype=float).reshape(done, k)
+        flows, j_first = int(st["flows"]), int(st["next_j"])
+        reduced_at_align = st["reduced_at_align"]
+        reduced_offset = int(st["reduced"])
+        seconds_before = float(st["seconds"])
+        if st.get("status") is not None:
+            status = LyapunovStatus[st["status"]]
+        info["resumed_from"] = {"next_j": j_first, "time_measured": done * tau, "checkpoints": int(st["count"])}
+    else:
+        rng = np.random.default_rng(seed)
+        Q, _ = np.linalg.qr(rng.standard_normal((n, k)))
+        x = np.asarray(make_start(), dtype=float)
+    t0 = time.perf_counter()
+    ck = {"count": 0 if resumed is None else int(resumed["state"]["count"]), "last": t0}
+
+    def n_reduced_now() -> int:
+        return reduced_offset + int(getattr(system, "n_reduced", 0))
+
+    def save(next_j, final_status=None):
+        from wavefamily import store
+
+        ck["count"] += 1
+        ck["last"] = time.perf_counter()
+        store.write_json(checkpoint, {"kind": "lyapunov-checkpoint", "key": ck_key, "created": store.utc_now(),
+                                      "state": {"next_j": next_j, "x": x.tolist(), "Q": Q.ravel().tolist(),
+                                                "done": done, "logs": logs[:done].ravel().tolist(), "flows": flows,
+                                                "reduced_at_align": reduced_at_align, "reduced": n_reduced_now(),
+                                                "seconds": seconds_before + time.perf_counter() - t0,
+                                                "count": ck["count"],
+                                                "status": None if final_status is None else final_status.name}})
+
+    next_j = j_first
+    if status is not LyapunovStatus.DONE:  # a checkpoint of a run that ended (degenerate): nothing to redo
+        j_first = n_meas
     try:
-        for j in range(-n_transient, n_meas):
+        for j in range(j_first, n_meas):
+            if checkpoint is not None and time.perf_counter() - ck["last"] >= checkpoint_every:
+                save(j)
+            next_j = j
             if j < -n_align:  # the transient: the state only
                 budget.tick(1, "transient")
                 x = system.flow(x, tau)
                 flows += 1
                 continue
             if reduced_at_align is None:
-                reduced_at_align = int(getattr(system, "n_reduced", 0))
+                reduced_at_align = n_reduced_now()
             budget.tick(k + 1, f"t = {j * tau:.4g}/{n_meas * tau:.4g}")
             h = fd_eps * max(1.0, float(np.linalg.norm(x)))
             if vectorized:
@@ -337,15 +417,22 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
             if j >= 0:
                 logs[j] = np.log(d)
                 done = j + 1
+            next_j = j + 1
+        else:
+            next_j = n_meas
     except BudgetExceeded:
         status = LyapunovStatus.BUDGET
     except FlowFailed as exc:
         status = LyapunovStatus.FLOW_FAILED
         info["failure"] = str(exc)
-    seconds = time.perf_counter() - t0
+    if checkpoint is not None:  # the end (or where the budget stopped it): resumable from here
+        save(next_j, status if status is LyapunovStatus.DEGENERATE else None)
+        info["checkpoint"] = str(checkpoint)
+        info["checkpoints_written"] = ck["count"]
+    seconds = seconds_before + time.perf_counter() - t0
     if hasattr(system, "n_reduced"):  # obstacle scenes: steps refused at a core and redone as substeps
-        info["reduced_steps"] = int(system.n_reduced)
-        info["reduced_steps_measured"] = int(system.n_reduced) - (reduced_at_align or 0) \
+        info["reduced_steps"] = n_reduced_now()
+        info["reduced_steps_measured"] = n_reduced_now() - (reduced_at_align or 0) \
             if reduced_at_align is not None else 0
         if status is LyapunovStatus.DONE and info["reduced_steps_measured"] > 0:
             status = LyapunovStatus.REDUCED

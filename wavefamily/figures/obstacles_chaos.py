@@ -39,8 +39,8 @@ def verdicts(num: dict) -> dict:
 
 #: the study's per-point settings (SBDF2 dt = 0.05 with the linearly implicit repulsion, which the
 #: dense fields need; k = 2 exponents; scripts/obstacle_chaos_study.py uses the same at --level full)
-FULL_SETTINGS = {"k": 2, "t_transient": 300.0, "t_max": 300.0, "t_series": 300.0, "dt": 0.05, "links": 64,
-                 "n_blocks": 10, "treatment": "implicit"}
+FULL_SETTINGS = {"k": 2, "t_transient": 200.0, "t_max": 150.0, "t_series": 200.0, "dt": 0.05, "links": 64,
+                 "n_blocks": 6, "treatment": "implicit"}
 FULL_POINTS = ([["post", d] for d in (3.0, 3.5, 3.75, 4.0, 4.25, 4.5, 4.75, 5.0, 5.25, 5.5, 6.0, 7.0)]
                + [["square", a] for a in (6.0, 7.0, 8.0, 9.0, 10.0, 12.0)]
                + [["hexagonal", a] for a in (6.0, 7.0, 8.0, 9.0, 10.0, 12.0)]
