@@ -21,23 +21,31 @@ import time
 from wavefamily import store
 from wavefamily.dynamics.obstacle_study import run_points
 
-# what this session's shared machine could afford for ~20 points (load ~15 on 2 cores); the figure's
-# full level (wavefamily.figures.obstacles_chaos.FULL_SETTINGS) uses the same
-SETTINGS = dict(k=2, t_transient=200.0, t_max=150.0, t_series=200.0, dt=0.05, links=64, n_blocks=6,
+# what this session's shared machine could afford for ~20 points (load ~19 on 2 cores, this run
+# niced: ~0.05 core per worker); blocks of 20 time units ~ one rotation of the free filament.  The
+# figure's full level (wavefamily.figures.obstacles_chaos.FULL_SETTINGS) is longer
+SETTINGS = dict(k=2, t_transient=120.0, t_max=100.0, t_series=100.0, dt=0.05, links=64, n_blocks=5,
                 treatment="implicit")
 LEVELS = {
     "quick": dict(points=[("free", None), ("post", 4.0), ("post", 5.0), ("square", 8.0), ("random", 0.02)],
                   settings=dict(SETTINGS, t_transient=150.0, t_max=100.0, t_series=100.0, n_blocks=6)),
     # the fine d grid first (the route to chaos), then the lattices, then the random fields
+    # in order of importance (points finish roughly in this order): the fine d grid (the route to
+    # chaos), the dense fields that failed with the explicit repulsion, then the rest
     "full": dict(points=[("post", d) for d in (3.5, 3.75, 4.0, 4.25, 4.5, 4.75, 5.0, 5.25, 5.5)]
-                 + [("square", a) for a in (6.0, 8.0, 10.0, 12.0)]
-                 + [("hexagonal", a) for a in (6.0, 8.0, 10.0, 12.0)]
-                 + [("random", rho, seed) for rho in (0.02, 0.04) for seed in (0, 1)],
+                 + [("square", 6.0), ("hexagonal", 6.0), ("random", 0.04, 0), ("random", 0.04, 1),
+                    ("random", 0.02, 0), ("random", 0.02, 1)]
+                 + [("square", a) for a in (8.0, 10.0, 12.0)] + [("hexagonal", a) for a in (8.0, 10.0, 12.0)],
                  settings=SETTINGS),
     # more points at the same settings (not run this session)
     "extra": dict(points=[("free", None), ("post", 3.0), ("post", 6.0), ("post", 7.0), ("square", 7.0),
                           ("square", 9.0), ("hexagonal", 7.0), ("hexagonal", 9.0)], settings=SETTINGS),
 }
+
+
+KEEP = ("geometry", "value", "seed", "status", "lambda", "lambda_err", "verdict", "peaks", "broadband",
+        "section_distinct", "section", "return_times", "reduced_steps", "reduced_steps_measured", "n_obstacles",
+        "seconds", "failure")
 
 
 def main(argv=None):
@@ -56,8 +64,18 @@ def main(argv=None):
     def progress(msg, done, total):
         print(f"  [{done}/{total}, {time.perf_counter() - t0:.0f} s] {msg}", file=sys.stderr, flush=True)
 
+    got = {}
+
+    def summary(points):
+        return {"kind": "obstacle_chaos_study", "level": a.level, "settings": lv["settings"], "fingerprint": fp,
+                "environment": store.environment(), "created": store.utc_now(), "points": store.jsonable(points)}
+
+    def on_point(i, rec):  # the summary so far, after every point (the memos hold every record anyway)
+        got[i] = {k: rec.get(k) for k in KEEP}
+        store.write_json(f"{a.out}/study.json", summary([got[j] for j in sorted(got)]))
+
     recs = run_points(lv["points"], lv["settings"], memo, max_workers=a.jobs, max_seconds=a.max_seconds,
-                      progress=progress)
+                      progress=progress, on_point=on_point)
     rows = []
     for rec in recs:
         lam, err = rec["lambda"], rec["lambda_err"]
@@ -67,14 +85,8 @@ def main(argv=None):
               + f"  broadband {rec.get('broadband', float('nan')):.3g}  section {rec.get('section_distinct')}"
               + f"  reduced {rec.get('reduced_steps')}/{rec.get('reduced_steps_measured')}  ({rec['seconds']:.0f} s)",
               flush=True)
-        rows.append({k: rec.get(k) for k in ("geometry", "value", "seed", "status", "lambda", "lambda_err", "verdict",
-                                             "peaks", "broadband", "section_distinct", "section", "return_times",
-                                             "reduced_steps", "reduced_steps_measured", "n_obstacles", "seconds",
-                                             "failure")})
-    store.write_json(f"{a.out}/study.json", {"kind": "obstacle_chaos_study", "level": a.level,
-                                             "settings": lv["settings"], "fingerprint": fp,
-                                             "environment": store.environment(), "created": store.utc_now(),
-                                             "points": store.jsonable(rows)})
+        rows.append({k: rec.get(k) for k in KEEP})
+    store.write_json(f"{a.out}/study.json", summary(rows))
     print(f"# {len(rows)} points, {time.perf_counter() - t0:.0f} s wall; memos {memo.hits} read, "
           f"{len(rows) - memo.hits} computed; fingerprint {fp[:12]}", flush=True)
     return 0

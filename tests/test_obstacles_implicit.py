@@ -147,6 +147,12 @@ def test_treatment_choice_and_rk4_stays_explicit():
     from wavefamily._validate import ValidationError
     with pytest.raises(ValidationError, match="treatment"):
         obstacle_integrator("sbdf2", m, 0.05, T, "semi")
+    # the drop-in for INTEGRATORS[name](model, dt): implicit repulsion for a model with obstacles,
+    # the plain integrator (same class as before) for one without
+    from wavefamily.chain.obstacles import integrator_for
+    from wavefamily.chain.simulate import model_of
+    assert type(integrator_for(m, "sbdf2", 0.05)).__name__ == "ImplicitObstacleSBDF2"
+    assert type(integrator_for(model_of(paper_scene(8, 0.0, dimension=2)), "sbdf2", 0.05)).__name__ == "SBDF2"
 
 
 @pytest.mark.slow

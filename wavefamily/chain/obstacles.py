@@ -46,7 +46,7 @@ from wavefamily.scene import Obstacle, ObstacleField, Repulsion, Scene, SceneErr
 
 __all__ = ["ObstacleContact", "ObstacleSet", "obstacle_term", "obstacle_model", "field_posts",
            "ContactCheckedStepper", "ObstacleChainSystem", "ImplicitObstacleSBDF2", "ImplicitObstacleIMEXEuler",
-           "obstacle_integrator", "TREATMENTS"]
+           "obstacle_integrator", "integrator_for", "TREATMENTS"]
 
 
 class ObstacleContact(WallContact, ProjectionFailed):
@@ -568,6 +568,19 @@ def obstacle_integrator(name: str, model, dt: float, obstacles: "ObstacleSet", t
     if treatment == "implicit" and name == "imex_euler":
         return ImplicitObstacleIMEXEuler(model, dt, obstacles)
     return INTEGRATORS[name](model, dt)
+
+
+def integrator_for(model, name: str, dt: float, treatment: str = "implicit"):
+    """The integrator ``name`` for ``model``: :func:`obstacle_integrator` when the model has an
+    :class:`ObstacleSet` term (the linearly implicit repulsion by default), else
+    ``INTEGRATORS[name](model, dt)`` -- a drop-in for ``INTEGRATORS[name](model, dt)`` in code that
+    builds steps for any scene (``wavefamily.chain.simulate``: see docs/chaos.md)."""
+    from wavefamily.chain.integrators import INTEGRATORS
+
+    obs = next((t for t in getattr(model, "terms", ()) if isinstance(t, ObstacleSet)), None)
+    if obs is None:
+        return INTEGRATORS[name](model, dt)
+    return obstacle_integrator(name, model, dt, obs, treatment)
 
 
 # ---- contact-checked steps ----------------------------------------------------------------------
