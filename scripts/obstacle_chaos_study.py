@@ -75,7 +75,7 @@ def main(argv=None):
         store.write_json(f"{a.out}/study.json", summary([got[j] for j in sorted(got)]))
 
     recs = run_points(lv["points"], lv["settings"], memo, max_workers=a.jobs, max_seconds=a.max_seconds,
-                      progress=progress, on_point=on_point)
+                      progress=progress, on_point=on_point, checkpoint_dir=a.out)
     rows = []
     for rec in recs:
         lam, err = rec["lambda"], rec["lambda_err"]

@@ -47,12 +47,14 @@ def scene_for(geometry: str, value: float | None = None, *, links: int = 64, dt:
 
 def point(geometry: str, value, *, k: int = 2, t_transient: float = 300.0, t_max: float = 200.0,
           t_series: float = 200.0, links: int = 64, dt: float = 0.02, seed: int = 0, n_blocks: int = 8,
-          treatment: str = "implicit", max_seconds: float | None = None) -> dict:
+          treatment: str = "implicit", max_seconds: float | None = None, checkpoint=None) -> dict:
     """One study point (times in simulation units; exponents in units of omega0).
 
     ``treatment``: how the repulsion enters the step (:data:`wavefamily.chain.obstacles.TREATMENTS`;
     default the linearly implicit one, which the dense fields need at dt = 0.05).  ``max_seconds``
-    bounds the Lyapunov run (status ``budget``: the exponents of the time reached).
+    bounds the Lyapunov run (status ``budget``: the exponents of the time reached).  ``checkpoint``:
+    the Lyapunov run's checkpoint file (``lyapunov(checkpoint=...)``: a point killed mid-run resumes
+    inside its Lyapunov run).
 
     Returns a JSON-able dict: status, lambda (k,), lambda_err (k,), the verdict
     (:func:`wavefamily.dynamics.diagnostics.classify_motion`), reduced steps, and from the tip
@@ -66,7 +68,7 @@ def point(geometry: str, value, *, k: int = 2, t_transient: float = 300.0, t_max
     t0 = time.perf_counter()
     sc = scene_for(geometry, value, links=links, dt=dt, seed=seed)
     ly = lyapunov(sc, k, t_transient=t_transient, t_max=t_max, n_blocks=n_blocks, raise_on_failure=False,
-                  max_seconds=max_seconds, treatment=treatment)
+                  max_seconds=max_seconds, treatment=treatment, checkpoint=checkpoint)
     out = {"geometry": geometry, "value": value, "seed": seed, "treatment": treatment, "status": ly.status.code,
            "lambda": ly.exponents.tolist(), "lambda_err": ly.errors.tolist(), "t_measured": ly.t_measured,
            "flow_maps": ly.flow_maps, "lyapunov_seconds": ly.seconds, "failure": ly.info.get("failure", ""),
@@ -99,13 +101,14 @@ def point_key(geometry: str, value, settings: dict, seed: int = 0) -> dict:
     return {"geometry": geometry, "value": value, "seed": seed, **settings}
 
 
-def _point_task(geometry, value, seed, settings, max_seconds):
+def _point_task(geometry, value, seed, settings, max_seconds, checkpoint=None):
     # top level, so that a process pool can pickle it
-    return point(geometry, value, seed=seed, max_seconds=max_seconds, **settings)
+    return point(geometry, value, seed=seed, max_seconds=max_seconds, checkpoint=checkpoint, **settings)
 
 
 def run_points(points, settings: dict, memo, *, executor=None, max_workers: int | None = None,
-               max_seconds: float | None = None, progress=None, on_point=None) -> list[dict]:
+               max_seconds: float | None = None, progress=None, on_point=None,
+               checkpoint_dir=None) -> list[dict]:
     """:func:`point` for each (geometry, value[, seed]) of ``points``, through the package's one
     point driver (:func:`wavefamily.chain.sweep.map_points`: ``executor`` or ``max_workers``
     processes, default :func:`wavefamily.chain.sweep.point_jobs`), each stored in ``memo`` (a
@@ -113,8 +116,13 @@ def run_points(points, settings: dict, memo, *, executor=None, max_workers: int 
     Stored points are read back, not recomputed, so a killed study resumes point by point.
 
     ``max_seconds``: the wall-time budget of each point's Lyapunov run; ``progress(message, done,
-    total)``; ``on_point(i, record)`` as each point becomes available.  Returns the records in
+    total)``; ``on_point(i, record)`` as each point becomes available; ``checkpoint_dir``: a folder
+    for the Lyapunov checkpoints of the points in progress (``ck-<key>.json``, removed when the
+    point is stored), so that a kill loses at most a minute of a point.  Returns the records in
     the order of ``points``."""
+    from pathlib import Path
+
+    from wavefamily import store
     from wavefamily.chain.sweep import map_points
 
     class _Miss(Exception):
@@ -147,10 +155,15 @@ def run_points(points, settings: dict, memo, *, executor=None, max_workers: int 
             continue
         say(i)
 
+    def ck(i):
+        return None if checkpoint_dir is None else str(Path(checkpoint_dir) / f"ck-{store.key_of(keys[i])}.json")
+
     def done(i, value):
         out[i] = memo(keys[i], lambda: value)
+        if ck(i) is not None:
+            Path(ck(i)).unlink(missing_ok=True)
         say(i)
 
-    map_points(_point_task, [(i, (pts[i][0], pts[i][1], pts[i][2], settings, max_seconds)) for i in todo], done,
-               executor=executor, max_workers=max_workers)
+    map_points(_point_task, [(i, (pts[i][0], pts[i][1], pts[i][2], settings, max_seconds, ck(i))) for i in todo],
+               done, executor=executor, max_workers=max_workers)
     return out
