@@ -91,7 +91,7 @@ def test_implicit_repulsion_near_a_post_against_rk4():
     # reduced step, its error against RK4 at dt = 0.004 (explicit repulsion: another integrator,
     # another treatment; its own error 8e-8, measured against dt = 0.002) falls by 2^(2 +- 0.35)
     # per halving (measured 1.97), and it gets the closest approach right to 2% (measured 0.1298
-    # against 0.1285).
+    # against 0.1285, 1.1%).
     T, m, r = _near_post()
     t_end = 4.0
     ref, _, gap_ref = _run("rk4", T, m, r, 0.004, t_end)
@@ -123,8 +123,8 @@ def test_explicit_repulsion_reduces_where_implicit_does_not():
 @pytest.mark.slow
 def test_implicit_repulsion_order_near_a_post():
     # The same window at dt = 0.05, 0.025, 0.0125 against RK4 at dt = 0.002: observed order of the
-    # implicit SBDF2 within 0.35 of 2 at both halvings (measured 1.96, 1.99), IMEX Euler's within
-    # 0.35 of 1.
+    # implicit SBDF2 within 0.35 of 2 at both halvings (measured 1.97, 2.06; errors 2.6e-3, 6.7e-4,
+    # 1.6e-4), IMEX Euler's within 0.35 of 1 (measured 0.96, 0.98 at dt = 0.0125 .. 0.003125).
     T, m, r = _near_post()
     t_end = 4.0
     ref, _, _ = _run("rk4", T, m, r, 0.002, t_end)
