@@ -285,7 +285,7 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
             r0 = initial_state(scene)
         else:
             r0 = array_real("start", start, shape=(system.N, system.d))
-        def make_start(system=system, scene=scene, r0=r0):
+        def make_start():
             try:
                 return start_vector(system, scene, r0)
             except FlowFailed as exc:
@@ -307,7 +307,9 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
         if start is None:
             raise ValidationError("start", None, "given for a FlowSystem (a state of shape (n,))")
         x0 = array_real("start", start, shape=(system.n,))
-        make_start = lambda: x0  # noqa: E731
+        def make_start():
+            return x0
+
         key_system = {"class": type(system).__name__, "n": int(system.n), "steps": getattr(system, "steps", None)}
         key_start = x0
     else:

@@ -105,7 +105,7 @@ def compute(p: dict, ctx) -> FigureData:
         cols[f"lambda{j + 1}_err"] = np.array([r["lambda_err"][j] for r in recs], float)
     paths = {"point": [], "x": [], "z": []}
     spectra = {"point": [], "f": [], "psd": []}
-    sections = {"point": [], "value": [], "radius": [], "angle": [], "return_time": []}
+    sections: dict[str, list] = {"point": [], "value": [], "radius": [], "angle": [], "return_time": []}
     for i, r in enumerate(recs):
         for x, z in zip(r.get("tip_x", []), r.get("tip_z", [])):
             paths["point"].append(i), paths["x"].append(x), paths["z"].append(z)
@@ -113,8 +113,10 @@ def compute(p: dict, ctx) -> FigureData:
             spectra["point"].append(i), spectra["f"].append(f), spectra["psd"].append(s)
         rt = r.get("return_times", [])
         for n, (rad, ang) in enumerate(r.get("section", [])):
-            sections["point"].append(i), sections["value"].append(np.nan if r["value"] is None else r["value"])
-            sections["radius"].append(rad), sections["angle"].append(ang)
+            sections["point"].append(i)
+            sections["value"].append(np.nan if r["value"] is None else r["value"])
+            sections["radius"].append(rad)
+            sections["angle"].append(ang)
             sections["return_time"].append(rt[n - 1] if 0 < n <= len(rt) else np.nan)
     tables = {"points": cols, "paths": {c: np.array(v, float) for c, v in paths.items()},
               "spectra": {c: np.array(v, float) for c, v in spectra.items()},
