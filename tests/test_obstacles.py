@@ -231,3 +231,17 @@ def test_simulate_builds_the_obstacle_term_the_scene_names():
     names = [type(t).__name__ for t in model_of(Scene.from_dict(d)).terms]
     assert "ObstacleSet" in names
     assert "ObstacleSet" not in [type(t).__name__ for t in model_of(plain).terms]
+
+
+def test_lyapunov_start_inside_an_obstacle_is_a_clear_error():
+    # A start state with a bead inside a core: SolverError naming the bead and the obstacle, not a
+    # bare exception from the stepper.
+    import wavefamily as wf
+    from wavefamily.errors import SolverError
+    sc = paper_scene(8, 0.0, dimension=2).with_(obstacles=(Obstacle("disc", (4.0, 4.0), 1.5),))
+    r = initial_state(sc)
+    start = r.copy()
+    start[:, 0] += 4.0 - r[4, 0]  # shift the chain sideways so that bead 5 sits on the disc's centre row
+    start[:, 1] += 4.0 - r[4, 1]
+    with pytest.raises(SolverError, match=r"start state cannot be integrated: bead \d+ reached the core of obstacle 0"):
+        wf.lyapunov(sc, 1, t_transient=1.0, t_max=4.0, n_blocks=2, start=start)

@@ -171,14 +171,19 @@ def start_vector(system, scene, r0, t_settle: float = 10.0):
     ``system.start_vector(r0, run.dt)`` (20 steps at run.dt); if that fails (the violent buckling
     of a straight start at a large dt, where simulate's own steps are rescued by substeps), the
     start is first integrated for ``t_settle`` at run.dt / 8 and then packed."""
+    from wavefamily.chain.model import ProjectionFailed, WallContact
+
     dt = scene.run.dt
     try:
-        return system.start_vector(r0, dt)
-    except FlowFailed:
-        fine = chain_system(scene, max(1, int(round(8 * t_settle / dt))), system.integrator,
-                            getattr(system, "treatment", "implicit"))
-        x = fine.flow(fine.start_vector(r0, dt / 8), t_settle)
-        return system.start_vector(fine.physical(x), dt)
+        try:
+            return system.start_vector(r0, dt)
+        except FlowFailed:
+            fine = chain_system(scene, max(1, int(round(8 * t_settle / dt))), system.integrator,
+                                getattr(system, "treatment", "implicit"))
+            x = fine.flow(fine.start_vector(r0, dt / 8), t_settle)
+            return system.start_vector(fine.physical(x), dt)
+    except (ProjectionFailed, WallContact) as exc:  # e.g. a start with a bead inside an obstacle's core
+        raise FlowFailed(str(exc)) from None
 
 
 def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, tau: float | None = None,
