@@ -54,6 +54,10 @@ class LyapunovStatus(enum.Enum):
     FLOW_FAILED = ("flow_failed", "the flow map failed (an integrator step failed, a bead reached an "
                    "obstacle's core or the wall, or the state became non-finite); the exponents are those "
                    "of the time reached; reduce run.dt or move the obstacle", False)
+    REDUCED = ("reduced", "ran to t_max, but steps of the measured part were refused at an obstacle (contact or a "
+               "failed projection) and redone as substeps (info['reduced_steps_measured']): the flow map is not "
+               "smooth across such a step, so a finite-difference tangent through it may be off; the exponents "
+               "are kept, check them at a smaller run.dt", True)
     DEGENERATE = ("degenerate", "a tangent vector collapsed (|R_ii| = 0): k is larger than the dimension "
                   "of the dynamics (e.g. the chain's constraint manifold) or fd_eps is too small", False)
 
@@ -93,8 +97,9 @@ class LyapunovResult:
         The full state vector at the end (to continue from).
     info : dict
         For a scene: scene, integrator, dt, steps_per_interval, N, dimension, t_align; with
-        obstacles ``reduced_steps`` (steps refused at a core and redone as substeps); after a
-        failure ``failure`` (the flow map's message).
+        obstacles ``reduced_steps`` (steps refused at a core and redone as substeps, all of the run)
+        and ``reduced_steps_measured`` (those while the tangent vectors were carried: status
+        ``reduced`` if any); after a failure ``failure`` (the flow map's message).
     """
 
     exponents: np.ndarray
@@ -146,14 +151,15 @@ class LyapunovResult:
                                                                    if isinstance(v, (int, float, str, bool))}}
 
 
-def chain_system(scene, steps: int, integrator: str | None = None):
+def chain_system(scene, steps: int, integrator: str | None = None, treatment: str = "implicit"):
     """The flow map of ``scene``'s chain over ``steps`` steps: :class:`ChainSystem`, or, when the scene
-    names obstacles, :class:`wavefamily.chain.obstacles.ObstacleChainSystem` (contact-checked steps)."""
+    names obstacles, :class:`wavefamily.chain.obstacles.ObstacleChainSystem` (contact-checked steps;
+    ``treatment`` of the repulsion: "implicit" (linearly implicit, the default) or "explicit")."""
     fd = getattr(scene, "obstacle_field", None)
     if getattr(scene, "obstacles", None) or (fd is not None and fd.lattice is not None):
         from wavefamily.chain.obstacles import ObstacleChainSystem
 
-        return ObstacleChainSystem(scene, steps, integrator)
+        return ObstacleChainSystem(scene, steps, integrator, treatment=treatment)
     from wavefamily.orbits.chain import ChainSystem
 
     return ChainSystem(scene, steps, integrator)
@@ -165,19 +171,26 @@ def start_vector(system, scene, r0, t_settle: float = 10.0):
     ``system.start_vector(r0, run.dt)`` (20 steps at run.dt); if that fails (the violent buckling
     of a straight start at a large dt, where simulate's own steps are rescued by substeps), the
     start is first integrated for ``t_settle`` at run.dt / 8 and then packed."""
+    from wavefamily.chain.model import ProjectionFailed, WallContact
+
     dt = scene.run.dt
     try:
-        return system.start_vector(r0, dt)
-    except FlowFailed:
-        fine = chain_system(scene, max(1, int(round(8 * t_settle / dt))), system.integrator)
-        x = fine.flow(fine.start_vector(r0, dt / 8), t_settle)
-        return system.start_vector(fine.physical(x), dt)
+        try:
+            return system.start_vector(r0, dt)
+        except FlowFailed:
+            fine = chain_system(scene, max(1, int(round(8 * t_settle / dt))), system.integrator,
+                                getattr(system, "treatment", "implicit"))
+            x = fine.flow(fine.start_vector(r0, dt / 8), t_settle)
+            return system.start_vector(fine.physical(x), dt)
+    except (ProjectionFailed, WallContact) as exc:  # e.g. a start with a bead inside an obstacle's core
+        raise FlowFailed(str(exc)) from None
 
 
 def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, tau: float | None = None,
              n_blocks: int = 10, start=None, seed: int = 0, fd_eps: float = 1e-7, integrator: str | None = None,
              vectorized: bool = False, max_seconds: float | None = None, max_flow_maps: int | None = None,
-             progress=None, raise_on_failure: bool = True) -> LyapunovResult:
+             progress=None, raise_on_failure: bool = True, treatment: str = "implicit", checkpoint=None,
+             checkpoint_every: float = 60.0) -> LyapunovResult:
     """The k largest Lyapunov exponents, with block-average error bars and running estimates.
 
     Parameters
@@ -213,7 +226,23 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
     max_seconds, max_flow_maps : budget; when spent the status is ``budget``.
     progress : callable(str), "stderr" or None
     raise_on_failure : bool
-        Raise :class:`SolverError` (result attached) unless the status is ``done``.
+        Raise :class:`SolverError` (result attached) unless the status is ``done`` (or ``reduced``).
+    treatment : str
+        A scene with obstacles: how the repulsion enters the step, "implicit" (its normal stiffness
+        in the implicit operator, :class:`wavefamily.chain.obstacles.ImplicitObstacleSBDF2`; the
+        default) or "explicit" (extrapolated like the wall).
+    checkpoint : path, optional
+        A file that holds the run's whole state (the system state, the k tangent vectors, the
+        logarithms so far, the counters), rewritten atomically (:func:`wavefamily.store.write_json`,
+        sealed) every ``checkpoint_every`` seconds of wall time and when the run ends.  If the file
+        exists, verifies and was written by a run with the same inputs (scene or system, k, tau,
+        times, n_blocks, seed, fd_eps, start), the run continues from it: a run killed at any moment
+        resumes at its last checkpoint and ends with the exponents of an uninterrupted run (the
+        arithmetic is the same; tests/test_lyapunov_checkpoint.py kills a subprocess).  A checkpoint
+        of other inputs is not used (a :class:`wavefamily.store.StoreWarning` if it is damaged) and is
+        overwritten.  A run stopped by its budget resumes the same way with a new budget.
+    checkpoint_every : float
+        Seconds of wall time between checkpoints (> 0).
 
     Returns
     -------
@@ -233,12 +262,20 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
         max_seconds = real("max_seconds", max_seconds, 0.0, lo_open=True)
     if max_flow_maps is not None:
         max_flow_maps = integer("max_flow_maps", max_flow_maps, 1)
+    checkpoint_every = real("checkpoint_every", checkpoint_every, 0.0, lo_open=True)
+    if checkpoint is not None:
+        from pathlib import Path
+
+        from wavefamily._validate import path_writable
+
+        checkpoint = Path(checkpoint)
+        path_writable("checkpoint", checkpoint.parent)  # its folder: created, writable, before computing
     if progress is not None and progress != "stderr" and not callable(progress):
         raise ValidationError("progress", progress, 'a callable taking one string, "stderr" or None')
     info: dict = {}
     if isinstance(system_or_scene, Scene):
         scene = system_or_scene
-        probe = chain_system(scene, 1, integrator)
+        probe = chain_system(scene, 1, integrator, treatment)
         omega0 = probe.model.omega0
         dt = scene.run.dt
         if tau is None:
@@ -246,19 +283,26 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
         tau = real("tau", tau, 0.0, lo_open=True)
         M = max(1, int(round(tau / dt)))
         tau = M * dt
-        system = chain_system(scene, M, integrator)
+        system = chain_system(scene, M, integrator, treatment)
         if start is None:
             from wavefamily.chain.simulate import initial_state
 
             r0 = initial_state(scene)
         else:
             r0 = array_real("start", start, shape=(system.N, system.d))
-        try:
-            x = start_vector(system, scene, r0)
-        except FlowFailed as exc:
-            raise SolverError(f"lyapunov({scene.name!r}): the start state cannot be integrated: {exc}") from None
+        def make_start():
+            try:
+                return start_vector(system, scene, r0)
+            except FlowFailed as exc:
+                raise SolverError(f"lyapunov({scene.name!r}): the start state cannot be integrated: {exc}") from None
+
+        key_system = {"scene": scene.to_dict(), "integrator": system.integrator,
+                      "treatment": getattr(system, "treatment", None)}
+        key_start = np.asarray(r0, dtype=float)
         info.update(scene=scene.name, integrator=system.integrator, dt=dt, steps_per_interval=M, N=system.N,
                     dimension=system.d)
+        if hasattr(system, "obstacle_set"):
+            info.update(treatment=system.treatment, n_obstacles=system.obstacle_set.n_obstacles)
     elif isinstance(system_or_scene, FlowSystem) or (hasattr(system_or_scene, "flow") and hasattr(system_or_scene, "n")):
         system = system_or_scene
         omega0 = 1.0
@@ -267,7 +311,12 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
         tau = real("tau", tau, 0.0, lo_open=True)
         if start is None:
             raise ValidationError("start", None, "given for a FlowSystem (a state of shape (n,))")
-        x = array_real("start", start, shape=(system.n,))
+        x0 = array_real("start", start, shape=(system.n,))
+        def make_start():
+            return x0
+
+        key_system = {"class": type(system).__name__, "n": int(system.n), "steps": getattr(system, "steps", None)}
+        key_start = x0
     else:
         raise ValidationError("system_or_scene", system_or_scene, "a wavefamily.Scene or a wavefamily.orbits.FlowSystem")
     n = int(system.n)
@@ -284,21 +333,75 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
     info["t_align"] = n_align * tau
     budget = Budget(max_units=max_flow_maps, max_seconds=max_seconds, unit="flow maps", progress=progress,
                     progress_every=10.0).start()
-    rng = np.random.default_rng(seed)
-    Q, _ = np.linalg.qr(rng.standard_normal((n, k)))
     logs = np.zeros((n_meas, k))
     status = LyapunovStatus.DONE
     done = 0
     flows = 0
+    j_first = -n_transient
+    reduced_at_align = None
+    reduced_offset = 0  # reduced steps of the runs before the checkpoint this one resumed
+    seconds_before = 0.0
+    ck_key = None
+    resumed = None
+    if checkpoint is not None:
+        from wavefamily import store
+
+        ck_key = {"system": key_system, "k": k, "tau": tau, "n_transient": n_transient, "n_meas": n_meas,
+                  "n_blocks": n_blocks, "seed": seed, "fd_eps": fd_eps, "vectorized": bool(vectorized),
+                  "start": store.key_of(np.asarray(key_start, dtype=float).tolist())}
+        resumed = store.read_json(checkpoint, expect={"kind": "lyapunov-checkpoint", "key": ck_key}) \
+            if checkpoint.exists() else None
+    if resumed is not None:
+        st = resumed["state"]
+        x = np.array(st["x"], dtype=float)
+        Q = np.array(st["Q"], dtype=float).reshape(n, k)
+        done = int(st["done"])
+        logs[:done] = np.array(st["logs"], dtype=float).reshape(done, k)
+        flows, j_first = int(st["flows"]), int(st["next_j"])
+        reduced_at_align = st["reduced_at_align"]
+        reduced_offset = int(st["reduced"])
+        seconds_before = float(st["seconds"])
+        if st.get("status") is not None:
+            status = LyapunovStatus[st["status"]]
+        info["resumed_from"] = {"next_j": j_first, "time_measured": done * tau, "checkpoints": int(st["count"])}
+    else:
+        rng = np.random.default_rng(seed)
+        Q, _ = np.linalg.qr(rng.standard_normal((n, k)))
+        x = np.asarray(make_start(), dtype=float)
     t0 = time.perf_counter()
-    x = np.asarray(x, dtype=float)
+    ck = {"count": 0 if resumed is None else int(resumed["state"]["count"]), "last": t0}
+
+    def n_reduced_now() -> int:
+        return reduced_offset + int(getattr(system, "n_reduced", 0))
+
+    def save(next_j, final_status=None):
+        from wavefamily import store
+
+        ck["count"] += 1
+        ck["last"] = time.perf_counter()
+        store.write_json(checkpoint, {"kind": "lyapunov-checkpoint", "key": ck_key, "created": store.utc_now(),
+                                      "state": {"next_j": next_j, "x": x.tolist(), "Q": Q.ravel().tolist(),
+                                                "done": done, "logs": logs[:done].ravel().tolist(), "flows": flows,
+                                                "reduced_at_align": reduced_at_align, "reduced": n_reduced_now(),
+                                                "seconds": seconds_before + time.perf_counter() - t0,
+                                                "count": ck["count"],
+                                                "status": None if final_status is None else final_status.name}})
+
+    next_j = j_first
+    if status is not LyapunovStatus.DONE:  # a checkpoint of a run that ended (degenerate): nothing to redo
+        j_first = n_meas
     try:
-        for j in range(-n_transient, n_meas):
+        for j in range(j_first, n_meas):
+            if checkpoint is not None and time.perf_counter() - ck["last"] >= checkpoint_every:
+                save(j)
+            next_j = j
             if j < -n_align:  # the transient: the state only
                 budget.tick(1, "transient")
                 x = system.flow(x, tau)
                 flows += 1
                 continue
+            if reduced_at_align is None:
+                reduced_at_align = n_reduced_now()
             budget.tick(k + 1, f"t = {j * tau:.4g}/{n_meas * tau:.4g}")
             h = fd_eps * max(1.0, float(np.linalg.norm(x)))
             if vectorized:
@@ -321,14 +424,25 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
             if j >= 0:
                 logs[j] = np.log(d)
                 done = j + 1
+            next_j = j + 1
+        else:
+            next_j = n_meas
     except BudgetExceeded:
         status = LyapunovStatus.BUDGET
     except FlowFailed as exc:
         status = LyapunovStatus.FLOW_FAILED
         info["failure"] = str(exc)
-    seconds = time.perf_counter() - t0
+    if checkpoint is not None:  # the end (or where the budget stopped it): resumable from here
+        save(next_j, status if status is LyapunovStatus.DEGENERATE else None)
+        info["checkpoint"] = str(checkpoint)
+        info["checkpoints_written"] = ck["count"]
+    seconds = seconds_before + time.perf_counter() - t0
     if hasattr(system, "n_reduced"):  # obstacle scenes: steps refused at a core and redone as substeps
-        info["reduced_steps"] = int(system.n_reduced)
+        info["reduced_steps"] = n_reduced_now()
+        info["reduced_steps_measured"] = n_reduced_now() - (reduced_at_align or 0) \
+            if reduced_at_align is not None else 0
+        if status is LyapunovStatus.DONE and info["reduced_steps_measured"] > 0:
+            status = LyapunovStatus.REDUCED
     logs = logs[:done]
     times = tau * np.arange(1, done + 1)
     running = (np.cumsum(logs, axis=0) / times[:, None]) / omega0 if done else np.zeros((0, k))
