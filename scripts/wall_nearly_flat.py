@@ -1,93 +1,89 @@
-"""What are the nearly flat wall states that time-stepping never called stationary (issue 10, part 2)?
+"""What are the wall scene's nearly flat states at 0.415 <= h <= 0.45 (issue 10 part, issue 11 part)?
 
-    PYTHONPATH=$PWD python3 scripts/wall_nearly_flat.py [--links 64] [--h 0.45 0.42] [--out wall_study]
+    OMP_NUM_THREADS=1 WAVEFAMILY_CHAIN_KERNEL=c PYTHONPATH=$PWD nice -n 10 \\
+        python3 scripts/wall_nearly_flat.py [--links 64] [--h 0.42 0.45 0.415 0.43 0.41] [--out out/nearly_flat]
+        [--stages series sim orbit on_orbit lyapunov flat] [--t-long 6000] [--replay] [--commit]
 
-For each h: the orbit reached from the straight start (simulate, then shooting, refined: the same
-memo as scripts/wall_bifurcations.py, key "start"), its multipliers and flatness; then two
-independent pieces of evidence, neither using the Arnoldi multipliers:
+Per h, :func:`wavefamily.dynamics.nearly_flat.run_point` (every stage a memo in OUT/N{links}/memo, keyed by
+the solvers' source fingerprint: a kill loses at most the stage in progress; a rerun resumes), then
+:func:`summary_of` (the approach fit, the rate check against the multipliers, the Lyapunov exponents, the
+window tests, the verdict).  Writes OUT/N{links}/nearly_flat.json (sealed; all summaries so far) after every h.
 
-1. contraction: the orbit's state perturbed by 1e-4 (relative, seeded) mapped by the period map
-   K times: |phi^{kT}(x* + dx) - x*| / |x*| against k (decays like |mu_max|^k for an attracting orbit;
-   stays for a multiplier on the unit circle; grows for an unstable one);
-2. the stationarity test: ``simulate`` started ON the orbit (its bead positions) for t_max: if
-   even that run is not called stationary, the failure is the window test's, not the dynamics'.
-   The window statistics (Rc_mid, P', alpha of consecutive windows) are recorded.
-
-Writes OUT/N{links}/nearly_flat.json (sealed) and prints it.
+--replay: only the stored stages (nothing computed).  --commit: also write the summaries (with the solvers'
+fingerprint and the command) to wavefamily/dynamics/nearly_flat_N{links}.json, which the figure
+``wall_nearly_flat`` reads at the quick level.
 """
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from wavefamily import store
-from wavefamily.chain.simulate import simulate
-from wavefamily.orbits import periodic_orbit
-from wavefamily.orbits.chain import ChainSystem
-from wavefamily.orbits.wall import point_record, refine_orbit, study_memo, wall_scene
-from wavefamily.scene import Run, Steady
+from wavefamily.dynamics import nearly_flat as nf
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--links", type=int, default=64)
-    ap.add_argument("--h", type=float, nargs="+", default=[0.45])
-    ap.add_argument("--out", default="wall_study")
-    ap.add_argument("--K", type=int, default=12)
-    ap.add_argument("--t-max", type=float, default=1500.0)
+    ap.add_argument("--h", type=float, nargs="+", default=[0.42, 0.45, 0.415, 0.43, 0.41])
+    ap.add_argument("--out", default="out/nearly_flat")
+    ap.add_argument("--stages", nargs="+", default=["series", "sim", "orbit", "on_orbit", "lyapunov", "flat"])
+    ap.add_argument("--t-long", type=float, default=nf.SWEEP["t_max"])
+    ap.add_argument("--t-flat", type=float, default=3000.0)
+    ap.add_argument("--lyap-t", type=float, default=2000.0)
+    ap.add_argument("--max-seconds", type=float, default=3600.0, help="budget of each stage (s)")
+    ap.add_argument("--replay", action="store_true")
+    ap.add_argument("--commit", action="store_true")
     a = ap.parse_args(argv)
-    N = a.links
-    out = Path(a.out) / f"N{N}"
-    memo = study_memo(out / "memo")
+    out = Path(a.out) / f"N{a.links}"
+    memo = nf.study_memo(out / "memo")
     t0 = time.perf_counter()
-    res = {"links": N, "points": []}
 
     def say(m):
         print(f"[{time.perf_counter() - t0:7.0f} s] {m}", file=sys.stderr, flush=True)
 
-    for h in a.h:
-        def fam(hh, M):
-            return ChainSystem(wall_scene(N, hh), M)
+    def replay_memo(key, fn):
+        rec = store.read_json(memo.path(key), expect={"key": key, "fingerprint": memo.fingerprint}, warn=False)
+        if rec is None:
+            raise KeyError("not stored")
+        return rec["value"]
 
-        def fn(h=h):
-            o = periodic_orbit(wall_scene(N, h), raise_on_failure=False)
-            o = refine_orbit(fam, h, o)
-            rec = point_record(h, o)
-            rec["simulation"] = o.info.get("simulation")
-            return rec
-        rec = memo({"what": "start", "links": N, "h": h, "end_drag": "half"}, fn)
-        say(f"h = {h}: orbit P' = {rec['P']:.9g}, {rec['status']}, flatness {rec['flatness']:.3g}, "
-            f"mu {rec['mu'][:3]}, straight-start simulation {rec.get('simulation')}")
-        system = ChainSystem(wall_scene(N, h), rec["steps"])
-        x = np.asarray(rec["vector"])
-        T = rec["T"]
-        rng = np.random.default_rng(0)
-        dx = rng.standard_normal(x.size)
-        y = x + 1e-4 * np.linalg.norm(x) * dx / np.linalg.norm(dx)
-        dist = [float(np.linalg.norm(y - x) / np.linalg.norm(x))]
-        for k in range(a.K):
-            y = system.flow(y, T)
-            dist.append(float(np.linalg.norm(y - x) / np.linalg.norm(x)))
-            say(f"  k = {k + 1}: distance {dist[-1]:.3e}")
-        sc = wall_scene(N, h)
-        sc = sc.with_(run=Run(integrator=sc.run.integrator, dt=sc.run.dt, t_max=a.t_max, sample_dt=sc.run.sample_dt,
-                              window=sc.run.window, steady=Steady(rtol=sc.run.steady.rtol)))
-        r_orbit = system.physical(x)
-        sim = simulate(sc, initial=r_orbit, raise_on_failure=False)
-        wins = [{k: getattr(w, k, None) for k in ("t_end", "Rc_mid", "Rc_mid_spread", "period", "alpha")} for w in
-                (sim.windows if hasattr(sim, "windows") else [])]
-        point = {"h": h, "orbit": {k: v for k, v in rec.items() if k != "vector"}, "contraction": dist,
-                 "contraction_rate": float((dist[-1] / dist[1]) ** (1.0 / max(1, a.K - 1))) if dist[1] > 0 else None,
-                 "sim_from_orbit": {"status": sim.status.code, "t_end": sim.t_end, "P": sim.period,
-                                    "P_err": sim.period_err, "Rc_mid": sim.Rc_mid, "windows": wins}}
-        say(f"  simulate from the orbit: {sim.status.code} at t = {sim.t_end}, P' = {sim.period}")
-        res["points"].append(point)
-        store.write_json(out / "nearly_flat.json", res, indent=1)
-    print(json.dumps(res, indent=1, default=str))
+    summaries = []
+    for h in a.h:
+        if a.replay:
+            pt = {"links": a.links, "h": h}
+            for st in a.stages:  # read what is stored, stage by stage
+                try:
+                    one = nf.run_point(a.links, h, memo=replay_memo, stages=(st,), t_long=a.t_long, t_flat=a.t_flat,
+                                       lyap_t=a.lyap_t)
+                    pt.update({k: v for k, v in one.items() if k not in ("links", "h")})
+                except KeyError:
+                    pass
+        else:
+            pt = nf.run_point(a.links, h, memo=memo, stages=tuple(a.stages), t_long=a.t_long, t_flat=a.t_flat,
+                              lyap_t=a.lyap_t, max_seconds=a.max_seconds, progress=say)
+        s = nf.summary_of(pt)
+        summaries.append(s)
+        v = s["verdict"]
+        say(f"h = {h}: {v['verdict']}: " + "; ".join(v["reasons"]))
+        for k in ("approach", "rate_check", "orbit", "lyapunov", "sim", "on_orbit", "window_emulation", "flat_start"):
+            if k in s:
+                say(f"   {k}: " + json.dumps({kk: vv for kk, vv in s[k].items() if kk not in ("mu",)}, default=str))
+        store.write_json(out / "nearly_flat.json", {"links": a.links, "points": summaries,
+                                                    "solver_fingerprint": memo.fingerprint}, indent=1)
+    if a.commit:
+        path = ROOT / "wavefamily" / "dynamics" / f"nearly_flat_N{a.links}.json"
+        store.write_json(path, {"kind": "nearly_flat_study", "links": a.links, "points": summaries,
+                                "solver_fingerprint": memo.fingerprint, "created": store.utc_now(),
+                                "made_by": "scripts/wall_nearly_flat.py " + " ".join(sys.argv[1:]),
+                                "environment": store.environment()}, indent=None)
+        say(f"committed {path}")
+    print(json.dumps([{"h": s["h"], "verdict": s["verdict"]["verdict"]} for s in summaries], default=str))
 
 
 if __name__ == "__main__":
