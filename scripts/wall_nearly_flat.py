@@ -57,11 +57,11 @@ def main(argv=None):
     for h in a.h:
         if a.replay:
             pt = {"links": a.links, "h": h}
-            for st in a.stages:  # read what is stored, stage by stage
+            for n in range(len(a.stages), 0, -1):  # the stored stages: drop the last until all are found
                 try:
-                    one = nf.run_point(a.links, h, memo=replay_memo, stages=(st,), t_long=a.t_long, t_flat=a.t_flat,
-                                       lyap_t=a.lyap_t)
-                    pt.update({k: v for k, v in one.items() if k not in ("links", "h")})
+                    pt = nf.run_point(a.links, h, memo=replay_memo, stages=tuple(a.stages[:n]), t_long=a.t_long,
+                                      t_flat=a.t_flat, lyap_t=a.lyap_t)
+                    break
                 except KeyError:
                     pass
         else:

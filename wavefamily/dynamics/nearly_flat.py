@@ -42,7 +42,7 @@ import numpy as np
 from wavefamily import store
 from wavefamily._validate import ValidationError, array_real, integer, real
 
-__all__ = ["ApproachFit", "approach_fit", "section_of", "rate_check", "window_test", "verdict", "VERDICTS",
+__all__ = ["ApproachFit", "approach_fit", "section_of", "section_floor", "tail_floor", "rate_check", "window_test", "verdict", "VERDICTS",
            "SWEEP", "SOLVER_MODULES", "study_memo", "run_point", "summary_of"]
 
 #: the paper-setting sweep's stationarity test (wavefamily.figures.wall_period_vs_h, full level)
@@ -102,7 +102,7 @@ def _linfit(x, y):
 
 
 def approach_fit(times, points, *, floor: float = 0.0, floor_factor: float = 10.0, t_skip: float = 0.0,
-                 min_points: int = 6) -> ApproachFit:
+                 t_skip_peak: bool = False, min_points: int = 5) -> ApproachFit:
     """The distances of successive return points and their law of approach.
 
     Parameters
@@ -116,6 +116,8 @@ def approach_fit(times, points, *, floor: float = 0.0, floor_factor: float = 10.
         d_k < floor_factor * floor are not fitted.
     t_skip : float
         Returns before this time are not fitted (the transient far from the attractor).
+    t_skip_peak : bool
+        Also skip the returns up to the largest d_k (the end of the transient).
     min_points : int
         Fewer points above the floor: law "none".
 
@@ -133,6 +135,8 @@ def approach_fit(times, points, *, floor: float = 0.0, floor_factor: float = 10.
     d = np.linalg.norm(np.diff(p, axis=0), axis=1)
     tk = t[1:]
     used = (d > floor_factor * floor) & (d > 0) & (tk >= t_skip)
+    if t_skip_peak and d.size:  # the transient's last large jump (the largest d_k) is not part of the approach
+        used[:int(np.argmax(d)) + 1] = False
     # only the first contiguous run above the floor: once d_k has reached the floor it stays there
     if np.any(used):
         first = int(np.argmax(used))
@@ -165,6 +169,20 @@ def section_of(series, *, axis: int = 1, stride: int = 1):
     s = tip[:, axis]
     level = float(np.median(s[s.size // 2:]))
     return poincare_section(t, s, tip, level=level, direction=1)
+
+
+def tail_floor(distances, *, fraction: float = 0.25, flat: float = 1.0) -> float:
+    """The floor the return distances have settled on: the median of the last ``fraction`` of d_k if
+    that tail is flat (its fitted change of log d over the tail is within +-``flat``), else 0 (still
+    approaching: no floor seen)."""
+    d = np.asarray(distances, float)
+    n = max(5, int(d.size * fraction))
+    if d.size < 2 * n or np.any(d[-n:] <= 0):
+        return 0.0
+    y = np.log(d[-n:])
+    x = np.arange(n, dtype=float)
+    s = np.polyfit(x, y, 1)[0]
+    return float(np.median(d[-n:])) if abs(s * (n - 1)) <= flat else 0.0
 
 
 def section_floor(series, axis: int = 1) -> float:
@@ -281,7 +299,7 @@ def verdict(*, lyap: dict | None, approach: dict | None, orbit: dict | None, on_
       distances do not decay (approach law "none" with no fit, or decay > -1);
     * otherwise "undetermined".
 
-    Returns {"verdict", "reasons": [...], "t_settle", "window_test_blamed"}: window_test_blamed is
+    Returns {"verdict", "reasons": [...], "t_settle", "window_test_blamed", "t_test"}: window_test_blamed is
     True when the orbit is an attractor that settles before t_test and simulate on it still failed
     the window test (the failure is the test's).
     """
@@ -292,7 +310,7 @@ def verdict(*, lyap: dict | None, approach: dict | None, orbit: dict | None, on_
     blamed = None
     if lam is not None and lam.size and lam[0] > max(nsigma * err[0], zero_tol):
         reasons.append(f"lambda_1 = {lam[0]:.3g} +- {err[0]:.2g} > max({nsigma:g} sigma, {zero_tol:g})")
-        return {"verdict": "chaotic", "reasons": reasons, "t_settle": t_settle, "window_test_blamed": False}
+        return {"verdict": "chaotic", "reasons": reasons, "t_settle": t_settle, "window_test_blamed": False, "t_test": t_test}
     if lam is not None:
         reasons.append("lambda = " + ", ".join(f"{a:.3g} +- {b:.2g}" for a, b in zip(lam, err)))
     if orbit and orbit.get("ok") and orbit.get("mu_max", math.inf) < 1.0 and orbit.get("distance", 1.0) <= 1e-3:
@@ -306,7 +324,7 @@ def verdict(*, lyap: dict | None, approach: dict | None, orbit: dict | None, on_
             blamed = (not slow) and (not on_orbit.get("stationary", False))
             reasons.append("simulate started on the orbit: " + ("stationary" if on_orbit.get("stationary") else
                                                                "NOT stationary (the window test fails on the orbit)"))
-        return {"verdict": v, "reasons": reasons, "t_settle": t_settle, "window_test_blamed": blamed}
+        return {"verdict": v, "reasons": reasons, "t_settle": t_settle, "window_test_blamed": blamed, "t_test": t_test}
     if orbit is not None:
         reasons.append(f"no attracting orbit through the final state (ok {orbit.get('ok')}, |mu_max| "
                        f"{orbit.get('mu_max')}, distance {orbit.get('distance')})")
@@ -316,8 +334,8 @@ def verdict(*, lyap: dict | None, approach: dict | None, orbit: dict | None, on_
         if not decaying:
             reasons.append("two exponents consistent with 0 and return distances that do not decay")
             return {"verdict": "quasi-periodic", "reasons": reasons, "t_settle": t_settle,
-                    "window_test_blamed": False}
-    return {"verdict": "undetermined", "reasons": reasons, "t_settle": t_settle, "window_test_blamed": blamed}
+                    "window_test_blamed": False, "t_test": t_test}
+    return {"verdict": "undetermined", "reasons": reasons, "t_settle": t_settle, "window_test_blamed": blamed, "t_test": t_test}
 
 
 # ---- the study: one h, every stage memoised -------------------------------------------------------------
@@ -502,11 +520,19 @@ def summary_of(point: dict, *, t_test: float | None = None) -> dict:
         st = np.asarray(ser["section_times"])
         sp = np.asarray(ser["section_points"])
         if st.size >= 4:
-            fit = approach_fit(st, sp, floor=ser["floor"] if math.isfinite(ser["floor"]) else 0.0,
-                               t_skip=float(st[0]) + 0.1 * float(st[-1] - st[0]))
+            dd = np.linalg.norm(np.diff(sp, axis=0), axis=1)
+            tf = tail_floor(dd)
+            fl = ser["floor"] if math.isfinite(ser["floor"]) else 0.0
+            # the settled tail's level where there is one (the interpolation estimate is an upper bound)
+            fit = approach_fit(st, sp, floor=min(fl, tf) if tf > 0 else fl, t_skip_peak=True)
             ap = fit.record()
             out["approach"] = ap
             out["distances"] = {"t": fit.times.tolist(), "d": fit.distances.tolist(), "used": fit.used.tolist()}
+        spec = ser.get("spectrum") or {}
+        f = np.asarray(spec.get("f", []))
+        keep = f <= 0.25  # P' >= 4: the wave's harmonics; decimated for the figure's table
+        out["plot"] = {"section": np.asarray(ser["section_points"])[-60:].tolist(),
+                       "f": f[keep].tolist(), "psd": np.asarray(spec.get("psd", []))[keep].tolist()}
         out["series"] = {"status": ser["status"], "t_end": ser["t_end"], "t_end_prime": ser["t_end"] * om,
                          "returns": int(st.size), "P_tail": float(np.mean(ser["return_times"][-20:])) if
                          len(ser["return_times"]) >= 20 else math.nan,
