@@ -83,6 +83,7 @@ def main(argv=None):
                                 "made_by": "scripts/wall_nearly_flat.py " + " ".join(sys.argv[1:]),
                                 "environment": store.environment()}, indent=None)
         say(f"committed {path}")
+    print(nf.markdown_table(summaries))
     print(json.dumps([{"h": s["h"], "verdict": s["verdict"]["verdict"]} for s in summaries], default=str))
 
 

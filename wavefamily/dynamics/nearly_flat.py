@@ -42,8 +42,8 @@ import numpy as np
 from wavefamily import store
 from wavefamily._validate import ValidationError, array_real, integer, real
 
-__all__ = ["ApproachFit", "approach_fit", "section_of", "section_floor", "tail_floor", "rate_check", "window_test", "verdict", "VERDICTS",
-           "SWEEP", "SOLVER_MODULES", "study_memo", "run_point", "summary_of"]
+__all__ = ["ApproachFit", "approach_fit", "section_of", "section_floor", "tail_floor", "rate_check", "window_test", "orbit_distance", "verdict", "VERDICTS",
+           "SWEEP", "SOLVER_MODULES", "study_memo", "run_point", "summary_of", "markdown_table"]
 
 #: the paper-setting sweep's stationarity test (wavefamily.figures.wall_period_vs_h, full level)
 SWEEP = {"t_max": 6000.0, "window": 150.0, "rtol": 1e-4}
@@ -450,6 +450,30 @@ def _orbit_stage(links, h, start, max_seconds):
     return rec
 
 
+def orbit_distance(links: int, h: float, orbit: dict, states) -> list:
+    """Relative distances min_t |r - r_orbit(t)| / |r_orbit(t)| of bead positions ``states`` (each (N, 3))
+    from the stored orbit ``orbit`` (a record of the "orbit" stage: vector, steps, T), over one period
+    sampled at its M steps; each state is also compared with its mirror image y -> -y (a symmetry of
+    the wall scene: the wall is the y-z plane and the flow is along z).  Returns [(direct, mirror), ...]."""
+    from wavefamily.orbits.chain import ChainSystem
+
+    sys1 = ChainSystem(_scene(links, h), 1)
+    x = np.asarray(orbit["vector"], float)
+    M = int(orbit["steps"])
+    dt = orbit["T"] / M
+    S = [np.asarray(r, float) for r in states]
+    flip = np.array([1.0, -1.0, 1.0])
+    best = [[math.inf, math.inf] for _ in S]
+    for _ in range(M):
+        r = sys1.physical(x)
+        nr = np.linalg.norm(r)
+        for i, q in enumerate(S):
+            best[i][0] = min(best[i][0], float(np.linalg.norm(q - r) / nr))
+            best[i][1] = min(best[i][1], float(np.linalg.norm(q * flip - r) / nr))
+        x = sys1.flow(x, dt)
+    return [tuple(b) for b in best]
+
+
 def run_point(links: int, h: float, *, memo=None, t_long: float = SWEEP["t_max"], t_flat: float = 3000.0,
               lyap_t: float = 2000.0, lyap_k: int = 3, stages=("series", "sim", "orbit", "on_orbit", "lyapunov",
                                                                     "flat"),
@@ -595,7 +619,10 @@ def summary_of(point: dict, *, t_test: float | None = None) -> dict:
         a = np.asarray(fl["section_points"])
         b = np.asarray(ser["section_points"])
         if a.shape[0] >= 2 and b.shape[0] >= 2:
+            dist = (orbit_distance(point["links"], point["h"], orb, [fl["final_state"]])[0]
+                    if orb and fl.get("final_state") else (math.nan, math.nan))
             out["flat_start"] = {"status": fl["status"], "t_end": fl["t_end"],
+                                 "orbit_distance": dist[0], "mirror_orbit_distance": dist[1],
                                  "final_section_distance": float(np.linalg.norm(a[-1] - b[-1])),
                                  "P_tail": float(np.mean(fl["return_times"][-20:])) if len(fl["return_times"]) >= 20
                                  else math.nan,
@@ -610,3 +637,36 @@ def _check():  # pragma: no cover - import-time sanity of the public names
     for n in __all__:
         if n not in globals():
             raise ValidationError("__all__", n, "a defined name")
+
+
+def markdown_table(summaries) -> str:
+    """The study's per-h table (markdown) from :func:`summary_of` results, for docs/nearly_flat.md."""
+    def f(x, fmt):
+        return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
+
+    rows = ["| h | verdict | P' | abs(mu_max) | lambda_1, lambda_2, lambda_3 (omega0) | log abs(mu_max) / P' | approach rate "
+            "(law) | sweep run from straight | run started on the orbit | window test emulated on the orbit: "
+            "max Rc change | Rc'_mid on the orbit min .. max | flat start ends on |",
+            "|" + "---|" * 12]
+    for q in sorted(summaries, key=lambda q: q["h"]):
+        o, ly, ap, rc = q.get("orbit") or {}, q.get("lyapunov") or {}, q.get("approach") or {}, q.get("rate_check") or {}
+        lam = ", ".join(f"{a:.2g} +- {b:.1g}" for a, b in zip(ly.get("exponents", []), ly.get("errors", []))) or "-"
+        sim, on = q.get("sim") or {}, q.get("on_orbit") or {}
+        em = q.get("window_emulation") or {}
+        fl = q.get("flat_start") or {}
+        fl_s = "-"
+        if fl:
+            d, m = fl.get("orbit_distance", math.nan), fl.get("mirror_orbit_distance", math.nan)
+            fl_s = (f"the orbit ({d:.1g})" if d <= 1e-3 else f"its mirror y -> -y ({m:.1g})" if m <= 1e-3 else
+                    f"elsewhere ({min(d, m):.2g})")
+        rows.append("| " + " | ".join([
+            f"{q['h']:g}", q["verdict"]["verdict"], f(o.get("P"), ".8g"), f(o.get("mu_max"), ".4g"), lam,
+            f(rc.get("predicted"), ".4g"),
+            (f"{f(ap.get('rate'), '.4g')} +- {f(ap.get('rate_err'), '.1g')} ({ap.get('law')})" if ap else "-"),
+            (f"{sim['status']} at t = {sim['t_end']:g}" if sim else "-"),
+            (f"{on['status']} at t = {on['t_end']:g}" if on else "-"),
+            f(em.get("max_Rc_change"), ".2g"),
+            (f"{o['Rc_min_prime']:.3g} .. {o['Rc_max_prime']:.3g}" if o.get("Rc_min_prime") is not None else "-"),
+            fl_s]) + " |")
+    return "\n".join(rows)
+

@@ -21,6 +21,7 @@ FIGURES = [
     "wavefamily.figures.work_precision",     # error against wall time, every method, one run
     "wavefamily.figures.obstacles_chaos",    # lambda_max near a post / among posts (issue 11)
     "wavefamily.figures.wall_multipliers",   # Floquet multipliers of the wall orbits along h (issue 10)
+    "wavefamily.figures.wall_nearly_flat",   # the wall's nearly flat states: orbits, approach, window test (10, 11)
     "wavefamily.figures.forest_flow",        # flow driven by one filament and a small forest, tracer MSD (issue 12)
 ]
 
