@@ -76,9 +76,14 @@ def main(argv=None):
                 say(f"   {k}: " + json.dumps({kk: vv for kk, vv in s[k].items() if kk not in ("mu",)}, default=str))
         store.write_json(out / "nearly_flat.json", {"links": a.links, "points": summaries,
                                                     "solver_fingerprint": memo.fingerprint}, indent=1)
+    controls = nf.control_orbits(a.links)  # the window test emulated on the committed branch ends
+    for c in controls:
+        say(f"control {c['branch']} h = {c['h']:.6g}: Rc' {c['Rc_min']:.3g} .. {c['Rc_max']:.3g}, window test on the "
+            f"exact orbit: median change {c['median_Rc_change']:.2g}, pass fraction {c['pass_fraction']:.2f}")
     if a.commit:
         path = ROOT / "wavefamily" / "dynamics" / f"nearly_flat_N{a.links}.json"
         store.write_json(path, {"kind": "nearly_flat_study", "links": a.links, "points": summaries,
+                                "controls": controls,
                                 "solver_fingerprint": memo.fingerprint, "created": store.utc_now(),
                                 "made_by": "scripts/wall_nearly_flat.py " + " ".join(sys.argv[1:]),
                                 "environment": store.environment()}, indent=None)

@@ -43,6 +43,27 @@ def test_committed_verdicts_are_those_of_their_numbers(committed):
         assert fig.verdicts(bad)[f"verdict_{num['h'][i]:g}"] == fig.VERDICT_CODE["slowly attracting periodic"]
 
 
+def test_figure_quick_level_reads_the_committed_study_and_plots(committed, tmp_path):
+    """Quick level: one row per committed h (nothing simulated), and the provenance names the solvers'
+    fingerprint of the committed study."""
+    from wavefamily.figures._framework import Context
+
+    data = fig.compute(fig.params("quick"), Context("t", tmp_path, stream=None, fingerprint="t"))
+    assert data.tables["points"]["h"].size == len(committed["points"])
+    assert data.meta["provenance"]["solver_fingerprint"] == committed["solver_fingerprint"]
+
+
+@pytest.mark.slow
+def test_figure_plots_from_its_data(committed, tmp_path):
+    """The plot writes its PNG and PDF from the data alone (slow: ~5 s of CPU in matplotlib)."""
+    from wavefamily.figures._framework import Context
+
+    data = fig.compute(fig.params("quick"), Context("t", tmp_path, stream=None, fingerprint="t"))
+    fig.plot(data, tmp_path / "wall_nearly_flat")
+    assert (tmp_path / "wall_nearly_flat.png").stat().st_size > 0
+    assert (tmp_path / "wall_nearly_flat.pdf").stat().st_size > 0
+
+
 @pytest.mark.slow
 def test_64_links_h042_orbit_approach_and_window_test(tmp_path):
     """h = 0.42, 64 links (the sweeps' nearly flat state): from a t = 1500 run, shooting converges

@@ -181,10 +181,26 @@ def compute(p: dict, ctx) -> FigureData:
         ours="yes" if v["chaos"] else "no: " + ("every h a periodic orbit" if v["all_periodic"] else
                                                 "no h chaotic (see the verdicts per h)"),
         uncertainty=None, method="lambda_1 > max(4 sigma, 0.005 omega0) at some h", agrees=None))
+    em = [(q["h"], q.get("window_emulation")) for q in pts if q.get("window_emulation")]
+    ctl = [] if st is None else st.get("controls", [])
+    if em:
+        comps.append(Comparison(
+            statement="why the sweeps never called the nearly flat states stationary: the window test on the exact "
+                      "orbit (fraction of consecutive window pairs with Rc_mid and P' changes <= rtol 1e-4)",
+            paper="not stationary to 1e-4 by t = 6000 (our full-level sweep, 128 links)",
+            ours="; ".join(f"h = {h:g}: median Rc_mid change {e['median_Rc_change']:.2g}, pass fraction "
+                           f"{e['pass_fraction']:.2f}" for h, e in em)
+            + ("; controls (stationary in the sweeps): " + "; ".join(
+                f"{c['branch']} h = {c['h']:.4g}: {c['median_Rc_change']:.2g}, {c['pass_fraction']:.2f}" for c in ctl)
+               if ctl else ""),
+            uncertainty=None,
+            method="wavefamily.dynamics.nearly_flat.window_test: simulate's Period and RcMid observables on one recorded "
+                   "period of the shot orbit, periodically extended over t_max / window = 40 windows (no dynamics)",
+            agrees=None))
     prov = None if st is None else st.get("provenance")
     meta = {"level_note": ("the committed 64-link study (no simulation in this run; scripts/wall_nearly_flat.py)"
                            if p["source"] == "committed" else "the 64-link study computed"),
-            "provenance": prov, "verdict_codes": VERDICT_CODE, "verdict_numbers": num, "verdicts": v,
+            "provenance": prov, "controls": ctl, "verdict_codes": VERDICT_CODE, "verdict_numbers": num, "verdicts": v,
             "per_h": [{"h": q["h"], "verdict": q["verdict"], "sim": q.get("sim"), "on_orbit": q.get("on_orbit"),
                        "window_emulation": q.get("window_emulation"), "rate_check": q.get("rate_check"),
                        "approach": q.get("approach"), "flat_start": q.get("flat_start")} for q in pts]}
@@ -224,6 +240,8 @@ def plot(data: FigureData, stem) -> None:
         sel = m["h"] == h
         if np.any(sel):
             ax[1, 1].plot(m["re"][sel], m["im"][sel], "o", ms=4, color=col[h], label=f"h = {h:g}")
+    if d["t"].size:  # the approach takes a few hundred omega0 t; the rest is the floor
+        ax[0, 0].set_xlim(0.0, min(float(d["t"].max()), 1500.0))
     ax[0, 0].set_xlabel(r"$\omega_0 t$")
     ax[0, 0].set_ylabel(r"$|p_{k+1} - p_k|/\rho_0$")
     ax[0, 0].set_title("successive Poincare returns (dashed: slope log|mu_max|/P')", fontsize=9)
