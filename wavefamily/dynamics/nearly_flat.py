@@ -42,8 +42,8 @@ import numpy as np
 from wavefamily import store
 from wavefamily._validate import ValidationError, array_real, integer, real
 
-__all__ = ["ApproachFit", "approach_fit", "section_of", "section_floor", "tail_floor", "rate_check", "window_test", "orbit_distance", "verdict", "VERDICTS",
-           "SWEEP", "SOLVER_MODULES", "study_memo", "run_point", "summary_of", "markdown_table"]
+__all__ = ["ApproachFit", "approach_fit", "section_of", "section_floor", "tail_floor", "rate_check", "window_test", "orbit_distance", "orbit_period", "control_orbits", "verdict", "VERDICTS",
+           "SWEEP", "SOLVER_MODULES", "study_memo", "run_point", "summary_of", "markdown_table", "flat_start", "N_WINDOWS"]
 
 #: the paper-setting sweep's stationarity test (wavefamily.figures.wall_period_vs_h, full level)
 SWEEP = {"t_max": 6000.0, "window": 150.0, "rtol": 1e-4}
@@ -264,9 +264,9 @@ def window_test(t, rows, period: float, *, window: float, sample_dt: float, link
         rs = rc_obs.window(ps.get("span"))
         rc.append(rs["Rc_mid"])
         P.append(ps["period"])
-    rc, P = np.asarray(rc), np.asarray(P)
-    return {"Rc_mid": rc, "period": P, "Rc_change": np.abs(np.diff(rc)) / np.abs(rc[1:]),
-            "period_change": np.abs(np.diff(P)) / np.abs(P[1:])}
+    rca, Pa = np.asarray(rc), np.asarray(P)
+    return {"Rc_mid": rca, "period": Pa, "Rc_change": np.abs(np.diff(rca)) / np.abs(rca[1:]),
+            "period_change": np.abs(np.diff(Pa)) / np.abs(Pa[1:])}
 
 
 # ---- the verdict --------------------------------------------------------------------------------------
@@ -304,14 +304,14 @@ def verdict(*, lyap: dict | None, approach: dict | None, orbit: dict | None, on_
     the window test (the failure is the test's).
     """
     reasons = []
-    lam = np.asarray(lyap["exponents"], float) if lyap else None
-    err = np.asarray(lyap["errors"], float) if lyap else None
+    lam = np.asarray(lyap["exponents"], float) if lyap else np.zeros(0)
+    err = np.asarray(lyap["errors"], float) if lyap else np.zeros(0)
     t_settle = math.nan
     blamed = None
-    if lam is not None and lam.size and lam[0] > max(nsigma * err[0], zero_tol):
+    if lam.size and lam[0] > max(nsigma * err[0], zero_tol):
         reasons.append(f"lambda_1 = {lam[0]:.3g} +- {err[0]:.2g} > max({nsigma:g} sigma, {zero_tol:g})")
         return {"verdict": "chaotic", "reasons": reasons, "t_settle": t_settle, "window_test_blamed": False, "t_test": t_test}
-    if lam is not None:
+    if lam.size:
         reasons.append("lambda = " + ", ".join(f"{a:.3g} +- {b:.2g}" for a, b in zip(lam, err)))
     if orbit and orbit.get("ok") and orbit.get("mu_max", math.inf) < 1.0 and orbit.get("distance", 1.0) <= 1e-3:
         mu = float(orbit["mu_max"])
@@ -328,7 +328,7 @@ def verdict(*, lyap: dict | None, approach: dict | None, orbit: dict | None, on_
     if orbit is not None:
         reasons.append(f"no attracting orbit through the final state (ok {orbit.get('ok')}, |mu_max| "
                        f"{orbit.get('mu_max')}, distance {orbit.get('distance')})")
-    if lam is not None and lam.size >= 2 and np.all(np.abs(lam[:2]) <= np.maximum(nsigma * err[:2], zero_tol)):
+    if lam.size >= 2 and np.all(np.abs(lam[:2]) <= np.maximum(nsigma * err[:2], zero_tol)):
         ap = approach or {}
         decaying = ap.get("law") not in (None, "none") and ap.get("decay", 0.0) <= -1.0
         if not decaying:
@@ -474,6 +474,64 @@ def orbit_distance(links: int, h: float, orbit: dict, states) -> list:
     return [tuple(b) for b in best]
 
 
+def orbit_period(links: int, h: float, vector, steps: int, T: float) -> dict:
+    """One period of a stored orbit of the wall scene (its flow-map state ``vector``, ``steps`` M, period
+    T), every step: times (M,), the Rc_mid rows (M, 3, 3) (beads N/2 - 2 .. N/2) and Rc_mid (M,) in b's
+    units."""
+    from wavefamily.chain.model import circumradius
+    from wavefamily.orbits.chain import ChainSystem
+
+    sys1 = ChainSystem(_scene(links, h), 1)
+    x = np.asarray(vector, float)
+    M = integer("steps", steps, 1)
+    dt = real("T", T, 0.0, lo_open=True) / M
+    j = links // 2
+    t, rows, rc = np.arange(M) * dt, np.empty((M, 3, 3)), np.empty(M)
+    for i in range(M):
+        r = sys1.physical(x)
+        rows[i] = r[j - 2:j + 1]
+        rc[i] = circumradius(r[j - 2], r[j - 1], r[j])
+        x = sys1.flow(x, dt)
+    return {"t": t, "rows": rows, "Rc": rc, "rho0": sys1.model.rho0, "sample_dt": sys1.scene.run.sample_dt,
+            "b": sys1.scene.filament.b}
+
+
+#: windows emulated: the sweep's t_max / window
+N_WINDOWS = int(SWEEP["t_max"] / SWEEP["window"])
+
+
+def _window_stats(wt) -> dict:
+    """Statistics of an emulated window test: the largest and median relative change of Rc_mid and
+    of the period between consecutive windows, and the fraction of consecutive pairs that pass
+    (both changes <= rtol: the test stops at the first such pair)."""
+    rc, pc = np.asarray(wt["Rc_change"]), np.asarray(wt["period_change"])
+    ok = (rc <= SWEEP["rtol"]) & (pc <= SWEEP["rtol"])
+    return {"max_Rc_change": float(rc.max()), "median_Rc_change": float(np.median(rc)),
+            "max_period_change": float(pc.max()), "pass_fraction": float(ok.mean()),
+            "first_pass_window": int(np.argmax(ok)) + 1 if ok.any() else None}
+
+
+def control_orbits(links: int = 64) -> list:
+    """The window test emulated (:func:`window_test`) on the last orbit of each branch of the committed
+    wall study (``wavefamily/orbits/wall_study_N{links}.json``: the flat wave, the flattened helix up
+    and down): the controls, states that the sweeps did call stationary.  Returns one dict per branch:
+    branch, h, P, Rc_min/Rc_max (units of rho0), max_Rc_change, max_period_change."""
+    from wavefamily.orbits.wall import load_study
+
+    s = load_study(links)
+    out = []
+    for name, b in ({} if s is None else s["branches"]).items():
+        if not b.get("last_vector") or not b["points"]:
+            continue
+        p = b["points"][-1]
+        op = orbit_period(links, p["h"], b["last_vector"], p["steps"], p["T"])
+        wt = window_test(op["t"], op["rows"], p["T"], window=SWEEP["window"], sample_dt=op["sample_dt"], links=links,
+                         b=op["b"], n_windows=N_WINDOWS)
+        out.append({"branch": name, "h": p["h"], "P": p["P"], "Rc_min": float(op["Rc"].min() / op["rho0"]),
+                    "Rc_max": float(op["Rc"].max() / op["rho0"]), **_window_stats(wt)})
+    return out
+
+
 def run_point(links: int, h: float, *, memo=None, t_long: float = SWEEP["t_max"], t_flat: float = 3000.0,
               lyap_t: float = 2000.0, lyap_k: int = 3, stages=("series", "sim", "orbit", "on_orbit", "lyapunov",
                                                                     "flat"),
@@ -586,14 +644,10 @@ def summary_of(point: dict, *, t_test: float | None = None) -> dict:
             sc = _scene(point["links"], point["h"])
             wt = window_test(np.asarray(orb["period_t"]), np.asarray(orb["period_rows"]), orb["T"],
                              window=SWEEP["window"], sample_dt=sc.run.sample_dt, links=point["links"],
-                             b=sc.filament.b, n_windows=8)
+                             b=sc.filament.b, n_windows=N_WINDOWS)
             rho0 = ser["rho0"] if ser else 1.0
-            out["window_emulation"] = {"Rc_mid_prime": (wt["Rc_mid"] / rho0).tolist(),
-                                       "max_Rc_change": float(np.max(wt["Rc_change"])),
-                                       "max_period_change": float(np.max(wt["period_change"])),
-                                       "rtol": SWEEP["rtol"],
-                                       "passes": bool(np.max(wt["Rc_change"]) <= SWEEP["rtol"]
-                                                      and np.max(wt["period_change"]) <= SWEEP["rtol"])}
+            out["window_emulation"] = {"Rc_mid_prime": (wt["Rc_mid"] / rho0).tolist(), "rtol": SWEEP["rtol"],
+                                       **_window_stats(wt)}
     for name in ("sim", "on_orbit"):
         s = point.get(name)
         if s:

@@ -105,18 +105,26 @@ def _g(d, *keys, default=math.nan):
     return d
 
 
+def _extend(table: dict, h: float, **columns) -> None:
+    """Append equal-length columns (and h for each row) to a table of lists."""
+    n = len(next(iter(columns.values())))
+    table["h"].extend([h] * n)
+    for k, v in columns.items():
+        table[k].extend(float(x) for x in v)
+
+
 def compute(p: dict, ctx) -> FigureData:
     st = _study(p, ctx)
     pts = [] if st is None else sorted(st["points"], key=lambda q: q["h"])
-    cols = {k: [] for k in ("h", "verdict", "P", "mu_max", "lambda1", "lambda1_err", "lambda2", "lambda2_err",
+    cols: dict[str, list] = {k: [] for k in ("h", "verdict", "P", "mu_max", "lambda1", "lambda1_err", "lambda2", "lambda2_err",
                             "lambda3", "lambda3_err", "rate", "rate_err", "rate_predicted", "t_settle",
                             "sim_stationary", "on_orbit_stationary", "emulation_Rc_change", "Rc_min", "Rc_max",
                             "flatness", "distance", "flat_start_distance")}
-    dist = {k: [] for k in ("h", "t", "d", "used")}
-    sec = {k: [] for k in ("h", "x", "y", "z")}
-    spec = {k: [] for k in ("h", "f", "psd")}
-    mult = {k: [] for k in ("h", "re", "im")}
-    num = {k: [] for k in ("h", "lambda", "lambda_err", "orbit_ok", "mu_max", "P", "distance",
+    dist: dict[str, list] = {k: [] for k in ("h", "t", "d", "used")}
+    sec: dict[str, list] = {k: [] for k in ("h", "x", "y", "z")}
+    spec: dict[str, list] = {k: [] for k in ("h", "f", "psd")}
+    mult: dict[str, list] = {k: [] for k in ("h", "re", "im")}
+    num: dict[str, list] = {k: [] for k in ("h", "lambda", "lambda_err", "orbit_ok", "mu_max", "P", "distance",
                            "on_orbit_stationary", "t_test", "approach_law", "approach_decay")}
     for q in pts:
         h = q["h"]
@@ -135,14 +143,13 @@ def compute(p: dict, ctx) -> FigureData:
                "flat_start_distance": _g(q, "flat_start", "final_section_distance")}
         for k, v in row.items():
             cols[k].append(float(v))
-        for t, d, u in zip(*(q.get("distances", {}).get(k, []) for k in ("t", "d", "used"))):
-            dist["h"].append(h), dist["t"].append(t), dist["d"].append(d), dist["used"].append(float(u))
-        for x, y, z in q.get("plot", {}).get("section", []):
-            sec["h"].append(h), sec["x"].append(x), sec["y"].append(y), sec["z"].append(z)
-        for f, s in zip(q.get("plot", {}).get("f", []), q.get("plot", {}).get("psd", [])):
-            spec["h"].append(h), spec["f"].append(f), spec["psd"].append(s)
-        for re_, im_ in _g(q, "orbit", "mu", default=[]):
-            mult["h"].append(h), mult["re"].append(re_), mult["im"].append(im_)
+        dd = q.get("distances", {})
+        _extend(dist, h, t=dd.get("t", []), d=dd.get("d", []), used=[float(u) for u in dd.get("used", [])])
+        sp_ = np.asarray(q.get("plot", {}).get("section", []), float).reshape(-1, 3)
+        _extend(sec, h, x=sp_[:, 0], y=sp_[:, 1], z=sp_[:, 2])
+        _extend(spec, h, f=q.get("plot", {}).get("f", []), psd=q.get("plot", {}).get("psd", []))
+        mu_ = np.asarray(_g(q, "orbit", "mu", default=[]), float).reshape(-1, 2)
+        _extend(mult, h, re=mu_[:, 0], im=mu_[:, 1])
         orb = q.get("orbit")
         num["h"].append(h)
         num["lambda"].append(q["lyapunov"]["exponents"] if q.get("lyapunov") else None)
@@ -169,7 +176,7 @@ def compute(p: dict, ctx) -> FigureData:
                 + f"; sweep-setting run from straight: {_g(q, 'sim', 'status', default='-')}"
                 + f"; started on the orbit: {_g(q, 'on_orbit', 'status', default='-')}")
         comps.append(Comparison(
-            statement=f"what the nearly flat state is at h = {h:g}, {st['links']} links (sweeps: not stationary "
+            statement=f"what the nearly flat state is at h = {h:g}, {p['links']} links (sweeps: not stationary "
                       f"by t = 6000)", paper="not stated (the paper: 'almost completely flat', sine-like)",
             ours=ours, uncertainty=_g(q, "lyapunov", "errors", default=[None])[0],
             method=("k = 3 Lyapunov exponents (tangent propagation + QR, block error bars), Poincare return "
