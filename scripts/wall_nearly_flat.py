@@ -89,6 +89,8 @@ def main(argv=None):
                                 "environment": store.environment()}, indent=None)
         say(f"committed {path}")
     print(nf.markdown_table(summaries))
+    print()
+    print(nf.markdown_window_table(summaries, controls))
     print(json.dumps([{"h": s["h"], "verdict": s["verdict"]["verdict"]} for s in summaries], default=str))
 
 

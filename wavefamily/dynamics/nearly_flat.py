@@ -43,7 +43,7 @@ from wavefamily import store
 from wavefamily._validate import ValidationError, array_real, integer, real
 
 __all__ = ["ApproachFit", "approach_fit", "section_of", "section_floor", "tail_floor", "rate_check", "window_test", "orbit_distance", "orbit_period", "control_orbits", "verdict", "VERDICTS",
-           "SWEEP", "SOLVER_MODULES", "study_memo", "run_point", "summary_of", "markdown_table", "flat_start", "N_WINDOWS"]
+           "SWEEP", "SOLVER_MODULES", "study_memo", "run_point", "summary_of", "markdown_table", "markdown_window_table", "flat_start", "N_WINDOWS"]
 
 #: the paper-setting sweep's stationarity test (wavefamily.figures.wall_period_vs_h, full level)
 SWEEP = {"t_max": 6000.0, "window": 150.0, "rtol": 1e-4}
@@ -527,7 +527,7 @@ def control_orbits(links: int = 64) -> list:
         op = orbit_period(links, p["h"], b["last_vector"], p["steps"], p["T"])
         wt = window_test(op["t"], op["rows"], p["T"], window=SWEEP["window"], sample_dt=op["sample_dt"], links=links,
                          b=op["b"], n_windows=N_WINDOWS)
-        out.append({"branch": name, "h": p["h"], "P": p["P"], "Rc_min": float(op["Rc"].min() / op["rho0"]),
+        out.append({"branch": name, "links": links, "h": p["h"], "P": p["P"], "Rc_min": float(op["Rc"].min() / op["rho0"]),
                     "Rc_max": float(op["Rc"].max() / op["rho0"]), **_window_stats(wt)})
     return out
 
@@ -722,5 +722,21 @@ def markdown_table(summaries) -> str:
             f(em.get("max_Rc_change"), ".2g"),
             (f"{o['Rc_min_prime']:.3g} .. {o['Rc_max_prime']:.3g}" if o.get("Rc_min_prime") is not None else "-"),
             fl_s]) + " |")
+    return "\n".join(rows)
+
+
+def markdown_window_table(summaries, controls=()) -> str:
+    """The window test emulated on each orbit (markdown): the study's points (:func:`summary_of`) and
+    the controls (:func:`control_orbits`)."""
+    rows = ["| state | links | h | P' | Rc'_mid on the orbit min .. max | median / max Rc_mid change between windows "
+            "| max P' change | pass fraction (of 39 pairs) |", "|" + "---|" * 8]
+    items = [(f"nearly flat ({q['verdict']['verdict']})", q["links"], q["h"], (q.get("orbit") or {}).get("P"),
+              (q.get("orbit") or {}).get("Rc_min_prime"), (q.get("orbit") or {}).get("Rc_max_prime"),
+              q["window_emulation"]) for q in summaries if q.get("window_emulation")]
+    items += [(f"control: {c['branch']} branch end", c.get("links", "-"), c["h"], c["P"], c["Rc_min"], c["Rc_max"], c)
+              for c in controls]
+    for name, N, h, P, lo, hi, e in sorted(items, key=lambda r: (str(r[1]), r[2])):
+        rows.append(f"| {name} | {N} | {h:.4g} | {P:.8g} | {lo:.3g} .. {hi:.3g} | {e['median_Rc_change']:.2g} / "
+                    f"{e['max_Rc_change']:.2g} | {e['max_period_change']:.1g} | {e['pass_fraction']:.2f} |")
     return "\n".join(rows)
 
