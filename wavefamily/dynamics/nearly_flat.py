@@ -637,7 +637,7 @@ def summary_of(point: dict, *, t_test: float | None = None) -> dict:
         orbit_num["Rc_min_prime"] = float(rc.min() / ser["rho0"]) if ser else float(rc.min())
         orbit_num["Rc_max_prime"] = float(rc.max() / ser["rho0"]) if ser else float(rc.max())
         out["orbit"] = orbit_num
-        if ap is not None and ap["law"] == "exponential" and 0 < orb["max_mu"]:
+        if ap is not None and math.isfinite(ap["rate"]) and 0 < orb["max_mu"]:
             out["rate_check"] = rate_check(ap["rate"], ap["rate_err"], orb["max_mu"], orb["P"])
         # the window test on the exact orbit, no dynamics: the orbit's middle rows periodically extended
         if orb.get("period_rows"):
@@ -698,8 +698,8 @@ def markdown_table(summaries) -> str:
     def f(x, fmt):
         return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
 
-    rows = ["| h | verdict | P' | abs(mu_max) | lambda_1, lambda_2, lambda_3 (omega0) | log abs(mu_max) / P' | approach rate "
-            "(law) | sweep run from straight | run started on the orbit | window test emulated on the orbit: "
+    rows = ["| h | verdict | P' | abs(mu_max) | lambda_1, lambda_2, lambda_3 (omega0) | log abs(mu_max) / P' | approach: exponential rate "
+            "(fit rms in log d; the algebraic fit t^p) | sweep run from straight | run started on the orbit | window test emulated on the orbit: "
             "max Rc change | Rc'_mid on the orbit min .. max | flat start ends on |",
             "|" + "---|" * 12]
     for q in sorted(summaries, key=lambda q: q["h"]):
@@ -716,7 +716,9 @@ def markdown_table(summaries) -> str:
         rows.append("| " + " | ".join([
             f"{q['h']:g}", q["verdict"]["verdict"], f(o.get("P"), ".8g"), f(o.get("mu_max"), ".4g"), lam,
             f(rc.get("predicted"), ".4g"),
-            (f"{f(ap.get('rate'), '.4g')} +- {f(ap.get('rate_err'), '.1g')} ({ap.get('law')})" if ap else "-"),
+            (f"{f(ap.get('rate'), '.4g')} +- {f(ap.get('rate_err'), '.1g')} (rms {f(ap.get('rms_exp'), '.2f')}; "
+             f"algebraic: p = {f(ap.get('exponent'), '.3g')}, rms {f(ap.get('rms_alg'), '.2f')}; {ap.get('n_used')} returns)"
+             if ap else "-"),
             (f"{sim['status']} at t = {sim['t_end']:g}" if sim else "-"),
             (f"{on['status']} at t = {on['t_end']:g}" if on else "-"),
             f(em.get("max_Rc_change"), ".2g"),
