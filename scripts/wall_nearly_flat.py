@@ -11,7 +11,9 @@ window tests, the verdict).  Writes OUT/N{links}/nearly_flat.json (sealed; all s
 
 --replay: only the stored stages (nothing computed).  --commit: also write the summaries (with the solvers'
 fingerprint and the command) to wavefamily/dynamics/nearly_flat_N{links}.json, which the figure
-``wall_nearly_flat`` reads at the quick level.
+``wall_nearly_flat`` reads at the quick level; a committed file of the same solver fingerprint is merged
+(this run's h replace its points, the others are kept: runs with other settings per h, e.g. a shorter
+t_long at one h, are committed one after the other).
 """
 
 import argparse
@@ -82,7 +84,15 @@ def main(argv=None):
             f"exact orbit: median change {c['median_Rc_change']:.2g}, pass fraction {c['pass_fraction']:.2f}")
     if a.commit:
         path = ROOT / "wavefamily" / "dynamics" / f"nearly_flat_N{a.links}.json"
-        store.write_json(path, {"kind": "nearly_flat_study", "links": a.links, "points": summaries,
+        old = store.read_json(path, warn=False)
+        made = [a_.get("made_by") for a_ in (old or {}).get("runs", [])]
+        if old is not None and old.get("solver_fingerprint") == memo.fingerprint:  # merge: this run's h replace
+            mine = {s_["h"] for s_ in summaries}
+            summaries = sorted([q for q in old["points"] if q["h"] not in mine] + summaries, key=lambda q: q["h"])
+        else:
+            made = []
+        made.append({"made_by": "scripts/wall_nearly_flat.py " + " ".join(sys.argv[1:]), "h": a.h})
+        store.write_json(path, {"kind": "nearly_flat_study", "links": a.links, "points": summaries, "runs": made,
                                 "controls": controls,
                                 "solver_fingerprint": memo.fingerprint, "created": store.utc_now(),
                                 "made_by": "scripts/wall_nearly_flat.py " + " ".join(sys.argv[1:]),
