@@ -75,7 +75,7 @@ def load_committed(links: int, folder=None) -> dict | None:
     if rec is None:
         return None
     now = store.fingerprint(*SOLVER_MODULES)
-    rec["provenance"] = {"created": rec.get("created"), "made_by": rec.get("made_by"),
+    rec["provenance"] = {"created": rec.get("created"), "made_by": rec.get("runs", rec.get("made_by")),
                          "solver_fingerprint": rec.get("solver_fingerprint"), "current_fingerprint": now,
                          "current": rec.get("solver_fingerprint") == now}
     return rec
