@@ -85,7 +85,7 @@ def main(argv=None):
     if a.commit:
         path = ROOT / "wavefamily" / "dynamics" / f"nearly_flat_N{a.links}.json"
         old = store.read_json(path, warn=False)
-        made = [a_.get("made_by") for a_ in (old or {}).get("runs", [])]
+        made = list((old or {}).get("runs", []))
         if old is not None and old.get("solver_fingerprint") == memo.fingerprint:  # merge: this run's h replace
             mine = {s_["h"] for s_ in summaries}
             summaries = sorted([q for q in old["points"] if q["h"] not in mine] + summaries, key=lambda q: q["h"])
