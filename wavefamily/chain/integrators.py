@@ -23,14 +23,55 @@ used by a step (at N = 64-128 a thread pool only adds overhead); nothing is set 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.linalg import lapack
 
-__all__ = ["RK4", "IMEXEuler", "SBDF2", "INTEGRATORS", "StepTooLarge"]
+__all__ = ["RK4", "IMEXEuler", "SBDF2", "AdaptiveSBDF2", "INTEGRATORS", "StepTooLarge", "StepSizeTooSmall",
+           "sbdf2_coefficients", "lagrange_weights"]
 
 
 class StepTooLarge(ValueError):
     """dt exceeds an explicit scheme's linear stability limit."""
+
+
+def sbdf2_coefficients(omega: float) -> tuple[float, float, float, float, float]:
+    """Coefficients of the variable-step SBDF2 step of size dt after a step dt / omega.
+
+    With t_{n+1} - t_n = dt and t_n - t_{n-1} = dt / omega, the second-order backward
+    difference at t_{n+1} and the linear extrapolation of the explicit terms to t_{n+1} are::
+
+        (a0 y_{n+1} - a1 y_n + a2 y_{n-1}) / dt = F(y_{n+1}) + e1 g_n - e2 g_{n-1},
+        a0 = (1 + 2 omega) / (1 + omega),  a1 = 1 + omega,  a2 = omega^2 / (1 + omega),
+        e1 = 1 + omega,  e2 = omega.
+
+    Derivation: differentiate the quadratic through (t_{n-1}, y_{n-1}), (t_n, y_n),
+    (t_{n+1}, y_{n+1}) at t_{n+1} (a0 - a1 + a2 = 0, consistency; exact for y = t, t^2), and
+    extrapolate the line through (t_{n-1}, g_{n-1}), (t_n, g_n) to t_{n+1}.  omega = 1 gives the
+    constant-step SBDF2 (3/2, 2, 1/2, 2, 1).  The scheme is zero-stable for omega < 1 + sqrt(2);
+    :class:`AdaptiveSBDF2` keeps omega <= 2.  Returns (a0, a1, a2, e1, e2).
+    """
+    w = float(omega)
+    return (1.0 + 2.0 * w) / (1.0 + w), 1.0 + w, w * w / (1.0 + w), 1.0 + w, w
+
+
+def lagrange_weights(nodes, t: float) -> tuple[float, ...]:
+    """Weights l_j(t) of the Lagrange polynomial through ``nodes`` (times): sum_j l_j(t) y_j is
+    the interpolant (or extrapolant) at ``t``.  Used for the predictor of the error estimate and
+    for the dense output of :class:`AdaptiveSBDF2`."""
+    out = []
+    for j, tj in enumerate(nodes):
+        w = 1.0
+        for k, tk in enumerate(nodes):
+            if k != j:
+                w *= (t - tk) / (tj - tk)
+        out.append(w)
+    return tuple(out)
+
+
+class StepSizeTooSmall(FloatingPointError):
+    """The error-controlled step fell below its lower bound dt_min."""
 
 
 class _LinearSolve:
@@ -255,6 +296,227 @@ class SBDF2(_Base):
         self.n_newton += it
         return {"r": r_new, "lam": lam_hat + mu, "r_old": r, "lam_old": state["lam"],
                 "u_old": state["u_old"], "d": d_new, "d_old": state["d"]}
+
+
+class AdaptiveSBDF2:
+    """SBDF2 with an embedded local error estimate and step-size control: ask for an accuracy.
+
+    The step (:func:`sbdf2_coefficients`) is the variable-step form of :class:`SBDF2`; a step of
+    the same size as the last one is exactly the fixed-step :class:`SBDF2` step (its compiled
+    kernel included, ``kernel="c"``); a step after a change of size (omega != 1) runs the
+    variable-step numpy formula.  Steps are taken from the grid dt_max * 2^(-k/4), so that the
+    few sizes in use keep their factorised operators (a cache of fixed-step engines) and the size
+    changes only when the controller asks for at least a 2^(1/4) = 1.19x change.
+
+    Error estimate (Milne's device): the quadratic extrapolation P of the last three accepted
+    states to t_{n+1} has the error dt^3 y''' (constant steps), the BDF2 step (2/9) dt^3 y''' of
+    the other sign, so ``est = (2/11) (r_{n+1} - P)`` estimates the step's local error
+    (exactly so for the implicit part at constant step; the explicit extrapolation of the
+    motor/flow/wall terms adds an O(dt^3) term of its own, so the estimate is an indicator of
+    the right order, and what a tolerance buys is measured in scripts/bench_chain_adaptive.py).
+    The error norm is Hairer-Wanner's (II.4.11) per unit step ("error per unit step": the local
+    error divided by the step in the paper's time unit 1/omega0):
+    ``err = sqrt(mean((est / (atol + rtol |r_{n+1}|))^2)) / (omega0 dt)`` over the N x d
+    coordinates; a step with err <= 1 is accepted.  Per unit step, because then the global error
+    (O(dt^2)) and so the error of the steady observables scale like the tolerance itself, not
+    like its 2/3 power (per step), and a tolerance reads as an accuracy.  Controller
+    (Hairer-Wanner II.4.13 with the per-unit-step error ~ dt^2): the next step is
+    ``dt * min(fac_max, max(fac_min, safety * err^(-1/2)))``,
+    rounded down to the grid, fac_max = 1 right after a rejection, and omega <= fac_max <= 2
+    (zero-stability of variable-step BDF2 needs omega < 1 + sqrt 2).  A step whose constraint
+    projection fails is rejected and retried at a quarter of the size.  The first step is IMEX
+    Euler at ``dt_initial`` and the second the first SBDF2 step; both are accepted without an
+    estimate (no three-point history), which is why dt_initial is small.
+
+    Counters: ``n_steps`` accepted steps, ``n_rejected`` rejected ones; ``counters()`` adds the
+    right-hand sides and Newton iterations of every attempt.  A step below dt_min raises
+    :class:`StepSizeTooSmall`.
+    """
+
+    name = "sbdf2"
+    order = 2
+    explicit = False
+    ERR_CONST = 2.0 / 11.0
+    GRID = 4  # steps per factor 2 of the step-size grid
+
+    def __init__(self, model, rtol: float, atol: float | None = None, *, dt_initial: float = 1e-3,
+                 dt_min: float = 1e-7, dt_max: float = 0.5, safety: float = 0.9, fac_min: float = 0.2,
+                 fac_max: float = 2.0, kernel: str | None = None):
+        from wavefamily import _validate as V
+
+        self.model = model
+        self.rtol = V.real("rtol", rtol, 0.0, 1.0, lo_open=True)
+        self.atol = self.rtol * model.b if atol is None else V.real("atol", atol, 0.0, lo_open=True)
+        self.dt_max = V.real("dt_max", dt_max, 0.0, lo_open=True)
+        self.dt_min = V.real("dt_min", dt_min, 0.0, self.dt_max, lo_open=True)
+        dt_initial = V.real("dt_initial", dt_initial, self.dt_min, self.dt_max)
+        self.safety = V.real("safety", safety, 0.1, 1.0)
+        self.fac_min = V.real("fac_min", fac_min, 0.01, 1.0, hi_open=True)
+        self.fac_max = V.real("fac_max", fac_max, 1.0, 2.0)
+        self.kernel_request = kernel
+        self.dt = self._grid(dt_initial)  # the next step's size
+        self.n_steps = self.n_rejected = 0
+        self._var = {"steps": 0, "rhs": 0, "newton": 0}
+        self._engines: dict = {}
+        self._solves: dict = {}
+        self.dt_used = [math.inf, 0.0]  # smallest, largest accepted step
+        self._err_scale = self.ERR_CONST / model.omega0  # error per unit step of the paper's time 1/omega0
+        self.last_err = None
+        eng = self._engine(self.dt)
+        self.kernel, self.kernel_note = eng.kernel, eng.kernel_note
+
+    # -- step sizes and cached operators
+    def _grid(self, dt: float) -> float:
+        """The largest grid step dt_max 2^(-k/GRID) <= dt (dt_min if below it)."""
+        if dt >= self.dt_max:
+            return self.dt_max
+        k = math.ceil(self.GRID * math.log2(self.dt_max / dt) - 1e-9)
+        return max(self.dt_max * 2.0 ** (-k / self.GRID), self.dt_min)
+
+    def _engine(self, dt: float) -> SBDF2:
+        eng = self._engines.get(dt)
+        if eng is None:
+            if len(self._engines) >= 48:  # off-grid sizes (window ends) must not pile up
+                self._retire(next(iter(self._engines)))
+            eng = self._engines[dt] = SBDF2(self.model, dt, kernel=self.kernel_request)
+        return eng
+
+    def _retire(self, dt):
+        eng = self._engines.pop(dt)
+        self._var["steps"] += eng.n_steps
+        self._var["rhs"] += eng.n_rhs
+        self._var["newton"] += eng.n_newton
+
+    def _solve(self, a0: float, dt: float) -> _LinearSolve:
+        key = (a0, dt)
+        sol = self._solves.get(key)
+        if sol is None:
+            if len(self._solves) >= 64:
+                self._solves.pop(next(iter(self._solves)))
+            sol = self._solves[key] = _LinearSolve(self.model, a0, dt)
+        return sol
+
+    def counters(self) -> dict:
+        engines = list(self._engines.values())
+        return {"steps": self.n_steps, "rejected_steps": self.n_rejected,
+                "attempts": self._var["steps"] + sum(e.n_steps for e in engines),
+                "rhs_evaluations": self._var["rhs"] + sum(e.n_rhs for e in engines),
+                "newton_iterations": self._var["newton"] + sum(e.n_newton for e in engines)}
+
+    # -- the step
+    def start(self, r0: np.ndarray, lam: np.ndarray | None = None, t: float = 0.0) -> dict:
+        """Initial state at time ``t`` (r0 shape (N, d); lam as in :meth:`IMEXEuler.start`)."""
+        s = self._engine(self.dt).start(r0, lam)
+        s.update(t=float(t), h=None, h_old=None, r_older=None)
+        return s
+
+    def _variable_step(self, state: dict, dt: float, omega: float) -> dict:
+        """One SBDF2 step of size dt after a step dt / omega (:func:`sbdf2_coefficients`)."""
+        m = self.model
+        a0, a1, a2, e1, e2 = sbdf2_coefficients(omega)
+        r, r_old, d = state["r"], state["r_old"], state["d"]
+        lam = state["lam"]
+        lam_hat = e1 * lam - e2 * state["lam_old"]
+        e_hat = e1 * d - e2 * state["d_old"]
+        solve = self._solve(a0, dt)
+        w = m.w[:, None]
+        if m._fast_ok:
+            # (a0 W + dt K) r* = W (a1 r_n - a2 r_{n-1}) + dt (e1 u_n - e2 u_{n-1} + G(e_hat)^T lam_hat
+            #                     + W v_s k), u = motor + wall force (SBDF2.step halved, at omega = 1)
+            u = m.motor_wall_force(r, d)
+            f = lam_hat[:, None] * e_hat
+            z = e1 * u - e2 * state["u_old"] - f
+            z[:-1] += f[1:]
+            z *= dt
+            z += w * (a1 * r - a2 * r_old)
+            if m._v_s != 0.0:
+                z[:, -1] += (dt * m._v_s) * m.w
+            x = solve.solve_w(z)
+            self._var["rhs"] += 1
+        else:
+            u = state["u_old"]
+            g = m.nonstiff_velocity(r)
+            g_old = m.nonstiff_velocity(r_old)
+            rhs = a1 * r - a2 * r_old + dt * (e1 * g - e2 * g_old + m._apply_tension(lam_hat, e_hat) / w)
+            x = solve(rhs)
+            self._var["rhs"] += 2
+        r_new, mu, it, d_new = m._project(x, e_hat, dt / a0)
+        self._var["steps"] += 1
+        self._var["newton"] += it
+        return {"r": r_new, "lam": lam_hat + mu, "r_old": r, "lam_old": lam, "u_old": u, "d": d_new, "d_old": d}
+
+    def step(self, state: dict, t_stop: float | None = None) -> dict:
+        """One accepted step (rejected attempts retried inside); it does not pass ``t_stop``."""
+        from wavefamily.chain.model import ProjectionFailed
+
+        t, h = state["t"], state["h"]
+        rejected = False
+        while True:
+            dt = self.dt
+            if h is not None:
+                dt = min(dt, self.fac_max * h)
+            if t_stop is not None:
+                left = t_stop - t
+                if left <= dt * (1.0 + 1e-9):
+                    dt = left
+                elif left < 2.0 * dt:
+                    dt = 0.5 * left  # two equal steps to the stop, not one tiny one
+            if dt < self.dt_min * (1.0 - 1e-12) and (t_stop is None or dt < t_stop - t):
+                raise StepSizeTooSmall(
+                    f"the error-controlled SBDF2 step fell to {dt:.3g} < dt_min = {self.dt_min:g} at t = {t:.6g} "
+                    f"({self.n_rejected} rejected steps): loosen rtol/atol or lower dt_min")
+            omega = None if h is None else dt / h
+            try:
+                if omega is None or abs(omega - 1.0) < 1e-12:
+                    new = self._engine(dt).step(state)
+                else:
+                    new = self._variable_step(state, dt, omega)
+            except ProjectionFailed:
+                self.n_rejected += 1
+                self.dt = self._grid(0.25 * dt)
+                rejected = True
+                continue
+            err = None
+            if state["r_older"] is not None:
+                l0, l1, l2 = lagrange_weights((-h - state["h_old"], -h, 0.0), dt)
+                est = new["r"] - (l0 * state["r_older"] + l1 * state["r_old"] + l2 * state["r"])
+                sc = np.abs(new["r"])
+                sc *= self.rtol
+                sc += self.atol
+                est /= sc
+                err = self._err_scale / dt * math.sqrt(float(np.vdot(est, est)) / est.size)
+                if not math.isfinite(err):
+                    err = math.inf
+            self.last_err = err
+            fac = self.fac_max if err is None else self.safety * (max(err, 1e-10) ** (-0.5))
+            if err is not None and err > 1.0:
+                self.n_rejected += 1
+                self.dt = self._grid(dt * max(self.fac_min, fac))
+                rejected = True
+                continue
+            fac = min(1.0 if rejected else self.fac_max, max(self.fac_min, fac))
+            # a step shortened by t_stop does not shrink the controlled size
+            base = self.dt if (t_stop is not None and dt < self.dt) else dt
+            self.dt = min(self._grid(base * fac), self.dt_max)
+            self.n_steps += 1
+            self.dt_used[0] = min(self.dt_used[0], dt)
+            self.dt_used[1] = max(self.dt_used[1], dt)
+            new.update(t=t + dt, h=dt, h_old=h, r_older=state["r_old"])
+            return new
+
+    @staticmethod
+    def dense(state: dict, t: float, rows=None) -> np.ndarray:
+        """The state's beads (``rows`` of them, default all) at time t within the last step, by the
+        quadratic through the last three states (error O(dt^3), the order of the local error)."""
+        sel = (lambda a: a) if rows is None else (lambda a: a[rows])
+        t1, h = state["t"], state["h"]
+        if h is None:
+            return np.array(sel(state["r"]))
+        if state["r_older"] is None:
+            l0, l1 = lagrange_weights((t1 - h, t1), t)
+            return l0 * sel(state["r_old"]) + l1 * sel(state["r"])
+        l0, l1, l2 = lagrange_weights((t1 - h - state["h_old"], t1 - h, t1), t)
+        return l0 * sel(state["r_older"]) + l1 * sel(state["r_old"]) + l2 * sel(state["r"])
 
 
 INTEGRATORS = {cls.name: cls for cls in (RK4, IMEXEuler, SBDF2)}

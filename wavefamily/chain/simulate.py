@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wavefamily.chain.integrators import INTEGRATORS
+from wavefamily.chain.integrators import INTEGRATORS, AdaptiveSBDF2, StepSizeTooSmall
 from wavefamily.chain.model import ChainModel, ProjectionFailed, WallContact, build_model
 from wavefamily.chain.observables import Alpha, Extent, Period, RcMid, Snapshots
 from wavefamily.errors import SolverError
@@ -44,6 +44,8 @@ class ChainStatus(enum.Enum):
                 "run.window or loosen run.steady.rtol")
     WALL_CONTACT = ("wall_contact", "a bead reached the singular plane of Eq. wallforce: reduce dt")
     STEP_FAILED = ("step_failed", "the constraint projection failed: reduce run.dt")
+    STEP_TOO_SMALL = ("step_too_small", "the error-controlled step fell below dt_min: loosen rtol/atol "
+                      "or lower dt_min")
     DIVERGED = ("diverged", "the state became non-finite: reduce run.dt")
     BUDGET = ("budget", "stopped by the budget (max_seconds or max_steps) before the run ended; the "
               "result holds the last whole window; raise the budget, or pass checkpoint= to resume later")
@@ -96,7 +98,14 @@ class ChainResult:
     rescued_steps : int
         Implicit steps whose projection failed and that were redone as 4 (or 16, 64) substeps,
         restarting the multistep history (one first-order step each).  Non-zero only in violent
-        transients at a large dt; if it grows in the steady state, reduce run.dt.
+        transients at a large dt; if it grows in the steady state, reduce run.dt.  (Error-
+        controlled runs reject such a step instead: ``rejected_steps``.)
+    rejected_steps : int
+        Error-controlled runs (``simulate(..., rtol=...)``): steps rejected by the error estimate
+        or by a failed projection and retried smaller (``steps`` counts the accepted ones); 0 for
+        a fixed step.
+    dt_range : tuple (float, float) or None
+        Error-controlled runs: the smallest and largest accepted step (scene time units).
     wall_time : float
         Seconds spent integrating.
     max_link_error : float
@@ -131,6 +140,8 @@ class ChainResult:
     final_state: np.ndarray = field(repr=False)
     rho0: float = 0.0
     omega0: float = 0.0
+    rejected_steps: int = 0
+    dt_range: tuple | None = None
 
     @property
     def ok(self) -> bool:
@@ -145,7 +156,8 @@ class ChainResult:
             "extent": None if self.extent is None else self.extent.tolist(),
             "t_end": self.t_end, "steps": self.steps, "rhs_evaluations": self.rhs_evaluations,
             "newton_iterations": self.newton_iterations, "rescued_steps": self.rescued_steps,
-            "wall_time": self.wall_time,
+            "wall_time": self.wall_time, "rejected_steps": self.rejected_steps,
+            "dt_range": None if self.dt_range is None else list(self.dt_range),
             "max_link_error": self.max_link_error, "rho0": self.rho0, "omega0": self.omega0,
             "windows": [w.__dict__ for w in self.windows],
         }
@@ -229,10 +241,13 @@ def _digest(meta_text: str, arrays: dict) -> str:
     return h.hexdigest()
 
 
-def _save_checkpoint(path: Path, scene: Scene, t: float, state: dict, windows, counters, link_err):
-    arrays = {f"state_{k}": np.asarray(v, dtype=float) for k, v in state.items() if v is not None}
+def _save_checkpoint(path: Path, scene: Scene, t: float, state: dict, windows, counters, link_err, adaptive=None):
+    arrays = {f"state_{k}": np.asarray(v, dtype=float) for k, v in state.items()
+              if v is not None and k not in _ADAPTIVE_SCALARS}
     meta = {"version": _CKPT_VERSION, "scene": scene.to_dict(), "t": t, "windows": [w.__dict__ for w in windows],
             "counters": counters, "link_err": link_err}
+    if adaptive is not None:  # the error-controlled step: its settings, step sizes and next step
+        meta["adaptive"] = adaptive
     text = json.dumps(meta)
     tmp = path.with_name(path.name + ".tmp.npz")
     np.savez(tmp, meta=np.array(text), sha256=np.array(_digest(text, arrays)), **arrays)
@@ -247,7 +262,8 @@ def _resumable_key(scene_dict: dict) -> dict:
 
 
 _WINDOW_FIELDS = {f for f in WindowStats.__dataclass_fields__}
-_STATE_KEYS = {"r", "lam", "r_old", "lam_old", "u_old", "d", "d_old"}
+_STATE_KEYS = {"r", "lam", "r_old", "lam_old", "u_old", "d", "d_old", "r_older"}
+_ADAPTIVE_SCALARS = ("t", "h", "h_old")
 
 
 def _load_checkpoint(path: Path, scene: Scene, model: ChainModel):
@@ -313,8 +329,14 @@ def _load_checkpoint(path: Path, scene: Scene, model: ChainModel):
 
 def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str | os.PathLike | None = None,
              progress: Progress = None, max_seconds: float | None = None, max_steps: int | None = None,
-             raise_on_failure: bool = True) -> ChainResult:
+             raise_on_failure: bool = True, rtol: float | None = None, atol: float | None = None,
+             dt_max: float | None = None, dt_min: float = 1e-7, dt_initial: float = 1e-3) -> ChainResult:
     """Run a scene until its observables are steady (or t_max).
+
+    With ``rtol`` the step is error-controlled (:class:`wavefamily.chain.integrators.AdaptiveSBDF2`:
+    variable-step SBDF2, embedded local error estimate, Hairer-Wanner controller): the scene's
+    ``run.dt`` is then not used, the observables are still sampled every ``run.sample_dt`` (by
+    the step's quadratic dense output), and windows end on a step.
 
     Parameters
     ----------
@@ -339,6 +361,14 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
         own t_max / dt, which validation caps at ``wavefamily.scene.MAX_STEPS``.
     raise_on_failure : bool
         Raise :class:`SolverError` (result attached) unless ``result.ok``.
+    rtol, atol : float, optional
+        Error-controlled step: the local error of every step, estimated per coordinate, is kept
+        below ``atol + rtol |r|`` in the rms norm (lengths in the scene's units; atol defaults to
+        rtol * b).  Needs ``run.integrator = "sbdf2"``.  What a tolerance buys in the steady
+        observables is measured in docs/performance.md ("What accuracy costs").  A checkpoint
+        of such a run resumes only with the same rtol, atol, dt_max and dt_min.
+    dt_max, dt_min, dt_initial : float
+        Bounds of the error-controlled step (dt_max default 0.5) and its first (IMEX Euler) step.
 
     Returns
     -------
@@ -363,7 +393,24 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
         raise V.ValidationError("progress", progress, 'a callable taking one string, "stderr" or None')
     model = model_of(scene)
     run = scene.run
-    integrator = INTEGRATORS[run.integrator](model, run.dt)  # RK4 checks its stability limit here
+    adaptive = rtol is not None
+    if adaptive:
+        if run.integrator != "sbdf2":
+            raise V.ValidationError("scene.run.integrator", run.integrator,
+                                    '"sbdf2" (the error-controlled step is variable-step SBDF2)')
+        integrator = AdaptiveSBDF2(model, rtol, atol, dt_initial=dt_initial, dt_min=dt_min,
+                                   dt_max=0.5 if dt_max is None else dt_max)
+        settings = {"rtol": integrator.rtol, "atol": integrator.atol, "dt_max": integrator.dt_max,
+                    "dt_min": integrator.dt_min}
+        if max_steps is None:
+            from wavefamily.scene import MAX_STEPS
+
+            max_steps = MAX_STEPS
+    else:
+        for name, v in (("atol", atol), ("dt_max", dt_max)):
+            if v is not None:
+                raise V.ValidationError(name, v, "None unless rtol is given (the error-controlled step)")
+        integrator = INTEGRATORS[run.integrator](model, run.dt)  # RK4 checks its stability limit here
     per_sample = int(round(run.sample_dt / run.dt))
     window_t = run.window
     samples_per_window = int(round(window_t / run.sample_dt))
@@ -379,8 +426,31 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
     if ckpt is not None and ckpt.exists():
         meta, state, windows = _load_checkpoint(ckpt, scene, model)
         t = meta["t"]
-        integrator.n_steps, integrator.n_rhs, integrator.n_newton = (
-            meta["counters"]["steps"], meta["counters"]["rhs_evaluations"], meta["counters"]["newton_iterations"])
+        saved = meta.get("adaptive")
+        if adaptive:
+            if not isinstance(saved, dict) or saved.get("settings") != settings:
+                raise CheckpointError(f"checkpoint {ckpt} was written by a run with other step settings "
+                                      f"({'a fixed step' if saved is None else saved.get('settings')}; this run: "
+                                      f"{settings}); delete it or choose another path")
+            try:
+                state.update(t=float(saved["t"]), h=None if saved["h"] is None else float(saved["h"]),
+                             h_old=None if saved["h_old"] is None else float(saved["h_old"]))
+                state.setdefault("r_older", None)
+                integrator.dt = float(saved["dt_next"])
+                integrator.n_rejected = int(saved["rejected"])
+                integrator.dt_used = [float(x) for x in saved["dt_used"]]
+            except (KeyError, TypeError, ValueError):
+                raise CheckpointError(f"checkpoint {ckpt} is unusable: its step-size record is malformed; "
+                                      "delete it") from None
+            integrator.n_steps = meta["counters"]["steps"]
+            integrator._var.update(steps=meta["counters"].get("attempts", 0),
+                                   rhs=meta["counters"]["rhs_evaluations"], newton=meta["counters"]["newton_iterations"])
+        else:
+            if saved is not None:
+                raise CheckpointError(f"checkpoint {ckpt} was written by an error-controlled run (rtol = "
+                                      f"{saved.get('settings', {}).get('rtol')}); pass the same rtol, or delete it")
+            integrator.n_steps, integrator.n_rhs, integrator.n_newton = (
+                meta["counters"]["steps"], meta["counters"]["rhs_evaluations"], meta["counters"]["newton_iterations"])
         link_err = meta["link_err"]
     else:
         if initial is not None:
@@ -406,6 +476,11 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
         status = ChainStatus.STEADY  # a checkpoint of a finished run: nothing left to do
     substeppers = {}
     rescued = [0]
+
+    def adaptive_meta():
+        return {"settings": settings, "t": state["t"], "h": state["h"], "h_old": state["h_old"],
+                "dt_next": integrator.dt, "rejected": integrator.n_rejected,
+                "dt_used": [x if math.isfinite(x) else 1e300 for x in integrator.dt_used]}
 
     def advance(integ, st, depth=0):
         """One step; if an implicit step's projection fails (e.g. the violent buckling of the
@@ -433,7 +508,26 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
             state = integrator.start(r0)
         while len(windows) < n_windows_max and status is None:
             k = 0
+            t_window = (sample_index + samples_per_window) * run.sample_dt
             for k in range(samples_per_window):
+                if adaptive:  # steps to (or past) the sample, never past the window's end
+                    t_next = (sample_index + 1) * run.sample_dt
+                    while state["t"] < t_next - 1e-9 * run.sample_dt:
+                        state = integrator.step(state, t_stop=t_window)
+                        budget.tick(1)
+                    sample_index += 1
+                    t = t_next
+                    if k == samples_per_window - 1:
+                        state["t"] = t  # the window ends on a step (t_stop), up to rounding
+                    r = state["r"]
+                    if not math.isfinite(float(r.sum())):
+                        status = ChainStatus.DIVERGED
+                        break
+                    buf[k] = integrator.dense(state, t, rows)
+                    times[k] = t
+                    if snaps is not None:
+                        snaps.sample(integrator.dense(state, t), t)
+                    continue
                 for _ in range(per_sample):
                     state = advance(integrator, state)
                 budget.tick(per_sample)
@@ -461,7 +555,8 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
                             moving=stats.get("moving"), extent=stats.get("extent"))
             windows.append(w)
             if ckpt is not None:
-                _save_checkpoint(ckpt, scene, t, state, windows, integrator.counters(), link_err)
+                _save_checkpoint(ckpt, scene, t, state, windows, integrator.counters(), link_err,
+                                 adaptive_meta() if adaptive else None)
             if progress is not None:
                 elapsed = time.perf_counter() - t0
                 left = (n_windows_max - len(windows)) * elapsed / max(1, len(windows))
@@ -475,6 +570,8 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
         status = ChainStatus.WALL_CONTACT
     except ProjectionFailed:
         status = ChainStatus.STEP_FAILED
+    except StepSizeTooSmall:
+        status = ChainStatus.STEP_TOO_SMALL
     except FloatingPointError:
         status = ChainStatus.DIVERGED
     wall_time = time.perf_counter() - t0
@@ -500,12 +597,19 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
             al = last.alpha
             al_err = abs(last.alpha - prev.alpha) if prev is not None else math.inf
     d = model.dimension
+    if adaptive:
+        c = integrator.counters()
+        counts = {"steps": c["steps"], "rhs_evaluations": c["rhs_evaluations"],
+                  "newton_iterations": c["newton_iterations"], "rejected_steps": c["rejected_steps"],
+                  "dt_range": None if integrator.n_steps == 0 else tuple(integrator.dt_used)}
+    else:
+        counts = {"steps": integrator.n_steps + sum(x.n_steps for x in substeppers.values()),
+                  "rhs_evaluations": integrator.n_rhs + sum(x.n_rhs for x in substeppers.values()),
+                  "newton_iterations": integrator.n_newton + sum(x.n_newton for x in substeppers.values())}
     result = ChainResult(
         scene=scene, status=status, Rc_mid=Rc, Rc_mid_err=Rc_err, period=P, period_err=P_err,
         alpha=al, alpha_err=al_err, extent=None if last is None or last.extent is None else np.array(last.extent),
-        t_end=t, steps=integrator.n_steps + sum(x.n_steps for x in substeppers.values()),
-        rhs_evaluations=integrator.n_rhs + sum(x.n_rhs for x in substeppers.values()),
-        newton_iterations=integrator.n_newton + sum(x.n_newton for x in substeppers.values()),
+        t_end=t, **counts,
         rescued_steps=rescued[0], wall_time=wall_time, max_link_error=link_err,
         windows=tuple(windows),
         snapshot_times=np.array(snaps.times if snaps else []),
