@@ -1,15 +1,18 @@
 """What accuracy costs on the bead chain (issue 14, priority 3): CPU seconds to reach the
 64-link steady state (h = 0, 3-D, straight start) within 0.5%, 0.05% and 0.005% of the converged
-value, asking for a step (fixed-step SBDF2, the user picks dt) or for an accuracy
-(:func:`wavefamily.chain.simulate_to_accuracy`: step halving on the steady observables, the
-O(dt^2) error model fitted to the last two runs), with the numpy step and with the compiled step
-(WAVEFAMILY_CHAIN_KERNEL=c), side by side in this one process.
+value, asking for a step (fixed-step SBDF2, the user picks dt) or for an accuracy: the
+error-controlled step ``simulate(scene, rtol=RTOL_PER_ACCURACY * accuracy)`` (variable-step
+SBDF2 with an embedded error estimate, error per unit step; the factor 1/7 is the measured
+ratio of the observables' error to rtol, ~6.6-6.9 over rtol = 1e-6 ... 1e-3 at N = 64) and,
+with --halving, :func:`wavefamily.chain.simulate_to_accuracy` (step halving on the steady
+observables), with the numpy step and with the compiled step (WAVEFAMILY_CHAIN_KERNEL=c),
+side by side in this one process.
 
 The converged value is the paper's scheme (RK4 at dt = 0.001) on the same model:
 Rc' = 2.70958728, P' = 17.06870418 (docs/chain_work_precision.csv, scripts/bench_chain.py part 1);
 error = max relative error of Rc' and P'.
 
-    PYTHONPATH=$PWD python3 scripts/bench_chain_adaptive.py [--N 64] [--kernels numpy c]
+    PYTHONPATH=$PWD python3 scripts/bench_chain_adaptive.py [--N 64] [--kernels numpy c] [--halving]
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from wavefamily.scene import Effects, Filament, Observe, Run, Scene, Steady
 REF = {64: {"Rc_mid": 2.70958728, "period": 17.06870418}}
 TOLS = (5e-3, 5e-4, 5e-5)
 FIXED_DT = (0.1, 0.05, 0.02, 0.01, 0.005)
+RTOL_PER_ACCURACY = 1.0 / 7.0
 
 
 def scene(N, dt):
@@ -33,7 +37,7 @@ def scene(N, dt):
                  observe=Observe(quantities=("Rc_mid", "period", "alpha")))
 
 
-def main(N=64, kernels=("numpy", "c")):
+def main(N=64, kernels=("numpy", "c"), halving=False):
     ref = REF[N]
 
     def err(res):
@@ -55,6 +59,18 @@ def main(N=64, kernels=("numpy", "c")):
             rows.append({"kernel": kernel, "run": "fixed", "dt": dt, "steps": res.steps, "cpu": c, "error": err(res)})
             print(f"| {kernel} | fixed sbdf2 | {dt:g} | {res.steps} | {c:.2f} | {err(res):.1e} | |", flush=True)
         for tol in TOLS:
+            rtol = tol * RTOL_PER_ACCURACY
+            c0 = time.process_time()
+            res = simulate(scene(N, 0.1), rtol=rtol)
+            c = time.process_time() - c0
+            best = min((x for x in fixed if x[2] <= tol), key=lambda x: x[1], default=None)
+            note = f"dt = {best[0]:g}: {best[1]:.2f} s" if best else "none"
+            rows.append({"kernel": kernel, "run": f"rtol {rtol:.3g}", "steps": res.steps, "cpu": c,
+                         "error": err(res), "rejected": res.rejected_steps})
+            print(f"| {kernel} | simulate(rtol={rtol:.3g}) for {tol:g} ({res.rejected_steps} rejected) | "
+                  f"{res.dt_range[0]:.2g} .. {res.dt_range[1]:.3g} | {res.steps} | {c:.2f} | {err(res):.1e} | {note} |",
+                  flush=True)
+        for tol in TOLS if halving else ():
             c0 = time.process_time()
             a = simulate_to_accuracy(scene(N, 0.1), tol)
             c = time.process_time() - c0
@@ -72,5 +88,6 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--N", type=int, default=64, choices=sorted(REF))
     ap.add_argument("--kernels", nargs="+", default=["numpy", "c"], choices=["numpy", "c"])
+    ap.add_argument("--halving", action="store_true", help="also simulate_to_accuracy (step halving)")
     args = ap.parse_args()
-    main(args.N, tuple(args.kernels))
+    main(args.N, tuple(args.kernels), args.halving)

@@ -309,9 +309,10 @@ class AdaptiveSBDF2:
     changes only when the controller asks for at least a 2^(1/4) = 1.19x change.
 
     Error estimate (Milne's device): the quadratic extrapolation P of the last three accepted
-    states to t_{n+1} has the error dt^3 y''' (constant steps), the BDF2 step (2/9) dt^3 y''' of
-    the other sign, so ``est = (2/11) (r_{n+1} - P)`` estimates the step's local error
-    (exactly so for the implicit part at constant step; the explicit extrapolation of the
+    states to t_{n+1} has the error dt^3 y^(3) (constant steps), the BDF2 step (2/9) dt^3 y^(3) of
+    the other sign, so ``est = (2/11) (r_{n+1} - P)`` estimates the step's local error; at
+    variable steps the factor is :meth:`_milne`'s (it tends to 0 with omega, where the
+    predictor's error dominates the difference).  Exact for the implicit part; the explicit extrapolation of the
     motor/flow/wall terms adds an O(dt^3) term of its own, so the estimate is an indicator of
     the right order, and what a tolerance buys is measured in scripts/bench_chain_adaptive.py).
     The error norm is Hairer-Wanner's (II.4.11) per unit step ("error per unit step": the local
@@ -325,8 +326,9 @@ class AdaptiveSBDF2:
     rounded down to the grid, fac_max = 1 right after a rejection, and omega <= fac_max <= 2
     (zero-stability of variable-step BDF2 needs omega < 1 + sqrt 2).  A step whose constraint
     projection fails is rejected and retried at a quarter of the size.  The first step is IMEX
-    Euler at ``dt_initial`` and the second the first SBDF2 step; both are accepted without an
-    estimate (no three-point history), which is why dt_initial is small.
+    Euler at ``dt_initial``; it and the next two (SBDF2) steps are accepted without an estimate
+    (their three-point history holds the first-order start, whose O(dt^2) error no smaller step
+    would remove), which is why dt_initial is small.  A step rejected at dt_min raises.
 
     Counters: ``n_steps`` accepted steps, ``n_rejected`` rejected ones; ``counters()`` adds the
     right-hand sides and Newton iterations of every attempt.  A step below dt_min raises
@@ -336,7 +338,6 @@ class AdaptiveSBDF2:
     name = "sbdf2"
     order = 2
     explicit = False
-    ERR_CONST = 2.0 / 11.0
     GRID = 4  # steps per factor 2 of the step-size grid
 
     def __init__(self, model, rtol: float, atol: float | None = None, *, dt_initial: float = 1e-3,
@@ -360,7 +361,7 @@ class AdaptiveSBDF2:
         self._engines: dict = {}
         self._solves: dict = {}
         self.dt_used = [math.inf, 0.0]  # smallest, largest accepted step
-        self._err_scale = self.ERR_CONST / model.omega0  # error per unit step of the paper's time 1/omega0
+        self.omega0 = float(model.omega0)  # error per unit step of the paper's time 1/omega0
         self.last_err = None
         eng = self._engine(self.dt)
         self.kernel, self.kernel_note = eng.kernel, eng.kernel_note
@@ -472,26 +473,25 @@ class AdaptiveSBDF2:
                 else:
                     new = self._variable_step(state, dt, omega)
             except ProjectionFailed:
-                self.n_rejected += 1
-                self.dt = self._grid(0.25 * dt)
+                self._reject(dt, 0.25, t)
                 rejected = True
                 continue
             err = None
-            if state["r_older"] is not None:
+            if state["r_older"] is not None and self.n_steps >= 3:  # history free of the Euler start
                 l0, l1, l2 = lagrange_weights((-h - state["h_old"], -h, 0.0), dt)
                 est = new["r"] - (l0 * state["r_older"] + l1 * state["r_old"] + l2 * state["r"])
                 sc = np.abs(new["r"])
                 sc *= self.rtol
                 sc += self.atol
                 est /= sc
-                err = self._err_scale / dt * math.sqrt(float(np.vdot(est, est)) / est.size)
+                err = self._milne(dt, h, state["h_old"]) / (self.omega0 * dt) * math.sqrt(
+                    float(np.vdot(est, est)) / est.size)
                 if not math.isfinite(err):
                     err = math.inf
             self.last_err = err
             fac = self.fac_max if err is None else self.safety * (max(err, 1e-10) ** (-0.5))
             if err is not None and err > 1.0:
-                self.n_rejected += 1
-                self.dt = self._grid(dt * max(self.fac_min, fac))
+                self._reject(dt, max(self.fac_min, fac), t)
                 rejected = True
                 continue
             fac = min(1.0 if rejected else self.fac_max, max(self.fac_min, fac))
@@ -503,6 +503,25 @@ class AdaptiveSBDF2:
             self.dt_used[1] = max(self.dt_used[1], dt)
             new.update(t=t + dt, h=dt, h_old=h, r_older=state["r_old"])
             return new
+
+    @staticmethod
+    def _milne(dt: float, h: float, h_old: float) -> float:
+        """|E_B / (E_P - E_B)|: the factor from (r_{n+1} - P) to the BDF2 local error, both errors
+        per unit y^(3) (Taylor): the predictor's E_P = dt (dt + h) (dt + h + h_old) / 6 (Lagrange
+        remainder), the variable-step BDF2's E_B = (a1 dt^3 - a2 (dt + h)^3) / (6 a0) (the
+        residual of y = t^3/6 times dt / a0).  2/11 at constant step."""
+        a0, a1, a2, _, _ = sbdf2_coefficients(dt / h)
+        cb = (a1 * dt**3 - a2 * (dt + h) ** 3) / (6.0 * a0)
+        cp = dt * (dt + h) * (dt + h + h_old) / 6.0
+        return abs(cb / (cp - cb))
+
+    def _reject(self, dt: float, fac: float, t: float) -> None:
+        self.n_rejected += 1
+        if dt <= self.dt_min * (1.0 + 1e-12):
+            raise StepSizeTooSmall(
+                f"the error-controlled SBDF2 step was rejected at dt_min = {self.dt_min:g} at t = {t:.6g} "
+                f"({self.n_rejected} rejected steps): loosen rtol/atol or lower dt_min")
+        self.dt = self._grid(dt * fac)
 
     @staticmethod
     def dense(state: dict, t: float, rows=None) -> np.ndarray:
