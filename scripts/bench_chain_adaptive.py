@@ -26,7 +26,7 @@ from wavefamily.scene import Effects, Filament, Observe, Run, Scene, Steady
 
 REF = {64: {"Rc_mid": 2.70958728, "period": 17.06870418}}
 TOLS = (5e-3, 5e-4, 5e-5)
-FIXED_DT = (0.1, 0.05, 0.02, 0.01, 0.005)
+FIXED_DT = (0.1, 0.05, 0.02)  # 0.01 and 0.005 (errors 1.2e-5, 2.9e-6) are never the cheapest for these targets
 RTOL_PER_ACCURACY = 1.0 / 7.0
 
 

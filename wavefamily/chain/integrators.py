@@ -323,8 +323,13 @@ class AdaptiveSBDF2:
     like its 2/3 power (per step), and a tolerance reads as an accuracy.  Controller
     (Hairer-Wanner II.4.13 with the per-unit-step error ~ dt^2): the next step is
     ``dt * min(fac_max, max(fac_min, safety * err^(-1/2)))``,
-    rounded down to the grid, fac_max = 1 right after a rejection, and omega <= fac_max <= 2
-    (zero-stability of variable-step BDF2 needs omega < 1 + sqrt 2).  A step whose constraint
+    rounded down to the grid, with hysteresis: after an accepted step the size is kept unless
+    that factor is >= GROW = 1.3 (a rejection shrinks it), fac_max = 1 right after a rejection, and omega <= fac_max <= 2
+    (zero-stability of variable-step BDF2 needs omega < 1 + sqrt 2).  Default fac_max = 1.25 (one
+    grid level per step): a doubling (parasitic root omega^2 / (1 + 2 omega) = 0.8 at omega = 2)
+    excites the history's parasitic mode, which the next estimates see; on the 16-link chain at
+    rtol = 1e-5, fac_max = 2 rejected 6129 of 14664 steps, 1.5 1925 of 13879, 1.25 379 of 13776
+    (same error, 1.7x less CPU than 2).  A step whose constraint
     projection fails is rejected and retried at a quarter of the size.  The first step is IMEX
     Euler at ``dt_initial``; it and the next two (SBDF2) steps are accepted without an estimate
     (their three-point history holds the first-order start, whose O(dt^2) error no smaller step
@@ -339,10 +344,11 @@ class AdaptiveSBDF2:
     order = 2
     explicit = False
     GRID = 4  # steps per factor 2 of the step-size grid
+    GROW = 1.3  # an accepted step grows the next only when safety * err^(-1/2) >= GROW
 
     def __init__(self, model, rtol: float, atol: float | None = None, *, dt_initial: float = 1e-3,
                  dt_min: float = 1e-7, dt_max: float = 0.5, safety: float = 0.9, fac_min: float = 0.2,
-                 fac_max: float = 2.0, kernel: str | None = None):
+                 fac_max: float = 1.25, kernel: str | None = None):
         from wavefamily import _validate as V
 
         self.model = model
@@ -363,6 +369,7 @@ class AdaptiveSBDF2:
         self.dt_used = [math.inf, 0.0]  # smallest, largest accepted step
         self.omega0 = float(model.omega0)  # error per unit step of the paper's time 1/omega0
         self.last_err = None
+        self._est_coef: dict = {}
         eng = self._engine(self.dt)
         self.kernel, self.kernel_note = eng.kernel, eng.kernel_note
 
@@ -478,14 +485,22 @@ class AdaptiveSBDF2:
                 continue
             err = None
             if state["r_older"] is not None and self.n_steps >= 3:  # history free of the Euler start
-                l0, l1, l2 = lagrange_weights((-h - state["h_old"], -h, 0.0), dt)
-                est = new["r"] - (l0 * state["r_older"] + l1 * state["r_old"] + l2 * state["r"])
+                key = (dt, h, state["h_old"])
+                coef = self._est_coef.get(key)
+                if coef is None:  # predictor weights and error factor, constant while the steps are
+                    if len(self._est_coef) >= 256:
+                        self._est_coef.clear()
+                    l0, l1, l2 = lagrange_weights((-h - key[2], -h, 0.0), dt)
+                    coef = self._est_coef[key] = (l0, l1, l2, self._milne(*key) / (self.omega0 * dt)
+                                                  / math.sqrt(new["r"].size))
+                est = new["r"] - coef[2] * state["r"]
+                est -= coef[1] * state["r_old"]
+                est -= coef[0] * state["r_older"]
                 sc = np.abs(new["r"])
                 sc *= self.rtol
                 sc += self.atol
                 est /= sc
-                err = self._milne(dt, h, state["h_old"]) / (self.omega0 * dt) * math.sqrt(
-                    float(np.vdot(est, est)) / est.size)
+                err = coef[3] * math.sqrt(float(np.vdot(est, est)))
                 if not math.isfinite(err):
                     err = math.inf
             self.last_err = err
@@ -494,7 +509,10 @@ class AdaptiveSBDF2:
                 self._reject(dt, max(self.fac_min, fac), t)
                 rejected = True
                 continue
-            fac = min(1.0 if rejected else self.fac_max, max(self.fac_min, fac))
+            # accepted: keep the size unless the estimate leaves room for a larger one (hysteresis:
+            # a size change costs a variable-coefficient step and excites the parasitic mode, so
+            # the size changes up only when fac >= GROW and down only by a rejection)
+            fac = 1.0 if (rejected or err is not None and fac < self.GROW) else min(self.fac_max, fac)
             # a step shortened by t_stop does not shrink the controlled size
             base = self.dt if (t_stop is not None and dt < self.dt) else dt
             self.dt = min(self._grid(base * fac), self.dt_max)
