@@ -130,13 +130,14 @@ def _err16(res):
     return max(abs(res.Rc_mid / REF16["Rc_mid"] - 1), abs(res.period / REF16["period"] - 1))
 
 
-@pytest.mark.slow  # ~10 s of CPU (14700 + 4300 steps)
+@pytest.mark.slow  # ~6.5 s of CPU (14449 + 4330 steps)
 def test_a_tolerance_buys_an_accuracy_on_a_short_chain():
     loose = simulate(_short(), rtol=1e-4)
     tight = simulate(_short(), rtol=1e-5)
     assert loose.status.code == tight.status.code == "steady"
     # error per unit step: the steady observables' error scales like the tolerance (measured
-    # 16 links: err / rtol = 6.1 (1e-4), 5.9 (1e-5); 64 links 6.6-6.9 over 1e-6 ... 1e-3); the
+    # 16 links: err / rtol = 6.1 (1e-4, 4330 steps, 21 rejected), 5.5 (1e-5, 14449 steps, 39
+    # rejected); 64 links 6.4-7.8 (scripts/bench_chain_adaptive.out)); the
     # bound 10 rtol is the documented reading of a tolerance (docs/performance.md)
     for res, rtol in ((loose, 1e-4), (tight, 1e-5)):
         assert _err16(res) < 10 * rtol, (rtol, _err16(res))
