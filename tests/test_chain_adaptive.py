@@ -137,7 +137,7 @@ def test_a_tolerance_buys_an_accuracy_on_a_short_chain():
     assert loose.status.code == tight.status.code == "steady"
     # error per unit step: the steady observables' error scales like the tolerance (measured
     # 16 links: err / rtol = 6.1 (1e-4, 4330 steps, 21 rejected), 5.5 (1e-5, 14449 steps, 39
-    # rejected); 64 links 6.4-7.8 (scripts/bench_chain_adaptive.out)); the
+    # rejected); 64 links 5.7-6.9 (scripts/bench_chain_adaptive.out)); the
     # bound 10 rtol is the documented reading of a tolerance (docs/performance.md)
     for res, rtol in ((loose, 1e-4), (tight, 1e-5)):
         assert _err16(res) < 10 * rtol, (rtol, _err16(res))
