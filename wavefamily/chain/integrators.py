@@ -368,7 +368,7 @@ class AdaptiveSBDF2:
         self._solves: dict = {}
         self.dt_used = [math.inf, 0.0]  # smallest, largest accepted step
         self.omega0 = float(model.omega0)  # error per unit step of the paper's time 1/omega0
-        self.last_err = None
+        self.last_err: float | None = None
         self._est_coef: dict = {}
         eng = self._engine(self.dt)
         self.kernel, self.kernel_note = eng.kernel, eng.kernel_note

@@ -7,7 +7,7 @@ that fails (no steady state within t_max, a bead at the wall singularity, a fail
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, cast
 
 if TYPE_CHECKING:  # type hints only
     from wavefamily._typing import Progress
@@ -394,11 +394,12 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
     model = model_of(scene)
     run = scene.run
     adaptive = rtol is not None
+    integrator: Any  # AdaptiveSBDF2 or one of INTEGRATORS (their counters differ)
     if adaptive:
         if run.integrator != "sbdf2":
             raise V.ValidationError("scene.run.integrator", run.integrator,
                                     '"sbdf2" (the error-controlled step is variable-step SBDF2)')
-        integrator = AdaptiveSBDF2(model, rtol, atol, dt_initial=dt_initial, dt_min=dt_min,
+        integrator = AdaptiveSBDF2(model, cast(float, rtol), atol, dt_initial=dt_initial, dt_min=dt_min,
                                    dt_max=0.5 if dt_max is None else dt_max)
         settings = {"rtol": integrator.rtol, "atol": integrator.atol, "dt_max": integrator.dt_max,
                     "dt_min": integrator.dt_min}
