@@ -324,7 +324,8 @@ class AdaptiveSBDF2:
     (Hairer-Wanner II.4.13 with the per-unit-step error ~ dt^2): the next step is
     ``dt * min(fac_max, max(fac_min, safety * err^(-1/2)))``,
     rounded down to the grid, with hysteresis: after an accepted step the size is kept unless
-    that factor is >= GROW = 1.3 (a rejection shrinks it), fac_max = 1 right after a rejection, and omega <= fac_max <= 2
+    that factor is >= GROW = 1.3 (a rejection shrinks it), fac_max = 1 right after a rejection,
+    and omega <= fac_max <= 2
     (zero-stability of variable-step BDF2 needs omega < 1 + sqrt 2).  Default fac_max = 1.25 (one
     grid level per step): a doubling (parasitic root omega^2 / (1 + 2 omega) = 0.8 at omega = 2)
     excites the history's parasitic mode, which the next estimates see; on the 16-link chain at

@@ -445,7 +445,8 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
                                       "delete it") from None
             integrator.n_steps = meta["counters"]["steps"]
             integrator._var.update(steps=meta["counters"].get("attempts", 0),
-                                   rhs=meta["counters"]["rhs_evaluations"], newton=meta["counters"]["newton_iterations"])
+                                   rhs=meta["counters"]["rhs_evaluations"],
+                                   newton=meta["counters"]["newton_iterations"])
         else:
             if saved is not None:
                 raise CheckpointError(f"checkpoint {ckpt} was written by an error-controlled run (rtol = "
