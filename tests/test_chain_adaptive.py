@@ -180,3 +180,20 @@ def test_bad_tolerances_and_a_step_floor_too_high_are_named():
     with pytest.raises(SolverError, match="step_too_small") as info:
         simulate(_short(), rtol=1e-9, dt_min=0.05, dt_initial=0.05)
     assert info.value.result.status.code == "step_too_small"
+
+
+def test_the_general_variable_step_agrees_with_the_fast_one_to_rounding():
+    # models with terms the fast path does not know (obstacles) take the reference form
+    # (velocities instead of forces): the same step must come out (measured 9e-16 in r, 1e-14 in lam)
+    model = build_model(links=8, b=2.0, C=20.0, f_k=2.0, nu=1.0, dimension=2, v_s=0.5)
+    ang = 0.6 * np.sin(0.9 * np.arange(8))
+    r0 = 2.0 * np.cumsum(np.stack([np.sin(ang), np.cos(ang)], axis=1), axis=0)
+    fixed = SBDF2(model, 0.02)
+    s = fixed.start(r0)
+    for _ in range(3):
+        s = fixed.step(s)
+    fast = AdaptiveSBDF2(model, 1e-3)._variable_step(s, 0.03, 1.5)
+    object.__setattr__(model, "_fast_ok", False)  # a frozen dataclass: this one model only
+    general = AdaptiveSBDF2(model, 1e-3)._variable_step(s, 0.03, 1.5)
+    assert np.abs(fast["r"] - general["r"]).max() < 1e-12
+    assert np.abs(fast["lam"] - general["lam"]).max() < 1e-11 * np.abs(fast["lam"]).max()
