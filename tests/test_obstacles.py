@@ -233,6 +233,22 @@ def test_simulate_builds_the_obstacle_term_the_scene_names():
     assert "ObstacleSet" not in [type(t).__name__ for t in model_of(plain).terms]
 
 
+
+def test_simulate_steps_obstacles_with_the_implicit_repulsion():
+    """simulate() builds its steps through integrator_for: with obstacles the linearly implicit
+    repulsion (dense fields run at dt = 0.05, docs/chaos.md), without them exactly
+    INTEGRATORS[name] (the same class, so a scene without obstacles costs what it did)."""
+    from wavefamily.chain.integrators import INTEGRATORS
+    from wavefamily.chain.obstacles import ImplicitObstacleSBDF2
+    from wavefamily.chain.simulate import _integrator_for, model_of
+    from wavefamily.scene import Scene, paper_scene
+
+    plain = paper_scene(16, h=0.0, dimension=2)
+    d = plain.to_dict()
+    d["obstacles"] = [{"shape": "disc", "centre": [1.0, 3.0], "radius": 0.3}]
+    assert isinstance(_integrator_for(model_of(Scene.from_dict(d)), "sbdf2", 0.05), ImplicitObstacleSBDF2)
+    assert type(_integrator_for(model_of(plain), "sbdf2", 0.05)) is INTEGRATORS["sbdf2"]
+
 def test_lyapunov_start_inside_an_obstacle_is_a_clear_error():
     # A start state with a bead inside a core: SolverError naming the bead and the obstacle, not a
     # bare exception from the stepper.

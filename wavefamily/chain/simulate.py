@@ -327,6 +327,15 @@ def _load_checkpoint(path: Path, scene: Scene, model: ChainModel):
     return meta, state, windows
 
 
+def _integrator_for(model, name: str, dt: float):
+    """``INTEGRATORS[name](model, dt)``, or for a model with obstacles the linearly implicit
+    repulsion (:func:`wavefamily.chain.obstacles.integrator_for`; imported here, since obstacles
+    imports the orbit code that imports this module)."""
+    from wavefamily.chain.obstacles import integrator_for
+
+    return integrator_for(model, name, dt)
+
+
 def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str | os.PathLike | None = None,
              progress: Progress = None, max_seconds: float | None = None, max_steps: int | None = None,
              raise_on_failure: bool = True, rtol: float | None = None, atol: float | None = None,
@@ -411,7 +420,9 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
         for name, v in (("atol", atol), ("dt_max", dt_max)):
             if v is not None:
                 raise V.ValidationError(name, v, "None unless rtol is given (the error-controlled step)")
-        integrator = INTEGRATORS[run.integrator](model, run.dt)  # RK4 checks its stability limit here
+        # INTEGRATORS[run.integrator](model, run.dt), or with obstacles the linearly implicit
+        # repulsion (docs/chaos.md); RK4 checks its stability limit here
+        integrator = _integrator_for(model, run.integrator, run.dt)
     per_sample = int(round(run.sample_dt / run.dt))
     window_t = run.window
     samples_per_window = int(round(window_t / run.sample_dt))
@@ -494,7 +505,7 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
             if integ.explicit or depth >= 3:
                 raise
         sub_dt = integ.dt / 4
-        sub = substeppers.get(sub_dt) or substeppers.setdefault(sub_dt, INTEGRATORS[run.integrator](model, sub_dt))
+        sub = substeppers.get(sub_dt) or substeppers.setdefault(sub_dt, _integrator_for(model, run.integrator, sub_dt))
         s = sub.start(st["r"], st["lam"])
         for _ in range(4):
             s = advance(sub, s, depth + 1)
