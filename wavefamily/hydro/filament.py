@@ -32,6 +32,7 @@ a dense LU of size N d per step: O((N d)^3), meant for one or a few filaments (N
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -114,12 +115,29 @@ class HydroEuler:
         self.n = int(sum(sizes))
         self._anchor_rows = np.repeat(self.anchors, sizes, axis=0)
         self._inv_w = np.concatenate([m._inv_w for m in models])
-        self._K = sla.block_diag(*[np.kron(m.bending.K, np.eye(d)) for m in models])
         self._v_s = np.repeat([m._v_s for m in models], sizes)
         self._not_start = np.ones(self.n, dtype=bool)
         self._not_start[self.starts] = False
         self._cols = [0, 2] if d == 2 else [0, 1, 2]
         self.n_steps = self.n_newton = 0
+
+    @functools.cached_property
+    def _K(self) -> np.ndarray:
+        """The stacked bending stiffness, dense (n d, n d) (built on first use: the dense steps only)."""
+        d = self.model.dimension
+        return sla.block_diag(*[np.kron(m.bending.K, np.eye(d)) for m in self.models])
+
+    def K_sparse(self):
+        """The stacked bending stiffness as a scipy.sparse CSR matrix (n d, n d), O(n) storage."""
+        import scipy.sparse as sp
+
+        d = self.model.dimension
+        blocks = []
+        for m in self.models:
+            k0, k1, k2 = m.bending.bands
+            Kb = sp.diags([k2, k1, k0, k1, k2], [-2, -1, 0, 1, 2], shape=(m.N, m.N))
+            blocks.append(sp.kron(Kb, sp.identity(d)))
+        return sp.block_diag(blocks, format="csr")
 
     # ---- stacked helpers ----------------------------------------------------------------------
     def split(self, a: np.ndarray) -> list:
