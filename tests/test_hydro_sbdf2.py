@@ -77,3 +77,18 @@ def test_bdf2_recurrence_unconditionally_stable():
         B = np.linalg.inv(3 * np.eye(n) + 2 * H.dt * H.mobility(r) @ H._K)
         C = np.block([[4 * B, -B], [np.eye(n), np.zeros((n, n))]])
         assert np.abs(np.linalg.eigvals(C)).max() <= 1 + 1e-9
+
+
+def test_simulate_hydro_method_choice():
+    # simulate_hydro names its step: an unknown method is refused naming the parameter; "sbdf2" runs
+    # (budget: a window that cannot close before 0.2 s of wall time ends with status "budget")
+    from wavefamily._validate import ValidationError
+    from wavefamily.errors import SolverError
+    from wavefamily.hydro.filament import simulate_hydro
+
+    sc = wf.paper_scene(links=8, dimension=2)
+    with pytest.raises(ValidationError, match="method"):
+        simulate_hydro(sc, method="rk4")
+    with pytest.raises(SolverError) as exc:
+        simulate_hydro(sc, drag="rpy", dt=0.05, t_max=1e6, window=4e5, max_seconds=0.2, method="sbdf2")
+    assert exc.value.result.status == "budget" and exc.value.result.method == "sbdf2"

@@ -272,6 +272,7 @@ class HydroResult:
     windows: tuple
     final_state: np.ndarray
     final_lam: np.ndarray
+    method: str = "euler"
 
     @property
     def ok(self) -> bool:
@@ -281,8 +282,12 @@ class HydroResult:
 def simulate_hydro(scene, *, drag: str = "rpy", a: float | None = None, dt: float | None = None,
                    t_max: float | None = None, window: float | None = None, rtol: float = 1e-2,
                    initial: np.ndarray | None = None, max_seconds: float | None = None,
-                   progress=None, raise_on_failure: bool = True) -> HydroResult:
+                   progress=None, raise_on_failure: bool = True, method: str = "euler") -> HydroResult:
     """Run one scene's filament with the mobility ``drag`` until Rc', P' and alpha are steady.
+
+    ``method``: "euler" (:class:`HydroEuler`, order 1), "sbdf2"
+    (:class:`wavefamily.hydro.implicit.HydroSBDF2`, order 2, same cost per step) or "krylov"
+    (:class:`wavefamily.hydro.implicit.HydroKrylov`, matrix-free, drag "rpy" only).
 
     The scene gives the filament, effects (wall, flow h, dimension) and initial condition;
     ``dt``, ``t_max``, ``window`` default to the scene's run table.  Observables are the
@@ -299,7 +304,13 @@ def simulate_hydro(scene, *, drag: str = "rpy", a: float | None = None, dt: floa
     dt = run.dt if dt is None else dt
     t_max = real("t_max", run.t_max if t_max is None else t_max, 0.0, lo_open=True)
     window = real("window", run.window if window is None else window, 0.0, lo_open=True)
-    integ = HydroEuler(model, dt, drag=drag, a=a)
+    method = choice("method", method, ("euler", "sbdf2", "krylov"))
+    if method == "euler":
+        integ = HydroEuler(model, dt, drag=drag, a=a)
+    else:
+        from wavefamily.hydro.implicit import HydroKrylov, HydroSBDF2
+
+        integ = (HydroSBDF2 if method == "sbdf2" else HydroKrylov)(model, dt, drag=drag, a=a)
     per_sample = max(1, int(round(run.sample_dt / integ.dt)))
     steps_per_window = per_sample * max(1, int(round(window / (per_sample * integ.dt))))
     N, b = model.N, model.b
@@ -342,6 +353,7 @@ def simulate_hydro(scene, *, drag: str = "rpy", a: float | None = None, dt: floa
     ch = (lambda k: abs(last[k] - prev[k]) if (k in last and k in prev) else None)
     res = HydroResult(status=status, drag=integ.drag, Rc_mid=last.get("Rc_mid"), Rc_mid_change=ch("Rc_mid"),
                       period=last.get("period"), period_change=ch("period"), alpha=last.get("alpha"),
+                      method=method,
                       t_end=t, steps=integ.n_steps, wall_time=time.perf_counter() - t0,
                       windows=tuple(windows), final_state=state["r"], final_lam=state["lam"])
     if raise_on_failure and not res.ok:

@@ -1,0 +1,102 @@
+"""alpha(h), Rc' and P' of the single tethered filament above the wall (3-D, N = 32) with the paper's
+local drag, resistive-force theory (zeta_par = zeta_perp / 2) and the RPY mobility (Swan-Brady wall),
+over h = 0.1 .. 0.6; and the planar N = 64 filament with RPY run long (is there a steady state?).
+
+The points run through wavefamily.chain.sweep.map_points (``--jobs J`` worker processes); each
+finished point is a store memo (per-point file, keyed by the case and the source fingerprint of
+the simulators): a kill loses at most the points in progress, a rerun serves the finished ones.
+Local drag is the package's simulate() (SBDF2, the paper's model); RFT and RPY are
+simulate_hydro(method="sbdf2") (HydroSBDF2, second order, dense).
+
+    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_hydro_alpha.py [OUT] [--jobs J] [--quick]
+"""
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import json
+import sys
+import time
+
+import numpy as np
+
+from wavefamily import store
+from wavefamily.chain.sweep import map_points
+
+HS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
+DRAGS = ("local_sbdf2", "rft", "rpy")
+
+
+def compute(case: dict) -> dict:
+    """One point (top level: picklable for a process pool)."""
+    import wavefamily as wf
+    from wavefamily.chain.simulate import simulate
+    from wavefamily.hydro.filament import simulate_hydro
+
+    sc = wf.paper_scene(links=case["links"], h=case["h"], wall=case["wall"], dimension=case["dimension"])
+    t0 = time.perf_counter()
+    if case["drag"] == "local_sbdf2":
+        r = simulate(sc.with_(**{"run.t_max": case["t_max"], "run.dt": 0.02}), raise_on_failure=False)
+        return dict(status=r.status.code, Rc_mid=r.Rc_mid, period=r.period, alpha=r.alpha, Rc_change=r.Rc_mid_err,
+                    period_change=r.period_err, t_end=r.t_end, seconds=time.perf_counter() - t0)
+    r = simulate_hydro(sc, drag=case["drag"], dt=case["dt"], t_max=case["t_max"], window=case["window"],
+                       rtol=case["rtol"], method="sbdf2", raise_on_failure=False, max_seconds=case["max_seconds"])
+    ws = r.windows
+    return dict(status=r.status, Rc_mid=r.Rc_mid, period=r.period, alpha=r.alpha, Rc_change=r.Rc_mid_change,
+                period_change=r.period_change, t_end=r.t_end, seconds=time.perf_counter() - t0,
+                windows=[{k: float(w[k]) for k in ("t_end", "Rc_mid", "period", "alpha")} for w in ws])
+
+
+def cases(quick: bool) -> list:
+    hs = (0.2, 0.4) if quick else HS
+    out = []
+    for h in hs:
+        for drag in DRAGS:
+            out.append(dict(name=f"wall_N32_h{h:g}", links=32, dimension=3, h=h, wall=True, drag=drag, dt=0.04,
+                            t_max=200.0 if quick else 600.0, window=100.0, rtol=1e-3, max_seconds=3000.0))
+    if not quick:
+        out.append(dict(name="planar_N64_long", links=64, dimension=2, h=0.0, wall=False, drag="rpy", dt=0.05,
+                        t_max=2000.0, window=100.0, rtol=1e-3, max_seconds=3000.0))
+    return out
+
+
+def main():
+    argv = list(sys.argv[1:])
+    jobs = 1
+    if "--jobs" in argv:
+        i = argv.index("--jobs")
+        jobs = int(argv[i + 1])
+        del argv[i:i + 2]
+    quick = "--quick" in argv
+    args = [a for a in argv if not a.startswith("--")]
+    out = args[0] if args else "forest_out/hydro_alpha"
+    memo = store.Memo(out, store.fingerprint("wavefamily.hydro.filament", "wavefamily.hydro.implicit",
+                                             "wavefamily.chain.simulate"))
+    todo, results = [], {}
+    for c in cases(quick):
+        rec = store.read_json(memo.path(c), expect={"key": c, "fingerprint": memo.fingerprint})
+        if rec is not None:
+            results[c["name"] + "/" + c["drag"]] = (c, rec["value"])
+        else:
+            todo.append(c)
+    todo.sort(key=lambda c: (c["drag"] != "rpy", c["name"] != "planar_N64_long"))  # longest first
+
+    def done(tag, value):
+        c = next(c for c in todo if c["name"] + "/" + c["drag"] == tag)
+        results[tag] = (c, memo(c, lambda: value))
+        print(json.dumps({"case": c["name"], "drag": c["drag"], **{k: v for k, v in value.items() if k != "windows"}}),
+              flush=True)
+
+    map_points(compute, [(c["name"] + "/" + c["drag"], (c,)) for c in todo], done, max_workers=jobs)
+    print("\n| h | drag | status | Rc' | P' | alpha | beta = Rc'^-3 | t_end | s |\n|---|---|---|---|---|---|---|---|---|")
+    for tag in sorted(results, key=lambda t: (results[t][0]["h"], DRAGS.index(results[t][0]["drag"]))):
+        c, v = results[tag]
+        f = lambda x: "-" if x is None else f"{x:.4g}"  # noqa: E731
+        beta = None if v["Rc_mid"] is None else v["Rc_mid"] ** -3
+        print(f"| {c['name']} | {c['drag']} | {v['status']} | {f(v['Rc_mid'])} | {f(v['period'])} | {f(v['alpha'])} "
+              f"| {f(beta)} | {v['t_end']:.0f} | {v['seconds']:.0f} |")
+
+
+if __name__ == "__main__":
+    main()
