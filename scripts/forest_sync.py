@@ -7,7 +7,7 @@ start, and the pair starts from its last state and its state a quarter period ea
 (dphi(0) ~ pi/2; without interaction it would stay there); steric repulsion (sigma = b, k = 50).  Phase of each: angle of its middle link's
 tangent (unwrapped); dphi = phi_1 - phi_2 wrapped to (-pi, pi].  Each point is a store memo.
 
-    PYTHONPATH=$PWD python3 scripts/forest_sync.py [OUT] [--quick]
+    PYTHONPATH=$PWD python3 scripts/forest_sync.py [OUT] [--quick] [--spacings 12,24,48]
 """
 import os
 
@@ -27,6 +27,11 @@ from wavefamily.chain.forest import lattice_anchors, simulate_forest
 from wavefamily.chain.simulate import model_of
 from wavefamily.chain.steric import Steric
 
+_sp = None
+if "--spacings" in sys.argv:
+    _i = sys.argv.index("--spacings")
+    _sp = [float(v) for v in sys.argv[_i + 1].split(",")]
+    del sys.argv[_i:_i + 2]
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 OUT = args[0] if args else "forest_out/sync"
 quick = "--quick" in sys.argv
@@ -35,6 +40,8 @@ N = 16 if quick else 32
 T = 40.0 if quick else 200.0
 T_WARM = 30.0 if quick else 100.0
 SPACINGS = [8.0] if quick else [16.0, 32.0]
+if _sp is not None:
+    SPACINGS = _sp
 DRAGS = ["local", "rpy"]
 
 
