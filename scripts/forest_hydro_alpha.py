@@ -8,7 +8,7 @@ the simulators): a kill loses at most the points in progress, a rerun serves the
 Local drag is the package's simulate() (SBDF2, the paper's model); RFT and RPY are
 simulate_hydro(method="sbdf2") (HydroSBDF2, second order, dense).
 
-    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_hydro_alpha.py [OUT] [--jobs J] [--quick]
+    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_hydro_alpha.py [OUT] [--jobs J] [--drags a,b] [--quick] [--report]
 """
 import os
 
@@ -68,6 +68,11 @@ def main():
         i = argv.index("--jobs")
         jobs = int(argv[i + 1])
         del argv[i:i + 2]
+    drags = None
+    if "--drags" in argv:  # e.g. a second process for the cheap drags: --drags local_sbdf2,rft
+        i = argv.index("--drags")
+        drags = argv[i + 1].split(",")
+        del argv[i:i + 2]
     quick = "--quick" in argv
     args = [a for a in argv if not a.startswith("--")]
     out = args[0] if args else "forest_out/hydro_alpha"
@@ -75,12 +80,14 @@ def main():
                                              "wavefamily.chain.simulate"))
     todo, results = [], {}
     for c in cases(quick):
+        if drags is not None and c["drag"] not in drags:
+            continue
         rec = store.read_json(memo.path(c), expect={"key": c, "fingerprint": memo.fingerprint})
         if rec is not None:
             results[c["name"] + "/" + c["drag"]] = (c, rec["value"])
         else:
             todo.append(c)
-    todo.sort(key=lambda c: (c["drag"] != "rpy", c["name"] != "planar_N64_long"))  # longest first
+    todo.sort(key=lambda c: (c["name"] == "planar_N64_long", c["drag"] != "rpy"))  # the wall's RPY points first
 
     def done(tag, value):
         c = next(c for c in todo if c["name"] + "/" + c["drag"] == tag)
@@ -88,6 +95,8 @@ def main():
         print(json.dumps({"case": c["name"], "drag": c["drag"], **{k: v for k, v in value.items() if k != "windows"}}),
               flush=True)
 
+    if "--report" in argv:  # only the table of the finished points
+        todo = []
     map_points(compute, [(c["name"] + "/" + c["drag"], (c,)) for c in todo], done, max_workers=jobs)
     print("\n| h | drag | status | Rc' | P' | alpha | beta = Rc'^-3 | t_end | s |\n|---|---|---|---|---|---|---|---|---|")
     for tag in sorted(results, key=lambda t: (results[t][0]["h"], DRAGS.index(results[t][0]["drag"]))):
