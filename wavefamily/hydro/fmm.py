@@ -28,13 +28,14 @@ overlap block mu0 I is added.
 
 **The wall.**  The Blake image system is not in fmm3dpy.  Without the Faxen corrections, Blake's
 tensor at the image point y* = (y1, y2, -h) is a combination of point singularities with strengths
-linear in F and in h: an image Stokeslet -F, a Stokes doublet of strength 2h (F_par, -F_z) x e_z and
-a source dipole -h^2 (F_par, -F_z) (Blake 1971, Eq. 17), each available in FMM3D (Stokeslet,
+linear in F and in h: an image Stokeslet -F, a Stokes doublet of strength ~ h (F_par, -F_z) x e_z and
+a source dipole of strength ~ h^2 (F_par, -F_z) (Blake 1971, Eq. 17), each available in FMM3D (Stokeslet,
 stresslet + rotlet = Stokes doublet, and a Laplace dipole's gradient), so the *unregularised*
-image sum could be done exactly by further FMM calls with mirrored sources.  The RPY (Swan-Brady)
-form applies (1 + a^2/6 lap) at both beads to the image part as well; the target-side Laplacian
-of the image Stokes doublet and source dipole is a higher (quadrupole, octupole) Laplace
-multipole, not one FMM3D call.  This package does not claim that path: with a wall the products
+image sum could be done exactly by further FMM calls with mirrored sources (Gimbutas, Greengard &
+Veerapaneni 2015, J. Fluid Mech. 776 R1, do it with Laplace FMMs; not implemented or checked here).  The RPY (Swan-Brady)
+form applies (1 + a^2/6 lap) at both beads to the image part as well: at the source, on
+h-dependent strengths (further terms, not derived as singularities here), and the heights are
+clamped at a near the wall (not a singularity sum).  This package does not claim that path: with a wall the products
 are the dense matrix-free sums of :func:`wavefamily.hydro.rpy.mobility_times` (O(n^2)).
 """
 
