@@ -257,8 +257,12 @@ class HydroKrylov(HydroEuler):
             return np.concatenate([sla.lu_solve(lu, p, check_finite=False) for lu, p in zip(lus, np.split(v, cuts))])
         return solve
 
-    def step(self, state: dict) -> dict:
+    def step(self, state: dict, max_newton: int | None = None, tol: float | None = None) -> dict:
+        """One step; ``max_newton`` and ``tol`` default to the constructor's."""
         import scipy.sparse as sp
+
+        max_newton = self.max_newton if max_newton is None else max_newton
+        tol = self.tol if tol is None else tol
 
         dt = self.dt
         r, lam = state["r"], state["lam"]
@@ -288,13 +292,13 @@ class HydroKrylov(HydroEuler):
         L = self._links_sparse()
         mu = np.zeros(n)
         rr = r_star
-        for it in range(1, self.max_newton + 2):
+        for it in range(1, max_newton + 2):
             dl = self.links(rr)
             g = np.einsum("ij,ij->i", dl, dl) - self._b2
-            if np.abs(g / self._b2).max() <= self.tol:
+            if np.abs(g / self._b2).max() <= tol:
                 break
-            if it > self.max_newton:
-                raise ProjectionFailed(f"constraint projection (matrix-free) did not converge in {self.max_newton} "
+            if it > max_newton:
+                raise ProjectionFailed(f"constraint projection (matrix-free) did not converge in {max_newton} "
                                        f"Newton iterations (max | |d|^2/b^2 - 1 | = {np.abs(g / self._b2).max():.3g})")
             Dl = sp.csr_matrix((2.0 * dl.ravel(), (np.repeat(np.arange(n), d), np.arange(n * d))), shape=(n, n * d))
             DL = Dl @ L
