@@ -32,6 +32,7 @@ a dense LU of size N d per step: O((N d)^3), meant for one or a few filaments (N
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -114,12 +115,29 @@ class HydroEuler:
         self.n = int(sum(sizes))
         self._anchor_rows = np.repeat(self.anchors, sizes, axis=0)
         self._inv_w = np.concatenate([m._inv_w for m in models])
-        self._K = sla.block_diag(*[np.kron(m.bending.K, np.eye(d)) for m in models])
         self._v_s = np.repeat([m._v_s for m in models], sizes)
         self._not_start = np.ones(self.n, dtype=bool)
         self._not_start[self.starts] = False
         self._cols = [0, 2] if d == 2 else [0, 1, 2]
         self.n_steps = self.n_newton = 0
+
+    @functools.cached_property
+    def _K(self) -> np.ndarray:
+        """The stacked bending stiffness, dense (n d, n d) (built on first use: the dense steps only)."""
+        d = self.model.dimension
+        return sla.block_diag(*[np.kron(m.bending.K, np.eye(d)) for m in self.models])
+
+    def K_sparse(self):
+        """The stacked bending stiffness as a scipy.sparse CSR matrix (n d, n d), O(n) storage."""
+        import scipy.sparse as sp
+
+        d = self.model.dimension
+        blocks = []
+        for m in self.models:
+            k0, k1, k2 = m.bending.bands
+            Kb = sp.diags([k2, k1, k0, k1, k2], [-2, -1, 0, 1, 2], shape=(m.N, m.N))
+            blocks.append(sp.kron(Kb, sp.identity(d)))
+        return sp.block_diag(blocks, format="csr")
 
     # ---- stacked helpers ----------------------------------------------------------------------
     def split(self, a: np.ndarray) -> list:
@@ -254,6 +272,7 @@ class HydroResult:
     windows: tuple
     final_state: np.ndarray
     final_lam: np.ndarray
+    method: str = "euler"
 
     @property
     def ok(self) -> bool:
@@ -263,8 +282,12 @@ class HydroResult:
 def simulate_hydro(scene, *, drag: str = "rpy", a: float | None = None, dt: float | None = None,
                    t_max: float | None = None, window: float | None = None, rtol: float = 1e-2,
                    initial: np.ndarray | None = None, max_seconds: float | None = None,
-                   progress=None, raise_on_failure: bool = True) -> HydroResult:
+                   progress=None, raise_on_failure: bool = True, method: str = "euler") -> HydroResult:
     """Run one scene's filament with the mobility ``drag`` until Rc', P' and alpha are steady.
+
+    ``method``: "euler" (:class:`HydroEuler`, order 1), "sbdf2"
+    (:class:`wavefamily.hydro.implicit.HydroSBDF2`, order 2, same cost per step) or "krylov"
+    (:class:`wavefamily.hydro.implicit.HydroKrylov`, matrix-free, drag "rpy" only).
 
     The scene gives the filament, effects (wall, flow h, dimension) and initial condition;
     ``dt``, ``t_max``, ``window`` default to the scene's run table.  Observables are the
@@ -281,7 +304,13 @@ def simulate_hydro(scene, *, drag: str = "rpy", a: float | None = None, dt: floa
     dt = run.dt if dt is None else dt
     t_max = real("t_max", run.t_max if t_max is None else t_max, 0.0, lo_open=True)
     window = real("window", run.window if window is None else window, 0.0, lo_open=True)
-    integ = HydroEuler(model, dt, drag=drag, a=a)
+    method = choice("method", method, ("euler", "sbdf2", "krylov"))
+    if method == "euler":
+        integ = HydroEuler(model, dt, drag=drag, a=a)
+    else:
+        from wavefamily.hydro.implicit import HydroKrylov, HydroSBDF2
+
+        integ = (HydroSBDF2 if method == "sbdf2" else HydroKrylov)(model, dt, drag=drag, a=a)
     per_sample = max(1, int(round(run.sample_dt / integ.dt)))
     steps_per_window = per_sample * max(1, int(round(window / (per_sample * integ.dt))))
     N, b = model.N, model.b
@@ -324,6 +353,7 @@ def simulate_hydro(scene, *, drag: str = "rpy", a: float | None = None, dt: floa
     ch = (lambda k: abs(last[k] - prev[k]) if (k in last and k in prev) else None)
     res = HydroResult(status=status, drag=integ.drag, Rc_mid=last.get("Rc_mid"), Rc_mid_change=ch("Rc_mid"),
                       period=last.get("period"), period_change=ch("period"), alpha=last.get("alpha"),
+                      method=method,
                       t_end=t, steps=integ.n_steps, wall_time=time.perf_counter() - t0,
                       windows=tuple(windows), final_state=state["r"], final_lam=state["lam"])
     if raise_on_failure and not res.ok:
