@@ -61,6 +61,10 @@ class OrbitPoint:
     residual : |phi^T(x) - x| / |x|; multipliers : (k,) non-trivial multipliers (trivial one
     deflated), by decreasing modulus; trivial_error : |<f, M f> / |f|^2 - 1|; vectors : (n, k)
     their eigenvectors or None; orbit : the PeriodicOrbit of the point.
+
+    The multipliers (and ``orbit``) of a corrector solve are computed when the core first needs
+    them (an accepted point's record and test functions, a bifurcation location), not for the
+    solves of a fold location, where only lam is used: until then ``multipliers`` is None.
     """
 
     x: np.ndarray
@@ -154,10 +158,18 @@ class OrbitKindProblem:
     state_weight, period_weight : float
         Arclength weights (module docstring).
     name : str
+    memo : :class:`wavefamily.store.Memo` or None
+        Every corrector solve and every multiplier computation is stored, keyed by its inputs
+        (digests of the arrays, with ``memo_key``): a killed continuation rerun with the same memo
+        replays the stored solves (the core's path is a deterministic function of them) and loses at
+        most the solve in progress.
+    memo_key : dict
+        Added to every memo key (e.g. the family's inputs: links, steps, end drag).
     """
 
     def __init__(self, family, options: OrbitOptions | None = None, *, state_weight: float = 1.0,
-                 period_weight: float = 1.0, name: str = "periodic orbits", max_newton: int | None = None):
+                 period_weight: float = 1.0, name: str = "periodic orbits", max_newton: int | None = None,
+                 memo=None, memo_key: dict | None = None):
         if not callable(family):
             raise V.ValidationError("family", family, "a callable lam -> FlowSystem")
         self.family = family
@@ -172,6 +184,7 @@ class OrbitKindProblem:
         self.lam_scale = 1.0
         self._systems = {}
         self.flow_maps = 0
+        self.memo, self.memo_key = memo, dict(memo_key or {})
 
     # -- helpers -------------------------------------------------------------------------
     def system(self, lam):
@@ -196,24 +209,52 @@ class OrbitKindProblem:
     def X(pt):
         return np.concatenate([pt.x, [pt.T, pt.lam]])
 
-    def _finish(self, x, T, lam, niter, res, maps0):
+    def _finish(self, x, T, lam, niter, res, maps0, multipliers: bool = True):
+        pt = OrbitPoint(x=x, T=T, lam=lam, niter=niter, residual=res, multipliers=None, trivial_error=math.nan,
+                        vectors=None, flow_maps=self.flow_maps - maps0, orbit=None)
+        return self.complete(pt) if multipliers else pt
+
+    def complete(self, pt: OrbitPoint) -> OrbitPoint:
+        """Fill in the point's multipliers, eigenvectors and PeriodicOrbit (once; memoised on
+        ``memo`` when the kind has one)."""
+        if pt.multipliers is not None:
+            return pt
+        lam, x, T = pt.lam, pt.x, pt.T
         system = self.system(lam)
-        mu, terr, W = orbit_multipliers(system, x, T, self.opts, vectors=True,
-                                        flow=lambda y, t: self._flow(lam, y, t))
+        maps0 = self.flow_maps
+
+        def compute():
+            mu_, terr_, W_ = orbit_multipliers(system, x, T, self.opts, vectors=True,
+                                               flow=lambda y, t: self._flow(lam, y, t))
+            return mu_, terr_, W_
+
+        if self.memo is not None:
+            def fn():
+                mu_, terr_, W_ = compute()
+                return {"mu": [[float(m.real), float(m.imag)] for m in mu_], "trivial_error": float(terr_),
+                        "W_re": np.real(W_).tolist(), "W_im": np.imag(W_).tolist(), "flow_maps": self.flow_maps - maps0}
+            rec = self.memo({"what": "multipliers", "lam": float(lam), "T": float(T), "x": _digest(x),
+                             **self.memo_key}, fn)
+            mu = np.array([complex(a, b) for a, b in rec["mu"]], dtype=complex)
+            terr = float(rec["trivial_error"])
+            W = np.asarray(rec["W_re"], dtype=float) + 1j * np.asarray(rec["W_im"], dtype=float)
+        else:
+            mu, terr, W = compute()
         max_nt = float(np.max(np.abs(mu))) if mu.size else 0.0
         tol = self.opts.stability_tol
         stab = (Stability.STABLE if max_nt < 1 - tol else Stability.UNSTABLE if max_nt > 1 + tol
                 else Stability.CRITICAL)
         status = OrbitStatus.CONVERGED if terr <= self.opts.trivial_tol else OrbitStatus.TRIVIAL_MULTIPLIER
-        orbit = PeriodicOrbit(
+        pt.orbit = PeriodicOrbit(
             state=system.physical(x), vector=x, kind=OrbitKind.PERIODIC, period=T, rotation_rate=None,
             rotation_period=None, multipliers=mu, trivial_multipliers=np.array([1.0 + 0j]), trivial_error=terr,
-            stability=stab, max_nontrivial=max_nt, residual=res, newton_iterations=niter, krylov_iterations=0,
-            flow_maps=self.flow_maps - maps0, residual_history=(res,), status=status, seconds=0.0,
-            steps=getattr(system, "steps", None),
+            stability=stab, max_nontrivial=max_nt, residual=pt.residual, newton_iterations=pt.niter,
+            krylov_iterations=0, flow_maps=pt.flow_maps + self.flow_maps - maps0, residual_history=(pt.residual,),
+            status=status, seconds=0.0, steps=getattr(system, "steps", None),
             info={"T_shoot": T, "theta": None, "nontrivial": mu, "lam": lam})
-        return OrbitPoint(x=x, T=T, lam=lam, niter=niter, residual=res, multipliers=mu, trivial_error=terr,
-                          vectors=W, flow_maps=self.flow_maps - maps0, orbit=orbit)
+        pt.multipliers, pt.trivial_error, pt.vectors = mu, terr, W
+        pt.flow_maps += self.flow_maps - maps0
+        return pt
 
     def point_from_orbit(self, orbit: PeriodicOrbit, lam: float) -> OrbitPoint:
         """A converged :class:`PeriodicOrbit` of ``family(lam)`` as a point of the branch."""
@@ -272,7 +313,30 @@ class OrbitKindProblem:
         return self.correct_tangent(base, tau, ds, guess)
 
     def correct_tangent(self, base, tau, ds, guess):
-        """Newton-Krylov on the bordered system (module docstring) from ``guess`` = X, shape (n + 2,)."""
+        """Newton-Krylov on the bordered system (module docstring) from ``guess`` = X, shape (n + 2,);
+        the point without its multipliers (:meth:`complete`), or None."""
+        if self.memo is None:
+            return self._correct_tangent(base, tau, ds, guess)
+        n = base.x.size
+
+        def fn():
+            pt = self._correct_tangent(base, tau, ds, guess)
+            if pt is None:
+                return {"ok": False}
+            return {"ok": True, "x": pt.x.tolist(), "T": pt.T, "lam": pt.lam, "niter": pt.niter,
+                    "residual": pt.residual, "flow_maps": pt.flow_maps}
+        key = {"what": "correct", "base": _digest(self.X(base)), "tau": _digest(tau), "ds": float(ds),
+               "guess": _digest(guess), "n": n, **self.memo_key}
+        if self.budget is not None:
+            self.budget.tick(0)
+        rec = self.memo(key, fn)
+        if not rec["ok"]:
+            return None
+        return OrbitPoint(x=np.asarray(rec["x"], dtype=float), T=float(rec["T"]), lam=float(rec["lam"]),
+                          niter=int(rec["niter"]), residual=float(rec["residual"]), multipliers=None,
+                          trivial_error=math.nan, vectors=None, flow_maps=int(rec["flow_maps"]))
+
+    def _correct_tangent(self, base, tau, ds, guess):
         o = self.opts
         n = base.x.size
         Wt = self._W(n) * tau
@@ -343,20 +407,20 @@ class OrbitKindProblem:
         except FlowFailed:
             return None
         res = float(np.linalg.norm(r[:n]) / max(np.linalg.norm(z[:n]), 1e-300))
-        return self._finish(z[:n].copy(), float(z[n]), float(z[n + 1]), it, res, maps0)
+        return self._finish(z[:n].copy(), float(z[n]), float(z[n + 1]), it, res, maps0, multipliers=False)
 
     def niter(self, pt):
         return pt.niter
 
     def record(self, pt):
-        mu = pt.multipliers
+        mu = self.complete(pt).multipliers
         return {"nodes": pt.x.size, "rms": pt.residual, "bc_res": pt.trivial_error, "p": np.array([pt.lam, pt.T]),
                 "data": {"period": pt.T, "max_multiplier": float(np.max(np.abs(mu))) if mu.size else 0.0,
                          "trivial_error": pt.trivial_error},
                 "solution": pt, "remeshed": False}
 
     def test_functions(self, pt):
-        return test_values(pt.multipliers)
+        return test_values(self.complete(pt).multipliers)
 
     def classify(self, name, near_fold):
         if name == "mu_plus" and near_fold:
@@ -364,7 +428,15 @@ class OrbitKindProblem:
         return _LABELS[name]
 
     def label(self, pt):
-        return f"lam = {pt.lam:.8g}, T = {pt.T:.8g}, |mu|max = {np.max(np.abs(pt.multipliers)):.6g}"
+        mu = self.complete(pt).multipliers
+        return f"lam = {pt.lam:.8g}, T = {pt.T:.8g}, |mu|max = {np.max(np.abs(mu)) if mu.size else 0.0:.6g}"
+
+
+def _digest(a) -> str:
+    """sha256 of an array's float64 bytes (a memo key part: equal inputs give equal digests)."""
+    import hashlib
+
+    return hashlib.sha256(np.ascontiguousarray(np.asarray(a, dtype=float)).tobytes()).hexdigest()[:32]
 
 
 def replace_n(opts: OrbitOptions, n_multipliers: int) -> OrbitOptions:
@@ -384,7 +456,8 @@ def _options(options, tol):
 def continue_orbit_branch(family, orbit0: PeriodicOrbit, lam0: float, lam_min: float, lam_max: float, *,
                           direction: int = 1, orbit_options: OrbitOptions | None = None,
                           options: ContinuationOptions | None = None, state_weight: float = 1.0,
-                          period_weight: float = 1.0) -> Branch:
+                          period_weight: float = 1.0, orbit1: PeriodicOrbit | None = None,
+                          lam1: float | None = None, memo=None, memo_key: dict | None = None) -> Branch:
     """Pseudo-arclength continuation of a periodic orbit in lam (through folds), multipliers monitored.
 
     Parameters
@@ -404,6 +477,13 @@ def continue_orbit_branch(family, orbit0: PeriodicOrbit, lam0: float, lam_min: f
         ``raise_on_failure``; ``bvp_tol`` is not used by this kind (the tolerance is
         ``orbit_options.tol``).
     state_weight, period_weight : float
+    orbit1, lam1 : PeriodicOrbit, float, optional
+        A second converged orbit of the same branch at lam1 (same steps M; e.g. one natural step
+        from ``orbit0``): the core starts from the two points (the first secant is orbit0 ->
+        orbit1, ``direction`` is then not used) instead of a tiny natural step from ``orbit0``.
+    memo, memo_key : a :class:`wavefamily.store.Memo` and its extra key (see
+        :class:`OrbitKindProblem`): a killed continuation rerun with the same memo replays the
+        stored solves.
 
     Returns
     -------
@@ -415,9 +495,18 @@ def continue_orbit_branch(family, orbit0: PeriodicOrbit, lam0: float, lam_min: f
     """
     oo = orbit_options if orbit_options is not None else OrbitOptions()
     opts = _options(options, oo.tol)
-    kind = OrbitKindProblem(family, oo, state_weight=state_weight, period_weight=period_weight)
+    kind = OrbitKindProblem(family, oo, state_weight=state_weight, period_weight=period_weight, memo=memo,
+                            memo_key=memo_key)
     lam0 = V.real("lam0", lam0)
     p0 = kind.point_from_orbit(orbit0, lam0)
+    if orbit1 is not None:
+        lam1 = V.real("lam1", lam1)
+        if lam1 == lam0:
+            raise V.ValidationError("lam1", lam1, "a parameter different from lam0")
+        p1 = kind.point_from_orbit(orbit1, lam1)
+        if p1.x.size != p0.x.size:
+            raise V.ValidationError("orbit1", p1.x.size, f"an orbit of the same state size as orbit0 ({p0.x.size})")
+        return core.run(kind, lam_min, lam_max, opts, start_points=(p0, p1))
     return core.run(kind, lam_min, lam_max, opts, guess=kind.X(p0), lam0=lam0, direction=direction)
 
 

@@ -67,9 +67,18 @@ class ChainSystem(FlowSystem):
         M, steps per shooting interval (the step is T / M).
     integrator : str or None
         rk4 | imex_euler | sbdf2 (default: the scene's).
+    kernel : "auto" | "c" | "numpy" | None
+        The SBDF2 step's kernel (:mod:`wavefamily.chain.accel`): "c" the compiled step (agrees with
+        numpy to rounding, 4-6x faster at 64 links; it knows the motor, flow and wall terms), "numpy"
+        the reference, "auto" "c" where it can be built, else numpy; None (the default): the
+        environment variable WAVEFAMILY_CHAIN_KERNEL (else numpy), as :class:`SBDF2`.
+        :func:`periodic_orbit`, :func:`wavefamily.orbits.continuation.chain_family` and the wall
+        study pass "auto".  Which one runs
+        is :attr:`kernel` (``kernel_note`` says why numpy if "c" was asked for); other integrators
+        have only numpy.
     """
 
-    def __init__(self, scene: Scene, steps: int, integrator: str | None = None):
+    def __init__(self, scene: Scene, steps: int, integrator: str | None = None, kernel: str | None = None):
         if not isinstance(scene, Scene):
             raise ValidationError("scene", scene, "a wavefamily.Scene")
         self.scene = scene
@@ -95,6 +104,13 @@ class ChainSystem(FlowSystem):
         self._axes = (0, 1)  # (x, z) in 2-D, (x, y) about k in 3-D
         self.has_symmetry = self.group_dim > 0
         self._cache = {}
+        if kernel is not None:
+            kernel = choice("kernel", kernel, ("auto", "c", "numpy"))
+        self._kernel_req = kernel
+        if self.integrator == "sbdf2":
+            self.kernel, self.kernel_note = _sbdf2_kernel(self.model, kernel)
+        else:
+            self.kernel, self.kernel_note = "numpy", f"{self.integrator} has no compiled step"
 
     # ---- packing ------------------------------------------------------------------------------
     def pack(self, state: dict) -> np.ndarray:
@@ -120,7 +136,11 @@ class ChainSystem(FlowSystem):
         if integ is None:
             if len(self._cache) > 6:
                 self._cache.clear()
-            integ = self._cache[dt] = INTEGRATORS[self.integrator](self.model, dt)
+            if self.integrator == "sbdf2":
+                integ = SBDF2(self.model, dt, kernel=self.kernel)
+            else:
+                integ = INTEGRATORS[self.integrator](self.model, dt)
+            self._cache[dt] = integ
         return integ
 
     def start_vector(self, r: np.ndarray, dt: float, settle_steps: int = 20) -> np.ndarray:
@@ -221,6 +241,23 @@ class ChainSystem(FlowSystem):
         return sol
 
 
+def _sbdf2_kernel(model, kernel):
+    """(kernel that runs, note) for ``ChainSystem(kernel=...)``: "auto" is "c" where the compiled
+    step can be built and knows every term of the model, else "numpy"; None defers to the
+    environment (:func:`wavefamily.chain.accel.requested`)."""
+    from wavefamily.chain import accel
+
+    want = accel.requested(None) if kernel is None else kernel
+    if want == "numpy":
+        return "numpy", ""
+    if not model._fast_ok:
+        return "numpy", "the model has terms the compiled step does not know"
+    ok, why = accel.available()
+    if not ok:
+        return "numpy", why
+    return "c", ""
+
+
 def _estimate_period(system: ChainSystem, r: np.ndarray, dt: float, t_probe: float):
     """Run the integrator from r for t_probe and measure the middle tangent's period (period_from_tangent).
 
@@ -247,7 +284,8 @@ def _estimate_period(system: ChainSystem, r: np.ndarray, dt: float, t_probe: flo
 def periodic_orbit(scene: Scene, start: np.ndarray | None = None, *, kind: str = "auto", period: float | None = None,
                    steps: int | None = None, integrator: str | None = None,
                    options: OrbitOptions | None = None, equilibrium_tol: float = 1e-6,
-                   raise_on_failure: bool = True, progress: Progress = None) -> PeriodicOrbit:
+                   raise_on_failure: bool = True, progress: Progress = None,
+                   kernel: str | None = "auto") -> PeriodicOrbit:
     """A periodic orbit (relative equilibrium, equilibrium) of the scene's chain by shooting.
 
     Parameters
@@ -270,6 +308,8 @@ def periodic_orbit(scene: Scene, start: np.ndarray | None = None, *, kind: str =
         (a relative equilibrium is shot over exactly M run.dt).
     integrator : str, optional
         Override the scene's integrator.
+    kernel : "auto" | "c" | "numpy" | None
+        The flow map's SBDF2 kernel (:class:`ChainSystem`; "auto": compiled where available).
     options : OrbitOptions
         Newton-Krylov and multiplier options (tolerance 1e-9 by default).
     equilibrium_tol : float
@@ -303,9 +343,10 @@ def periodic_orbit(scene: Scene, start: np.ndarray | None = None, *, kind: str =
     opts = options if options is not None else OrbitOptions()
     N, d = scene.filament.links, scene.effects.dimension
     dt = scene.run.dt
-    probe = ChainSystem(scene, 1, integrator)
+    probe = ChainSystem(scene, 1, integrator, kernel=kernel)
     model = probe.model
-    info = {"omega0": model.omega0, "rho0": model.rho0, "integrator": probe.integrator, "scene": scene.name}
+    info = {"omega0": model.omega0, "rho0": model.rho0, "integrator": probe.integrator, "scene": scene.name,
+            "kernel": probe.kernel}
 
     at_rest = False
     if start is None:
@@ -356,7 +397,7 @@ def periodic_orbit(scene: Scene, start: np.ndarray | None = None, *, kind: str =
     M = steps if steps is not None else max(1, int(round(T0 / dt)))
     if okind in (OrbitKind.EQUILIBRIUM, OrbitKind.RELATIVE_EQUILIBRIUM):
         T0 = M * dt  # the scene's own step exactly
-    system = ChainSystem(scene, M, integrator)
+    system = ChainSystem(scene, M, integrator, kernel=kernel)
     x0 = system.start_vector(r, T0 / M)
     theta0 = 0.0
     if okind.solves_theta:

@@ -330,15 +330,18 @@ def _fold(lams, orbits, lam_fail, tol):
     return OrbitBifurcation("fold", lam_f, (lo, hi), mus[-1], bool(located))
 
 
-def chain_family(scene, parameter: str = "effects.h", *, steps: int, integrator: str | None = None):
-    """lam -> ChainSystem(scene with ``parameter`` = lam, steps): the chain as a family in h (or any
-    dotted scene field: ``filament.links`` is not allowed, it changes the state size)."""
+def chain_family(scene, parameter: str = "effects.h", *, steps: int, integrator: str | None = None,
+                 kernel: str | None = "auto"):
+    """lam -> ChainSystem(scene with ``parameter`` = lam, steps, kernel=kernel): the chain as a family in
+    h (or any dotted scene field: ``filament.links`` is not allowed, it changes the state size);
+    ``kernel`` the SBDF2 step's (:class:`wavefamily.orbits.ChainSystem`; "auto": compiled where
+    available)."""
     from wavefamily.orbits.chain import ChainSystem
 
     if parameter == "filament.links":
         raise ValidationError("parameter", parameter, "a scene field that keeps the state size")
 
     def family(lam):
-        return ChainSystem(scene.with_(**{parameter: float(lam)}), steps, integrator)
+        return ChainSystem(scene.with_(**{parameter: float(lam)}), steps, integrator, kernel=kernel)
 
     return family

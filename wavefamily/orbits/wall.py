@@ -50,9 +50,12 @@ from wavefamily.orbits.core import OrbitKind, OrbitOptions, OrbitStatus, Periodi
 
 __all__ = ["WallPoint", "Transition", "WallBranch", "wall_scene", "refine_orbit", "critical_value",
            "crossings", "fit_fold", "locate_crossing", "trace_branch", "point_record", "wall_study", "load_study",
-           "study_memo", "SOLVER_MODULES", "CROSSING_KINDS", "BRANCHES", "STUDY_FILE"]
+           "study_memo", "SOLVER_MODULES", "CROSSING_KINDS", "BRANCHES", "STUDY_FILE", "arclength_branch",
+           "fold_error"]
 
 SOLVER_MODULES = ("wavefamily.orbits.chain", "wavefamily.orbits.continuation")
+#: the solvers of :func:`arclength_branch` (its memo's fingerprint)
+ARCLENGTH_MODULES = SOLVER_MODULES + ("wavefamily.continuation.orbits", "wavefamily.continuation.core")
 CROSSING_KINDS = ("branch_point", "period_doubling", "torus")
 _REAL_TOL = 1e-9  # |Im mu| <= this * max(1, |mu|): a real multiplier (Arnoldi returns exact conjugate pairs)
 
@@ -583,6 +586,98 @@ def _end_of(name, points, direction, dh_min) -> Transition:
                       f"{f['P_error']:.2g}", name, 0)
 
 
+# ---- pseudo-arclength through a fold (the continuation core) ----------------------------------------
+
+def fold_error(s, lam, s_f, lam_f, fold_tol: float):
+    """The uncertainty in lam of a fold located by the core (Brent on lam(s) to ``fold_tol`` in
+    arclength).  Near the fold lam(s) ~ lam_f - kappa (s - s_f)^2, so an arclength error delta moves
+    lam by kappa delta^2; kappa is the curvature of the least-squares parabola through the three
+    branch points (s, lam) nearest the fold (shape (k,), k >= 3), a secant estimate at the spacing
+    of the points, taken 4-fold for safety.  Returns (error = 4 kappa fold_tol^2, kappa, s and lam
+    of that parabola's vertex: a coarse independent estimate of the fold, O(spacing^2) off)."""
+    s = np.asarray(s, dtype=float)
+    lam = np.asarray(lam, dtype=float)
+    idx = np.argsort(np.abs(s - s_f))[:3]
+    c2, c1, c0 = np.polyfit(s[idx] - s_f, lam[idx], 2)
+    kappa = abs(float(c2))
+    s_v = -c1 / (2 * c2) if c2 != 0 else 0.0
+    lam_v = c0 - c1 * c1 / (4 * c2) if c2 != 0 else c0
+    return float(4.0 * kappa * fold_tol ** 2), kappa, float(s_v + s_f), float(lam_v)
+
+
+def arclength_branch(name: str, family, orbit_a: PeriodicOrbit, h_a: float, orbit_b: PeriodicOrbit, h_b: float,
+                     h_min: float, h_max: float, *, ds: float | None = None, max_points: int = 12,
+                     fold_tol: float | None = None, options: OrbitOptions | None = None, memo=None,
+                     memo_key: dict | None = None, max_seconds: float | None = 3600.0, progress=None,
+                     omega0: float | None = None):
+    """A branch of the wall scene by the continuation core's pseudo-arclength API
+    (:func:`wavefamily.continuation.orbits.continue_orbit_branch` from the two converged orbits
+    ``orbit_a`` at h_a and ``orbit_b`` at h_b, same steps M), through folds: the core's fold
+    detector (sign change of dh/ds, Brent on h(s) to ``fold_tol`` in arclength) and its bifurcation
+    detector (the deflated multipliers' test functions, Illinois to 1e-5 in h) name and locate
+    every special point.
+
+    family : callable h -> FlowSystem (fixed M); ds : the first arclength step (default: half the
+    W-distance of the two orbits, also the largest step); max_points : points of the branch;
+    fold_tol : default ds / 100; memo, memo_key : every corrector solve and multiplier computation
+    stored (:class:`wavefamily.continuation.orbits.OrbitKindProblem`); max_seconds : the budget.
+
+    Returns
+    -------
+    (Branch, list of Transition, list of point records (:func:`point_record`, in branch order))
+    A fold's ``error`` is :func:`fold_error` (the parabola through the neighbouring points).
+    """
+    from dataclasses import replace as _replace
+
+    from wavefamily.continuation.options import ContinuationOptions
+    from wavefamily.continuation.orbits import OrbitKindProblem, continue_orbit_branch
+
+    opts = options if options is not None else OrbitOptions(max_newton=8)
+    probe = OrbitKindProblem(family, opts)
+    pa = probe._finish(np.asarray(orbit_a.vector, float), float(orbit_a.info["T_shoot"]), float(h_a), 0, 0.0, 0,
+                       multipliers=False)
+    pb = probe._finish(np.asarray(orbit_b.vector, float), float(orbit_b.info["T_shoot"]), float(h_b), 0, 0.0, 0,
+                       multipliers=False)
+    d_ab = probe.distance(pa, pb)
+    ds = 0.5 * d_ab if ds is None else real("ds", ds, 0.0, lo_open=True)
+    fold_tol = ds / 100.0 if fold_tol is None else real("fold_tol", fold_tol, 0.0, lo_open=True)
+    co = ContinuationOptions(ds=ds, ds_min=ds / 64, ds_max=max(ds, d_ab), max_steps=integer("max_points", max_points, 3),
+                             easy_iterations=3, hard_iterations=6, fold_tol=fold_tol, max_seconds=max_seconds,
+                             progress=progress, raise_on_failure=False, max_corrector_distance=0.75)
+    br = continue_orbit_branch(family, orbit_a, h_a, h_min, h_max, orbit_options=opts, options=co, orbit1=orbit_b,
+                               lam1=h_b, memo=memo, memo_key=memo_key)
+    recs = []
+    for lam, sol in zip(br.lam, br.solutions):
+        o = sol.orbit
+        if omega0 is not None:
+            o = _replace(o, info={**o.info, "omega0": omega0})
+        recs.append(point_record(float(lam), o, omega0))
+    trans = []
+    for sp in br.special_points:
+        sol = sp.solution
+        mu = sol.multipliers if sol is not None and sol.multipliers is not None else np.zeros(0, complex)
+        P = sol.T * omega0 if (sol is not None and omega0 is not None) else (sol.T if sol is not None else math.nan)
+        if sp.kind == "fold":
+            err, kappa, s_v, lam_v = fold_error(br.s, br.lam, sp.s, sp.lam, fold_tol)
+            g, m = critical_value(mu, "fold") if mu.size else (math.nan, complex(math.nan, math.nan))
+            near = br.lam[sp.index:sp.index + 3]
+            inner = float(near[np.argmin(np.abs(near - sp.lam))])  # the branch point nearest the fold in h
+            trans.append(Transition("fold", float(sp.lam), err, tuple(sorted((inner, float(sp.lam)))), m, float(P),
+                                    bool(sp.located) and err <= 1e-5,
+                                    f"continuation core: pseudo-arclength, fold of dh/ds located by Brent on h(s) to "
+                                    f"{fold_tol:.3g} in arclength ({sp.evaluations} corrector solves); error = 4 kappa "
+                                    f"fold_tol^2 (kappa = {kappa:.4g} from the parabola through the 3 nearest "
+                                    f"points, whose vertex is at h = {lam_v:.10g})", name, int(sp.evaluations)))
+        else:
+            kind = sp.kind if sp.kind in CROSSING_KINDS else "branch_point"
+            g, m = critical_value(mu, kind) if mu.size else (math.nan, complex(math.nan, math.nan))
+            lo, hi = sp.data.get("lam_lo", sp.lam), sp.data.get("lam_hi", sp.lam)
+            trans.append(Transition(sp.kind, float(sp.lam), float(max(hi - lo, 0.0)), (float(lo), float(hi)), m, float(P),
+                                    bool(sp.located), f"continuation core: Illinois on the test function {sp.test} "
+                                    f"({sp.evaluations} corrector solves)", name, int(sp.evaluations)))
+    return br, trans, recs
+
+
 # ---- the study -------------------------------------------------------------------------------------
 
 #: branch name -> (h at the straight start, h where the tracing stops)
@@ -600,7 +695,7 @@ def study_memo(folder):
 def wall_study(links: int, branches=("flat", "up", "down"), *, memo=None, end_drag: str = "half", dh: float = 0.01,
                dh_min: float = 1.25e-4,
                starts: dict | None = None, options: OrbitOptions | None = None, max_seconds: float | None = None,
-               progress=None, on_branch=None, replay: bool = False) -> dict:
+               progress=None, on_branch=None, replay: bool = False, kernel: str | None = "auto") -> dict:
     """Trace the branches of the wall scene at ``links`` links (:data:`BRANCHES`): each from the
     orbit reached by :func:`periodic_orbit` from the straight start at its start h (simulate to
     steady, then shooting; refined), then :func:`trace_branch` to its stop h in steps ``dh``.
@@ -626,7 +721,7 @@ def wall_study(links: int, branches=("flat", "up", "down"), *, memo=None, end_dr
     opts = options if options is not None else OrbitOptions(max_newton=8)
 
     def family_of_steps(h, M):
-        return ChainSystem(wall_scene(links, h, end_drag), M)
+        return ChainSystem(wall_scene(links, h, end_drag), M, kernel=kernel)
 
     def memo_(k, fn):
         return memo(k, fn) if memo is not None else fn()

@@ -1,0 +1,126 @@
+"""The fold of the out-of-plane wall orbit located by the continuation core (issue 10, priority 2).
+
+    PYTHONPATH=$PWD python3 scripts/wall_fold_arclength.py [--links 64] [--steps 2088]
+        [--h-a 0.408] [--h-b 0.409] [--max-points 10] [--out wall_study] [--max-hours 1]
+
+1. The start: the committed study's last 'up' point (wavefamily/orbits/wall_study_N{links}.json,
+   its flow-map state), re-shot at h_b with M = --steps steps per period (SBDF2, compiled step
+   where available), then one natural step to h_a < h_b (shooting from the h_b orbit).
+2. :func:`wavefamily.orbits.wall.arclength_branch` from the two orbits: the core's
+   pseudo-arclength continuation up through the fold and back down the unstable (saddle) branch;
+   the fold located by the core's detector (Brent on h(s)), its error from the parabola through
+   the neighbouring points (:func:`wavefamily.orbits.wall.fold_error`).
+3. Beside it, the square-root fit (:func:`wavefamily.orbits.wall.fit_fold`) of the stable points
+   below the fold (the previous session's method), for comparison.
+
+Every shooting solve, corrector solve and multiplier computation is a memo in OUT/N{links}/arc_memo
+(wavefamily.store): a killed run rerun with the same arguments replays them.  The result is
+written to OUT/N{links}/fold_arclength_M{steps}.json (sealed) and printed.
+"""
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from wavefamily import store
+from wavefamily.orbits import wall
+from wavefamily.orbits.chain import ChainSystem
+from wavefamily.orbits.core import OrbitOptions, shoot
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--links", type=int, default=64)
+    ap.add_argument("--steps", type=int, default=2088)
+    ap.add_argument("--h-a", type=float, default=0.408)
+    ap.add_argument("--h-b", type=float, default=0.409)
+    ap.add_argument("--h-min", type=float, default=0.404)
+    ap.add_argument("--h-max", type=float, default=0.4125)
+    ap.add_argument("--max-points", type=int, default=10)
+    ap.add_argument("--ds", type=float, default=None)
+    ap.add_argument("--end-drag", default="half", choices=("half", "full"))
+    ap.add_argument("--kernel", default="auto", choices=("auto", "c", "numpy"))
+    ap.add_argument("--out", default="wall_study")
+    ap.add_argument("--max-hours", type=float, default=1.0)
+    a = ap.parse_args(argv)
+    out = Path(a.out) / f"N{a.links}"
+    out.mkdir(parents=True, exist_ok=True)
+    memo = store.Memo(out / "arc_memo", store.fingerprint(*wall.ARCLENGTH_MODULES))
+    t0 = time.perf_counter()
+
+    def say(msg):
+        print(f"[{time.perf_counter() - t0:7.0f} s] {msg}", file=sys.stderr, flush=True)
+
+    study = wall.load_study(a.links)
+    if study is None or not study["branches"].get("up", {}).get("last_vector"):
+        raise SystemExit(f"no committed 'up' branch with a state at {a.links} links")
+    up = study["branches"]["up"]
+    last = up["points"][-1]
+    M = a.steps
+    opts = OrbitOptions(max_newton=8)
+    key = {"links": a.links, "steps": M, "end_drag": a.end_drag, "kernel": a.kernel}
+
+    def family(h):
+        return ChainSystem(wall.wall_scene(a.links, h, a.end_drag), M, kernel=a.kernel)
+
+    omega0 = family(a.h_b).model.omega0
+
+    def start_b():
+        s0 = ChainSystem(wall.wall_scene(a.links, last["h"], a.end_drag), last["steps"])
+        r = s0.physical(np.asarray(up["last_vector"]))
+        sysb = family(a.h_b)
+        x = sysb.start_vector(r, last["T"] / M)
+        o = shoot(sysb, x, last["T"], options=opts, raise_on_failure=False)
+        return wall.point_record(a.h_b, o, omega0)
+
+    rec_b = memo({"what": "arc_start", "h": a.h_b, "from": last["h"], **key}, start_b)
+    say(f"h_b = {a.h_b}: {rec_b['status']}, P' = {rec_b['P']:.10g}, residual {rec_b['residual']:.2e}, "
+        f"mu {rec_b['mu'][:2]}")
+    ob = wall._orbit_from_record(rec_b)
+
+    def start_a():
+        o = shoot(family(a.h_a), ob.vector, ob.info["T_shoot"], options=opts, raise_on_failure=False)
+        return wall.point_record(a.h_a, o, omega0)
+
+    rec_a = memo({"what": "arc_start", "h": a.h_a, "from": a.h_b, **key}, start_a)
+    say(f"h_a = {a.h_a}: {rec_a['status']}, P' = {rec_a['P']:.10g}, residual {rec_a['residual']:.2e}, "
+        f"mu {rec_a['mu'][:2]}")
+    oa = wall._orbit_from_record(rec_a)
+    br, trans, recs = wall.arclength_branch("up", family, oa, a.h_a, ob, a.h_b, a.h_min, a.h_max, ds=a.ds,
+                                            max_points=a.max_points, options=opts, memo=memo, memo_key=key,
+                                            max_seconds=a.max_hours * 3600, progress=say, omega0=omega0)
+    say(f"branch: {br.status.name}, {len(br)} points, {br.nfev_solves} corrector solves")
+    print(f"{'h':>14s} {'P_prime':>14s} {'mu_c':>12s} {'|mu|max':>10s} {'trivial':>9s} {'residual':>9s} stability")
+    for r in recs:
+        g, m = wall.critical_value(np.array([complex(*z) for z in r["mu"]]), "fold")
+        print(f"{r['h']:14.10f} {r['P']:14.9f} {m.real:12.8f} {max(abs(complex(*z)) for z in r['mu']):10.6f} "
+              f"{r['trivial_error']:9.2e} {r['residual']:9.2e} {r['stability']}")
+    for t in trans:
+        print(f"{t.kind}: h = {t.h:.10f} +- {t.error:.2g}, P' = {t.P:.8g}, mu_c = {t.multiplier:.6g}; {t.method}")
+    # the previous method beside it: the sqrt law fitted to the stable points below the fold
+    below = [r for r in recs if r["stability"] == "stable"]
+    fit = None
+    if len(below) >= 3:
+        pts = [wall._point(r) for r in below]
+        sig = [wall._sigma(p) for p in pts]
+        if all(math.isfinite(x) for x in sig):
+            fit = wall.fit_fold([p.h for p in pts], sig, [p.P for p in pts])
+            print(f"sqrt-law fit of the {len(pts)} stable points: h_f = {fit['h_f']:.10f} +- {fit['error']:.2g}, "
+                  f"P'_f = {fit['P_f']:.6g}")
+    summary = {"links": a.links, "steps": M, "end_drag": a.end_drag, "kernel": family(a.h_b).kernel,
+               "status": br.status.name, "corrector_solves": int(br.nfev_solves), "seconds": time.perf_counter() - t0,
+               "points": [{k: v for k, v in r.items() if k != "vector"} for r in recs],
+               "transitions": [t.record() for t in trans], "sqrt_fit": fit,
+               "solver_fingerprint": memo.fingerprint}
+    store.write_json(out / f"fold_arclength_M{M}.json", {"summary": summary, "made_by": "scripts/wall_fold_arclength.py "
+                     + " ".join(sys.argv[1:]), "created": store.utc_now()}, indent=1)
+    print(json.dumps({k: v for k, v in summary.items() if k != "points"}, indent=1, default=str))
+
+
+if __name__ == "__main__":
+    main()
