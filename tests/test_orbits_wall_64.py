@@ -59,3 +59,31 @@ def test_out_of_plane_end_bracketed_by_time_stepping():
         if flat[-1] < 0.3:
             break
     assert flat[-1] < 0.3, flat[::10]
+
+
+def test_compiled_flow_map_reproduces_the_committed_orbits():
+    """The committed orbits (each branch's last flow-map state, shot by the study on the compiled step
+    where it ran) are orbits of both kernels: one period of each from the stored state returns to it
+    to the shooting tolerance, and the two kernels agree to rounding (issue 10: the fast path)."""
+    from wavefamily.chain import accel
+
+    if not accel.available()[0]:
+        pytest.skip("compiled chain kernel unavailable")
+    s = _study()
+    for name, b in s["branches"].items():
+        if not b.get("last_vector"):
+            continue
+        last = b["points"][-1]
+        x = np.asarray(b["last_vector"])
+        ys = {}
+        for k in ("numpy", "c"):
+            system = ChainSystem(wall_scene(64, last["h"]), last["steps"], kernel=k)
+            assert system.kernel == k
+            ys[k] = system.flow(x, last["T"])
+        nx = np.linalg.norm(x)
+        # rounding of ~1000-4000 steps (a few ulp each), amplified by at most the orbit's transient
+        # growth over one period; a wrong term would show at 1e-4
+        assert np.linalg.norm(ys["c"] - ys["numpy"]) <= 1e-11 * nx, name
+        # the stored residual (<= 1e-9, the study's tolerance) on either kernel
+        for k in ys:
+            assert np.linalg.norm(ys[k] - x) <= 1e-9 * nx + 1e-11 * nx, (name, k)

@@ -22,7 +22,7 @@ NAME = "wall_multipliers"
 PAPER_LABEL = None
 TITLE = "Floquet multipliers of the wall scene's orbits along h: the transitions as bifurcations"
 
-BRANCH_IDS = {"flat": 0, "up": 1, "down": 2}
+BRANCH_IDS = {"flat": 0, "up": 1, "down": 2, "saddle": 3}  # saddle: the unstable orbits beyond the up branch's fold
 KIND_IDS = {"fold": 0, "branch_point": 1, "period_doubling": 2, "torus": 3, "none": 4}
 H_TOL = 0.01  # "h ~ 0.385": the paper's h read as +- 0.01 (as in Fig. WallPeriodVSh), on top of our error
 
