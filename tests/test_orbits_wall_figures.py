@@ -46,7 +46,9 @@ def test_wall_multipliers_verdicts_from_located_numbers(monkeypatch, tmp_path, h
     assert wm.verdicts(data.meta["verdict_numbers"])[f"flat_to_helix_64"] == agree[0]
     # every multiplier of every point is in the table (3 + 3 + 2)
     assert data.tables["multipliers"]["h"].size == 8
-    assert data.meta["hysteresis"]["64"] == (0.36, 0.37)  # stable flat 0.35-0.37, out of plane 0.36-0.405
+    # stable flat 0.35-0.37, out of plane 0.36-0.405: from 0.36 (no located lower end of the out-of-plane
+    # branch: its lowest stable point) to the flat branch's located end h_low
+    assert data.meta["hysteresis"]["64"] == (0.36, h_low)
 
 
 def test_wall_multipliers_without_a_study(monkeypatch, tmp_path):

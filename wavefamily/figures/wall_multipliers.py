@@ -22,7 +22,7 @@ NAME = "wall_multipliers"
 PAPER_LABEL = None
 TITLE = "Floquet multipliers of the wall scene's orbits along h: the transitions as bifurcations"
 
-BRANCH_IDS = {"flat": 0, "up": 1, "down": 2, "saddle": 3}  # saddle: the unstable orbits beyond the up branch's fold
+BRANCH_IDS = {"flat": 0, "up": 1, "down": 2, "up_unstable": 3, "flat_unstable": 4}  # *_unstable: beyond a fold
 KIND_IDS = {"fold": 0, "branch_point": 1, "period_doubling": 2, "torus": 3, "none": 4}
 H_TOL = 0.01  # "h ~ 0.385": the paper's h read as +- 0.01 (as in Fig. WallPeriodVSh), on top of our error
 
@@ -100,7 +100,7 @@ def compute(p: dict, ctx) -> FigureData:
     trs = {k: [] for k in ("links", "branch", "kind", "h", "error", "P")}
     num = {"links": sorted(st)}
     comps = []
-    hyst = {}
+    hyst, bounded = {}, {}
     for N, s in sorted(st.items()):
         for name, b in s["branches"].items():
             for q in b["points"]:
@@ -122,6 +122,13 @@ def compute(p: dict, ctx) -> FigureData:
         oop = [q["h"] for nm in ("up", "down") for q in s["branches"].get(nm, {}).get("points", [])
                if q["stability"] == "stable"]
         hyst[N] = (max(min(flat), min(oop)), min(max(flat), max(oop))) if flat and oop else None
+        # bounded by the located ends where the study has them: the out-of-plane branch's lower end
+        # (the 'down' branch's transition) and the flat branch's upper end
+        lo_t, hi_t = located(s, "down"), located(s, "flat")
+        if hyst[N] is not None and (lo_t is not None or hi_t is not None):
+            hyst[N] = (float(lo_t["h"]) if lo_t is not None else hyst[N][0],
+                       float(hi_t["h"]) if hi_t is not None else hyst[N][1])
+            bounded[N] = (lo_t is not None, hi_t is not None)
     v = verdicts(num)
     for N, s in sorted(st.items()):
         for key, target, branch, label in TRANSITIONS:
@@ -149,8 +156,12 @@ def compute(p: dict, ctx) -> FigureData:
         comps.append(Comparison(
             statement=f"hysteresis: h where a flat and an out-of-plane orbit are both stable, {N} links "
                       "(the paper does not say)", paper="not stated",
-            ours="none found" if hy is None else f"[{hy[0]:.6g}, {hy[1]:.6g}] (computed points)",
-            uncertainty=None, method="stable points of the branches (bounded by the located transitions)",
+            ours="none found" if hy is None else (f"[{hy[0]:.6g}, {hy[1]:.6g}] (" + (
+                "computed points" if N not in bounded else
+                "lower end: " + ("located" if bounded[N][0] else "last stable point") + ", upper end: "
+                + ("located" if bounded[N][1] else "last stable point")) + ")"),
+            uncertainty=None, method="stable points of the branches, bounded by the located transitions where found "
+                                     "(the out-of-plane branch's lower end, the flat branch's upper end)",
             agrees=None))
     prov = {str(N): s.get("provenance") for N, s in st.items()}
     stale = [N for N, pr in prov.items() if pr is not None and not pr["current"]]

@@ -170,7 +170,7 @@ def plot(data: FigureData, stem) -> None:
     fig, (a, b) = plt.subplots(2, 1, figsize=(6.5, 7), sharex=True)
     ob = data.tables.get("branches")
     names = {v: k for k, v in BRANCH_IDS.items()}
-    colours = {"flat": "green", "up": "purple", "down": "purple", "saddle": "purple"}
+    colours = {"flat": "green", "up": "purple", "down": "purple", "up_unstable": "purple", "flat_unstable": "green"}
     if ob is not None and ob["h"].size:
         for bid in sorted(set(ob["branch"].astype(int))):
             sel = ob["branch"] == bid
