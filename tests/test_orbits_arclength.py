@@ -135,3 +135,13 @@ def test_fold_error_on_an_exact_parabola():
     err, kappa, s_v, lam_v = fold_error(s, lam, 0.17, 1.0, 1e-3)
     assert abs(kappa - 2.0) <= 1e-12 and abs(err - 4 * 2.0 * 1e-6) <= 1e-15
     assert abs(s_v - 0.17) <= 1e-12 and abs(lam_v - 1.0) <= 1e-12
+
+
+def test_two_point_start_validation():
+    from wavefamily.continuation.orbits import continue_orbit_branch
+
+    oo, oa, ob = _two_orbits()
+    with pytest.raises(ValidationError, match="lam1"):
+        continue_orbit_branch(RiccatiCycles, oa, 0.04, -0.05, 0.1, orbit_options=oo, orbit1=ob, lam1=0.04)
+    with pytest.raises(ValidationError, match="orbit"):
+        continue_orbit_branch(RiccatiCycles, oa, 0.04, -0.05, 0.1, orbit_options=oo, orbit1="not an orbit", lam1=0.02)
