@@ -199,8 +199,9 @@ def plot(data: FigureData, stem) -> None:
             sc = ax.scatter(m["re"][sel], m["im"][sel], c=m["h"][sel], cmap="viridis", s=14)
             fig.colorbar(sc, ax=ax, fraction=0.046, pad=0.04, label="h")
         ax.set_aspect("equal")
-        ax.set_xlim(-1.2, 1.2)
-        ax.set_ylim(-1.2, 1.2)
+        lim = max(1.2, 1.1 * float(np.max(np.hypot(m["re"][sel], m["im"][sel])))) if sel.any() else 1.2
+        ax.set_xlim(-lim, lim)  # the unstable orbits beyond a fold have a multiplier > 1
+        ax.set_ylim(-lim, lim)
         ax.axhline(0, color="gray", lw=0.4)
         ax.axvline(0, color="gray", lw=0.4)
         ax.set_title(f"{names.get(b, '?')} branch, {N} links", fontsize=9)
