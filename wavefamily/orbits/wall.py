@@ -704,7 +704,9 @@ def wall_study(links: int, branches=("flat", "up", "down"), *, memo=None, end_dr
     options : OrbitOptions of the continuation steps (default: max_newton = 8, so that a failed
     step past a fold costs at most 8 Newton iterations);
     max_seconds : budget per branch; on_branch : callable(summary) after each branch (to save it);
-    replay : build the summary from the memo only (compute nothing; see :func:`trace_branch`).
+    replay : build the summary from the memo only (compute nothing; see :func:`trace_branch`);
+    kernel : the flow map's SBDF2 step (:class:`wavefamily.orbits.ChainSystem`; "auto": compiled where
+    available, which knows the wall term; the orbits agree with numpy to rounding).
 
     Returns
     -------
