@@ -479,3 +479,47 @@ def test_planar_jacobians_against_finite_differences():
                     args[which][i] -= 2 * h
                     dn = bc(*args)
                     assert np.max(np.abs((up - dn) / (2 * h) - M[:, i])) < 1e-8
+
+
+@pytest.mark.parametrize("unfold", [False, True])
+def test_sphere_jacobians_against_finite_differences(unfold):
+    # analytic fun_jac / bc_jac of the 9-state problem (wave_jac, wave_bc_jac) against central
+    # differences of wave_rhs / wave_bc (step 1e-6 on O(1) random states: truncation ~1e-12 times
+    # third derivatives of a rational function with |w|^2 ~ 9 in the denominator, rounding
+    # ~1e-10 on O(10) entries; measured 1e-9 at most, bound 1e-7)
+    from wavefamily.bvp.problem import wave_bc, wave_bc_jac, wave_jac, wave_rhs
+
+    rng = np.random.default_rng(5)
+    x = np.linspace(0, 1, 6)
+    y = rng.normal(size=(9, 6))
+    k = 4 if unfold else 3
+    p = rng.normal(size=k) * np.array([10.0] + [0.3] * (k - 1))
+    J, Jp = wave_jac(x, y, p, unfold)
+    assert J.shape == (9, 9, 6) and Jp.shape == (9, k, 6)
+    h = 1e-6
+    for i in range(9):
+        d = np.zeros((9, 1))
+        d[i] = h
+        fd = (wave_rhs(x, y + d, p, unfold) - wave_rhs(x, y - d, p, unfold)) / (2 * h)
+        assert np.max(np.abs(fd - J[:, i])) < 1e-7
+    for j in range(k):
+        d = np.zeros(k)
+        d[j] = h
+        fd = (wave_rhs(x, y, p + d, unfold) - wave_rhs(x, y, p - d, unfold)) / (2 * h)
+        assert np.max(np.abs(fd - Jp[:, j])) < 1e-7
+    kinds = ("2/3", "5/6") if unfold else ("librating", "rotating", "helix")
+    for name in kinds:
+        fam = parse_family(name)
+        for par in ("alpha", "energy_ratio"):
+            bc, bcj = wave_bc(fam, par), wave_bc_jac(fam, par)
+            ya, yb = rng.normal(size=9), rng.normal(size=9)
+            A, B, P = bcj(ya, yb, p)
+            assert A.shape == B.shape == (8 + k, 9) and P.shape == (8 + k, k)
+            for M, which in ((A, 0), (B, 1), (P, 2)):
+                for i in range(M.shape[1]):
+                    args = [ya.copy(), yb.copy(), p.copy()]
+                    args[which][i] += h
+                    up = bc(*args)
+                    args[which][i] -= 2 * h
+                    dn = bc(*args)
+                    assert np.max(np.abs((up - dn) / (2 * h) - M[:, i])) < 1e-7, (name, par, which, i)

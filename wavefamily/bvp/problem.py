@@ -63,7 +63,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["C1", "C2", "FAMILIES", "PARAMETERS", "WaveFamily", "wave_rhs", "wave_bc", "parse_family"]
+__all__ = ["C1", "C2", "FAMILIES", "PARAMETERS", "WaveFamily", "wave_rhs", "wave_jac", "wave_bc", "wave_bc_jac",
+           "parse_family"]
 
 # Damping of the off-sphere mode a = |w|^2 - 1 (a'' + C1 a' + C2 a = 0): a double root at
 # -1, whose distance 1 from every 2 pi i j keeps the periodicity condition on a well
@@ -163,6 +164,114 @@ def wave_rhs(x, y, p, unfold_Lz: bool):
         dv[0] = dv[0] - gamma * w[1]
         dv[1] = dv[1] + gamma * w[0]
     return np.vstack([v, dv, w])
+
+
+def wave_jac(x, y, p, unfold_Lz: bool):
+    """Analytic ``fun_jac`` of :func:`wave_rhs` (Eq. sphericalmotion, unfolded and stabilised).
+
+    With ``N = g w_z - |v|^2 - (beta + C1) w.v - C2 (|w|^2 - 1) / 2`` and ``T = N / |w|^2``:
+    ``dT/dw = (g k - (beta + C1) v - C2 w - 2 T w) / |w|^2``, ``dT/dv = (-2 v - (beta + C1) w) / |w|^2``,
+    ``dT/dg = w_z / |w|^2``, ``dT/dbeta = -w.v / |w|^2``; ``dv' = T w + beta v - g k (+ gamma k x w)``.
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (m,)
+    y : numpy.ndarray, shape (9, m)
+    p : numpy.ndarray, shape (3,) or (4,)
+        (g, beta, lam) or (g, beta, gamma, lam).
+    unfold_Lz : bool
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        df/dy shape (9, 9, m) and df/dp shape (9, k, m) (k = len(p); the lam column is 0).
+    """
+    w = y[0:3]
+    v = y[3:6]
+    g, beta = p[0], p[1]
+    m = y.shape[1]
+    ww = np.sum(w * w, axis=0)
+    vv = np.sum(v * v, axis=0)
+    b = np.sum(w * v, axis=0)
+    c = beta + C1
+    T = (g * w[2] - vv - c * b - 0.5 * C2 * (ww - 1.0)) / ww
+    dTdw = (-c * v - C2 * w - 2.0 * T * w) / ww
+    dTdw[2] += g / ww
+    dTdv = (-2.0 * v - c * w) / ww
+    J = np.zeros((9, 9, m))
+    J[0:3, 3:6] = np.eye(3)[:, :, None]
+    J[6:9, 0:3] = np.eye(3)[:, :, None]
+    J[3:6, 0:3] = w[:, None, :] * dTdw[None, :, :]
+    J[3:6, 3:6] = w[:, None, :] * dTdv[None, :, :]
+    for i in range(3):
+        J[3 + i, i] += T
+        J[3 + i, 3 + i] += beta
+    k = len(p)
+    Jp = np.zeros((9, k, m))
+    Jp[3:6, 0] = w * (w[2] / ww)
+    Jp[5, 0] -= 1.0
+    Jp[3:6, 1] = v - w * (b / ww)
+    if unfold_Lz:
+        gamma = p[2]
+        J[3, 1] -= gamma
+        J[4, 0] += gamma
+        Jp[3, 2] = -w[1]
+        Jp[4, 2] = w[0]
+    return J, Jp
+
+
+def wave_bc_jac(family: WaveFamily, parameter: str):
+    """Analytic ``bc_jac(ya, yb, p)`` of :func:`wave_bc`: (dbc/dya (r, 9), dbc/dyb (r, 9),
+    dbc/dp (r, k)) with r = 9 + k - 1 rows in the order of :func:`wave_bc`."""
+    if parameter not in PARAMETERS:
+        raise ValueError(f"parameter must be one of {PARAMETERS}, got {parameter!r}")
+    kind = family.kind
+    k = family.nparams
+
+    def bc_jac(ya, yb, p):
+        g, lam = p[0], p[-1]
+        r = 9 + k - 1
+        A = np.zeros((r, 9))
+        B = np.zeros((r, 9))
+        P = np.zeros((r, k))
+        if kind in ("librating", "rotating"):
+            idx = [0, 2, 3, 5]
+        else:
+            idx = list(range(6))
+        row = 0
+        for i in idx:
+            A[row, i], B[row, i] = -1.0, 1.0
+            row += 1
+        for i in (6, 7, 8):
+            A[row, i] = 1.0
+            row += 1
+        if kind in ("librating", "rotating"):
+            A[row, 1] = 1.0
+            A[row + 1, 4] = 1.0
+            if kind == "librating":
+                A[row + 2, 2], A[row + 2, 3] = ya[3], ya[2]
+                A[row + 2, 0], A[row + 2, 5] = -ya[5], -ya[0]
+            else:
+                A[row + 2, 5] = 1.0
+            row += 3
+        elif kind == "helix":
+            A[row, 1] = 1.0
+            row += 1
+        else:
+            A[row, 5] = 1.0
+            A[row + 1, 1] = 1.0
+            row += 2
+        if parameter == "alpha":
+            B[row, 8] = 1.0
+            P[row, k - 1] = -1.0
+        else:
+            A[row, 3:6] = ya[3:6]
+            A[row, 2] = g
+            P[row, 0] = ya[2] - lam
+            P[row, k - 1] = -g
+        return A, B, P
+
+    return bc_jac
 
 
 def wave_bc(family: WaveFamily, parameter: str):

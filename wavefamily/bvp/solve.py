@@ -18,7 +18,7 @@ from scipy.integrate import simpson, solve_bvp, solve_ivp
 from wavefamily import _validate as V
 from wavefamily.bvp.guesses import Guess, helix_guess, planar_closed_form_guess, pq_guess
 from wavefamily.bvp.problem import (PlanarSolution, WaveFamily, parse_family, planar_bc, planar_embed, planar_jac,
-                                    planar_rhs, wave_bc, wave_rhs)
+                                    planar_rhs, wave_bc, wave_bc_jac, wave_jac, wave_rhs)
 from wavefamily.errors import SolverError
 
 __all__ = ["WaveOptions", "WaveStatus", "WaveSolution", "solve_wave", "wave_diagnostics",
@@ -304,6 +304,9 @@ def wave_continuation_problem(family, parameter: str = "alpha", unfold_tol: floa
     def fun(x, y, p):
         return wave_rhs(x, y, p, unfold)
 
+    def fun_jac(x, y, p):
+        return wave_jac(x, y, p, unfold)
+
     def observe(sol, p, x):
         return wave_diagnostics(fam, sol, p, x)
 
@@ -314,7 +317,7 @@ def wave_continuation_problem(family, parameter: str = "alpha", unfold_tol: floa
     return ContinuationProblem(fun=fun, bc=wave_bc(fam, parameter), n=9, k=k, index=k - 1,
                                state_weights=(1.0, 1.0, 1.0) + (0.0,) * 6,
                                param_weights=(0.0,) * (k - 1) + (1.0,), observe=observe,
-                               admissible=admissible,
+                               admissible=admissible, fun_jac=fun_jac, bc_jac=wave_bc_jac(fam, parameter),
                                name=f"{fam.name} in {parameter}")
 
 
@@ -569,7 +572,17 @@ def _solve(fam, parameter, value, guess, options, budget) -> WaveSolution:
         def bc(ya, yb, pf):
             return bc_full(ya, yb, full(pf))
 
-        jac = {}
+        bcj_full = wave_bc_jac(fam, parameter)
+
+        def fun_jac(x, y, pf):  # analytic (tests/test_bvp.py checks it against differences)
+            J, Jp = wave_jac(x, y, full(pf), fam.unfold_Lz)
+            return J, Jp[:, :-1]
+
+        def bc_jac(ya, yb, pf):
+            A, B, P = bcj_full(ya, yb, full(pf))
+            return A, B, P[:, :-1]
+
+        jac = dict(fun_jac=fun_jac, bc_jac=bc_jac)
         x0s, y0s = x0, y0
 
     err = ""

@@ -72,7 +72,7 @@ from wavefamily.continuation import core
 from wavefamily.continuation.branch import Branch
 from wavefamily.continuation.options import ContinuationOptions
 
-__all__ = ["ContinuationProblem", "BVPKind", "continuation", "solve_fixed", "remesh"]
+__all__ = ["ContinuationProblem", "BVPKind", "continuation", "solve_fixed", "remesh", "residual_mesh"]
 
 
 @dataclass(frozen=True)
@@ -174,7 +174,7 @@ class _Restricted:
         return self._sol(x, nu)[: self._n]
 
 
-def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None):
+def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, max_nodes=None):
     """solve_bvp with the driver's tolerances; floating-point trouble is a failed solve.
 
     ``budget`` (the running continuation's): its wall time is checked at every right-hand-side
@@ -193,7 +193,7 @@ def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None):
     with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
         try:
             res = solve_bvp(fun, bc, x, y, p=p, tol=options.bvp_tol, bc_tol=options.bc_tol,
-                            max_nodes=options.max_nodes, **kw)
+                            max_nodes=options.max_nodes if max_nodes is None else max_nodes, **kw)
         except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError):
             return None
     pp = np.zeros(0) if res.p is None else np.asarray(res.p, dtype=float)
@@ -233,6 +233,53 @@ def remesh(sol, x, nodes: int) -> np.ndarray:
     return new
 
 
+# The residual of solve_bvp's collocation (the defect of its C1 cubic interpolant, rms per
+# interval) scales as h^3 on smooth solutions: measured on the librating wave at E/g = 0.5
+# (tol 1e-8, 3293 nodes), halving h divides the rms residuals by 7.7-8.3.
+_RESIDUAL_ORDER = 3.0
+
+
+def residual_mesh(x, rms, tol: float, *, safety: float = 0.5, floor: float = 0.25, min_nodes: int = 10,
+                  max_nodes: int = 20000) -> np.ndarray:
+    """A mesh on [x[0], x[-1]] whose predicted collocation residuals are ``safety * tol``.
+
+    From a converged solve_bvp result on the mesh ``x`` with per-interval rms residuals
+    ``rms`` (its ``rms_residuals``), the residual density ``c_i = rms_i / h_i^3``
+    (``_RESIDUAL_ORDER``) is equidistributed: the new mesh has local step
+    ``h(x) = (safety * tol / c(x))^(1/3)``, so that the next solve on a nearby solution meets
+    ``tol`` on its starting mesh (one Newton solve, no refinement rounds) while the mesh does
+    not keep the nodes an earlier solution needed elsewhere (it is pruned, not only grown).
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (m,)
+    rms : numpy.ndarray, shape (m - 1,)
+    tol : float
+        solve_bvp's ``tol``.
+    safety : float
+        Target residual as a fraction of ``tol`` (0 < safety <= 1).
+    min_nodes, max_nodes : int
+        Bounds of the new mesh size.
+
+    Returns
+    -------
+    numpy.ndarray, shape (nodes,)
+        Increasing, with the end points of ``x``.
+    """
+    h = np.diff(x)
+    r = np.where(np.isfinite(rms), np.asarray(rms, dtype=float), 0.0)
+    rho = (np.maximum(r, 0.0) / h ** _RESIDUAL_ORDER) ** (1.0 / _RESIDUAL_ORDER)  # nodes per unit length, up to a factor
+    # floor: a fraction of the mean density (no interval empties where the residual is at rounding level)
+    total = float(np.sum(rho * h))
+    rho = np.maximum(rho, floor * total / (x[-1] - x[0]))
+    cum = np.concatenate([[0.0], np.cumsum(rho * h)])
+    nodes = int(np.ceil(cum[-1] / (safety * tol) ** (1.0 / _RESIDUAL_ORDER))) + 1
+    nodes = min(max(nodes, min_nodes), max_nodes)
+    new = np.interp(np.linspace(0.0, cum[-1], nodes), cum, x)
+    new[0], new[-1] = x[0], x[-1]
+    return new
+
+
 def _point(problem, res, options) -> _Point:
     n = problem.n
     sol = _Restricted(res.sol, n)
@@ -241,7 +288,10 @@ def _point(problem, res, options) -> _Point:
         bc_res = float(np.max(np.abs(problem.bc(res.y[:n, 0], res.y[:n, -1], p))))
     x = res.x
     guess_x = x
-    if x.size > options.remesh_threshold * options.max_nodes:
+    if options.mesh == "residual" and res.rms_residuals is not None and x.size > 2:
+        guess_x = residual_mesh(x, res.rms_residuals, options.bvp_tol, safety=options.mesh_safety,
+                                max_nodes=options.max_nodes)
+    elif x.size > options.remesh_threshold * options.max_nodes:
         guess_x = remesh(sol, x, options.remesh_nodes)
     pt = _Point(x=x, y=res.y[:n], p=p, sol=sol, niter=int(res.niter),
                 rms=float(np.max(res.rms_residuals)), bc_res=bc_res, guess_x=guess_x)
@@ -348,7 +398,14 @@ def _arclength_solve(problem, base: _Point, t0: _Point, t1: _Point, dt: float, d
                     np.vstack([P, tan[None, 2 * n:]]))
 
     x, y, p = guess
-    res = _solve(problem.fun, bc, x, y, p, options, problem.fun_jac, bc_jac, budget)
+    # a corrector that diverges makes solve_bvp refine towards max_nodes (measured: 4-8 s per
+    # failed step on the librating branch near E/g = 0.8 against 0.1-0.2 s per good one); its
+    # mesh may grow only max_node_growth times the predictor's, so a bad step fails fast and is
+    # halved
+    cap = options.max_nodes
+    if options.max_node_growth is not None:
+        cap = min(cap, max(int(options.max_node_growth * x.size), 100))
+    res = _solve(problem.fun, bc, x, y, p, options, problem.fun_jac, bc_jac, budget, max_nodes=cap)
     if res is None:
         return None
     return _point(problem, res, options)

@@ -42,7 +42,23 @@ class ContinuationOptions:
         mesh is re-adapted to ``remesh_nodes`` nodes equidistributing the solution's
         arclength (plus a uniform floor) before the next step.
     remesh_threshold : float
-        Fraction of ``max_nodes`` (in (0, 1]) above which the mesh is re-adapted.
+        Fraction of ``max_nodes`` (in (0, 1]) above which the mesh is re-adapted
+        (``mesh="grow"`` only).
+    mesh : {"residual", "grow"}
+        The mesh each next predictor starts from.  "residual" (default): re-adapted after every
+        accepted point from its collocation residuals
+        (:func:`wavefamily.continuation.driver.residual_mesh`: the residual density
+        equidistributed so that the predicted residual is ``mesh_safety * bvp_tol``), so the
+        mesh follows the branch, pruned as well as refined.  "grow": the accepted solution's own
+        mesh (solve_bvp only adds nodes), re-adapted to ``remesh_nodes`` only when it passes
+        ``remesh_threshold * max_nodes`` (the behaviour before mesh="residual" existed).
+    mesh_safety : float
+        Target residual of the re-adapted mesh as a fraction of ``bvp_tol`` (in (0, 1]).
+    max_node_growth : float or None
+        A pseudo-arclength corrector's mesh may grow to at most this factor times its
+        predictor's mesh (and ``max_nodes``); beyond it the solve fails and the step is halved
+        (a diverging corrector otherwise refines up to ``max_nodes`` before it fails).  >= 1;
+        None: only ``max_nodes``.
     max_corrector_distance : float
         A corrected point farther than ``max_corrector_distance * ds`` from its predictor is
         rejected (protects against jumping to another branch); > 0.
@@ -85,6 +101,9 @@ class ContinuationOptions:
     max_nodes: int = 20000
     remesh_nodes: int = 400
     remesh_threshold: float = 0.25
+    mesh: str = "residual"
+    mesh_safety: float = 0.5
+    max_node_growth: float | None = 4.0
     max_corrector_distance: float = 0.75
     detect_folds: bool = True
     fold_tol: float = 1e-6
@@ -133,5 +152,9 @@ class ContinuationOptions:
         V.boolean("ContinuationOptions.detect_folds", self.detect_folds)
         V.boolean("ContinuationOptions.locate_folds", self.locate_folds)
         V.boolean("ContinuationOptions.raise_on_failure", self.raise_on_failure)
+        V.choice("ContinuationOptions.mesh", self.mesh, ("residual", "grow"))
+        V.real("ContinuationOptions.mesh_safety", self.mesh_safety, 0.0, 1.0, lo_open=True)
+        if self.max_node_growth is not None:
+            V.real("ContinuationOptions.max_node_growth", self.max_node_growth, 1.0)
         if not 0.0 < self.remesh_threshold <= 1.0:
             raise ValueError(f"ContinuationOptions.remesh_threshold must be in (0, 1], got {self.remesh_threshold}")

@@ -43,8 +43,13 @@ def branch_options(tol: float = 1e-8, **changes) -> ContinuationOptions:
     ``bc_tol = tol`` as well; ``ds``/``ds_max`` sized so that a planar branch takes
     ~30-60 points; ``changes`` override any field (validated by ContinuationOptions).
     """
+    # solve_bvp's niter counts its mesh rounds: on the residual-adapted mesh
+    # (ContinuationOptions.mesh) an easy step needs 1, and 3 or more means the solution moved
+    # farther than the mesh could follow, so the step grows only after 1 and shrinks from 3 (the
+    # generic 3 / 7 let the librating branch grow its step into four failed correctors near
+    # E/g = 0.8, each refining to max_nodes)
     base = dict(bvp_tol=tol, bc_tol=tol, ds=0.02, ds_min=1e-7, ds_max=0.15, max_nodes=20000,
-                remesh_nodes=600, remesh_threshold=0.25, fold_tol=1e-6)
+                remesh_nodes=600, remesh_threshold=0.25, fold_tol=1e-6, easy_iterations=1, hard_iterations=3)
     base.update(changes)
     return ContinuationOptions(**base)
 
