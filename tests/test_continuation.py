@@ -121,12 +121,50 @@ def test_mesh_bounded_and_readapted():
 
     pr = ContinuationProblem(fun=fun, bc=bc, n=2, k=1, index=0)
     opts = ContinuationOptions(ds=0.5, ds_max=50.0, bvp_tol=1e-6, max_nodes=3000, remesh_nodes=150,
-                               remesh_threshold=0.05)
+                               remesh_threshold=0.05, mesh="grow")
     br = continuation(pr, X0, Y0, np.array([1.0]), 1.0, 3000.0, opts)
     assert br.status.ok and br.lam[-1] == 3000.0
     assert np.all(br.nodes <= 3000)
     assert br.remeshes >= 1
     assert check_branch(br) == ()
+
+
+def test_residual_mesh_follows_the_solution():
+    # mesh="residual" (the default): after every point the mesh is re-adapted from the
+    # collocation residuals, so a re-solve at the same lam on it needs one solve_bvp round
+    # (its residuals are predicted at mesh_safety * tol = tol / 2) and the branch into the thin
+    # layers of eps u'' = u - 1 completes within max_nodes with far fewer nodes than
+    # solve_bvp's own refinement keeps (mesh="grow" on the same branch)
+    from scipy.integrate import solve_bvp
+
+    from wavefamily.continuation.driver import residual_mesh
+
+    def fun(x, y, p):
+        return np.vstack([y[1], (y[0] - 1.0) * p[0]])
+
+    def bc(ya, yb, p):
+        return np.array([ya[0], yb[0]])
+
+    lam = 400.0
+    f = lambda x, y: fun(x, y, [lam])  # noqa: E731
+    b = lambda ya, yb: bc(ya, yb, [lam])  # noqa: E731
+    r = solve_bvp(f, b, X0, np.vstack([1 - np.exp(-20 * X0 * (1 - X0)), np.zeros_like(X0)]), tol=1e-6,
+                  max_nodes=20000)
+    assert r.success
+    xn = residual_mesh(r.x, r.rms_residuals, 1e-6)
+    r2 = solve_bvp(f, b, xn, r.sol(xn), tol=1e-6, max_nodes=20000)
+    assert r2.success and r2.niter == 1 and r2.x.size == xn.size
+    assert np.max(r2.rms_residuals) < 1e-6
+    pr = ContinuationProblem(fun=fun, bc=bc, n=2, k=1, index=0)
+    kw = dict(ds=0.5, ds_max=50.0, bvp_tol=1e-6, max_nodes=3000)
+    br = continuation(pr, X0, Y0, np.array([1.0]), 1.0, 3000.0, ContinuationOptions(**kw))
+    grown = continuation(pr, X0, Y0, np.array([1.0]), 1.0, 3000.0, ContinuationOptions(mesh="grow", **kw))
+    assert br.status.ok and br.lam[-1] == 3000.0 and check_branch(br) == ()
+    # the same last solution (u on a grid, both at tol 1e-6 on a layer of width 1/sqrt(3000):
+    # bound 1e-5) on fewer nodes
+    xs = np.linspace(0, 1, 101)
+    assert np.max(np.abs(br.solutions[-1][3](xs)[0] - grown.solutions[-1][3](xs)[0])) < 1e-5
+    assert br.nodes[-1] < grown.nodes[-1]
 
 
 @pytest.mark.parametrize("kw,match", [
@@ -141,6 +179,9 @@ def test_mesh_bounded_and_readapted():
     (dict(max_nodes=5), "max_nodes"),
     (dict(remesh_nodes=50000), "remesh_nodes"),
     (dict(remesh_threshold=0.0), "remesh_threshold"),
+    (dict(mesh="fine"), "mesh"),
+    (dict(mesh_safety=0.0), "mesh_safety"),
+    (dict(max_node_growth=0.5), "max_node_growth"),
     (dict(fold_tol=float("nan")), "fold_tol"),
     (dict(bc_tol=-1.0), "bc_tol"),
 ])

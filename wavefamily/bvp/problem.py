@@ -64,7 +64,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["C1", "C2", "FAMILIES", "PARAMETERS", "WaveFamily", "wave_rhs", "wave_jac", "wave_bc", "wave_bc_jac",
-           "parse_family"]
+           "parse_family", "plane_rhs", "plane_jac", "plane_bc", "plane_embed", "PlaneSolution"]
 
 # Damping of the off-sphere mode a = |w|^2 - 1 (a'' + C1 a' + C2 a = 0): a double root at
 # -1, whose distance 1 from every 2 pi i j keeps the periodicity condition on a well
@@ -423,3 +423,70 @@ class PlanarSolution:
         s, c = np.sin(th), np.cos(th)
         z = np.zeros_like(th)
         return np.vstack([td * c, z, td * s, tdd * c - td * td * s, z, tdd * s + td * td * c, s, z, -c])
+
+
+# ---------------------------------------------------------------------------------------------
+# the 9-state problem restricted to its invariant x-z plane (6 states)
+# ---------------------------------------------------------------------------------------------
+#
+# A planar wave has w_y = v_y = q_y = 0 identically (the ODE keeps them 0 and the conditions
+# w_y(0) = v_y(0) = q_y(0) = 0 of the planar families fix them).  Dropping those three states,
+# and the three conditions that hold them at 0, leaves the same unfolded, stabilised
+# Eq. sphericalmotion on y = (w_x, w_z, v_x, v_z, q_x, q_z) with the same parameters
+# (g, beta, lam) and conditions (n + k - 1 = 8): periodicity of w_x, w_z, v_x, v_z, q(0) = 0, the
+# phase and the family condition.  solve_bvp sees the same residuals (the dropped components'
+# residuals are exactly 0 in the 9-state form, and its rms residual sums over components), so
+# it picks the same meshes and returns the same solution to rounding, at the cost of a
+# 6 n-row instead of a 9 n-row collocation system (its sparse LU is most of a solve).
+
+PLANE_STATES = (0, 2, 3, 5, 6, 8)       # the 9-state rows kept
+_PLANE_BC_ROWS = (0, 1, 2, 3, 4, 6, 9, 10)  # wave_bc rows kept (q_y(0), w_y(0), v_y(0) dropped)
+
+
+def plane_embed(y6):
+    """Plane states (6, m) or (6,) -> the 9 states of :func:`wave_rhs` (zeros in the y rows)."""
+    y6 = np.asarray(y6)
+    y9 = np.zeros((9,) + y6.shape[1:], dtype=y6.dtype)
+    y9[list(PLANE_STATES)] = y6
+    return y9
+
+
+def plane_rhs(x, y, p):
+    """Right-hand side of the plane form, y shape (6, m), p = (g, beta, lam) -> shape (6, m)."""
+    return wave_rhs(x, plane_embed(y), p, False)[list(PLANE_STATES)]
+
+
+def plane_jac(x, y, p):
+    """Analytic ``fun_jac`` of :func:`plane_rhs`: (df/dy (6, 6, m), df/dp (6, 3, m))."""
+    J, Jp = wave_jac(x, plane_embed(y), p, False)
+    rows = list(PLANE_STATES)
+    return J[rows][:, rows], Jp[rows]
+
+
+def plane_bc(kind: str, parameter: str):
+    """``(bc(ya, yb, p) -> (8,), bc_jac(ya, yb, p) -> (dya (8, 6), dyb (8, 6), dp (8, 3)))`` of the
+    plane form of the planar family ``kind`` with lam = p[2] being ``parameter``."""
+    if kind not in ("librating", "rotating"):
+        raise ValueError(f"the plane form has kinds 'librating' and 'rotating', got {kind!r}")
+    fam = WaveFamily(kind)
+    bc9, bcj9 = wave_bc(fam, parameter), wave_bc_jac(fam, parameter)
+    rows, cols = list(_PLANE_BC_ROWS), list(PLANE_STATES)
+
+    def bc(ya, yb, p):
+        return bc9(plane_embed(ya), plane_embed(yb), p)[rows]
+
+    def bc_jac(ya, yb, p):
+        A, B, P = bcj9(plane_embed(ya), plane_embed(yb), p)
+        return A[rows][:, cols], B[rows][:, cols], P[rows]
+
+    return bc, bc_jac
+
+
+class PlaneSolution:
+    """A plane-form interpolant seen as the 9-state one: ``sol(xi, nu=0)`` -> shape (9, len(xi))."""
+
+    def __init__(self, sol):
+        self._sol = sol
+
+    def __call__(self, xi, nu=0):
+        return plane_embed(self._sol(xi, nu))

@@ -17,13 +17,14 @@ from scipy.integrate import simpson, solve_bvp, solve_ivp
 
 from wavefamily import _validate as V
 from wavefamily.bvp.guesses import Guess, helix_guess, planar_closed_form_guess, pq_guess
-from wavefamily.bvp.problem import (PlanarSolution, WaveFamily, parse_family, planar_bc, planar_embed, planar_jac,
-                                    planar_rhs, wave_bc, wave_bc_jac, wave_jac, wave_rhs)
+from wavefamily.bvp.problem import (PLANE_STATES, PlanarSolution, PlaneSolution, WaveFamily, parse_family, plane_bc,
+                                    plane_jac, plane_rhs, planar_bc, planar_embed, planar_jac, planar_rhs, wave_bc,
+                                    wave_bc_jac, wave_jac, wave_rhs)
 from wavefamily.errors import SolverError
 
 __all__ = ["WaveOptions", "WaveStatus", "WaveSolution", "solve_wave", "wave_diagnostics",
            "wave_continuation_problem", "shooting_jacobian", "planar_energy_ratio_for_alpha", "planar_alpha_range",
-           "planar_continuation_problem", "SEPARATRIX_SWITCH"]
+           "planar_continuation_problem", "plane_continuation_problem", "SEPARATRIX_SWITCH"]
 
 # Within this distance of the separatrix (|E/g - 1| < SEPARATRIX_SWITCH) a planar wave given by
 # E/g is solved at the alpha the closed form gives for that E/g (wavefamily.pendulum.alpha):
@@ -319,6 +320,38 @@ def wave_continuation_problem(family, parameter: str = "alpha", unfold_tol: floa
                                param_weights=(0.0,) * (k - 1) + (1.0,), observe=observe,
                                admissible=admissible, fun_jac=fun_jac, bc_jac=wave_bc_jac(fam, parameter),
                                name=f"{fam.name} in {parameter}")
+
+
+def plane_continuation_problem(kind: str, parameter: str = "energy_ratio", e_weight: float = 1.0,
+                               unfold_tol: float = 1e-6):
+    """The 9-state problem of a planar family restricted to its x-z plane (6 states,
+    :func:`wavefamily.bvp.problem.plane_rhs`) as a ContinuationProblem, lam = p[2], with analytic
+    ``fun_jac`` / ``bc_jac``.
+
+    It is :func:`wave_continuation_problem` without the three states that vanish on a planar
+    wave: solve_bvp sees the same residuals and picks the same meshes (module comment in
+    :mod:`wavefamily.bvp.problem`), on a collocation system of 6 instead of 9 states per node.
+    Weights as there: w (the shape) and lam (weight ``e_weight``); ``observe`` gives the same
+    observables (the solution embedded: :class:`~wavefamily.bvp.problem.PlaneSolution`); points
+    with |beta| > ``unfold_tol`` are rejected.
+    """
+    from wavefamily.continuation.driver import ContinuationProblem
+
+    V.choice("kind", kind, ("librating", "rotating"))
+    V.choice("parameter", parameter, ("alpha", "energy_ratio"))
+    V.real("e_weight", e_weight, 0.0, lo_open=True)
+    fam = parse_family(kind)
+    bc, bc_jac = plane_bc(kind, parameter)
+
+    def observe(sol, p, x):
+        return wave_diagnostics(fam, PlaneSolution(sol), p, x)
+
+    def admissible(data):
+        return None if abs(data["beta"]) <= unfold_tol else f"unfolding parameter {data['beta']:.3g} > {unfold_tol:g}"
+
+    return ContinuationProblem(fun=plane_rhs, bc=bc, n=6, k=3, index=2, state_weights=(1.0, 1.0, 0.0, 0.0, 0.0, 0.0),
+                               param_weights=(0.0, 0.0, e_weight), observe=observe, admissible=admissible,
+                               fun_jac=plane_jac, bc_jac=bc_jac, name=f"{kind} branch in {parameter}")
 
 
 def planar_continuation_problem(kind: str, parameter: str = "energy_ratio", e_weight: float = 1.0):

@@ -403,7 +403,7 @@ def _arclength_solve(problem, base: _Point, t0: _Point, t1: _Point, dt: float, d
     # mesh may grow only max_node_growth times the predictor's, so a bad step fails fast and is
     # halved
     cap = options.max_nodes
-    if options.max_node_growth is not None:
+    if options.max_node_growth is not None and options.mesh == "residual":
         cap = min(cap, max(int(options.max_node_growth * x.size), 100))
     res = _solve(problem.fun, bc, x, y, p, options, problem.fun_jac, bc_jac, budget, max_nodes=cap)
     if res is None:

@@ -58,7 +58,8 @@ class ContinuationOptions:
         A pseudo-arclength corrector's mesh may grow to at most this factor times its
         predictor's mesh (and ``max_nodes``); beyond it the solve fails and the step is halved
         (a diverging corrector otherwise refines up to ``max_nodes`` before it fails).  >= 1;
-        None: only ``max_nodes``.
+        None: only ``max_nodes``.  Used with ``mesh="residual"`` only (the predictor's mesh is
+        then sized for the solution; "grow" re-adapts to the fixed ``remesh_nodes``).
     max_corrector_distance : float
         A corrected point farther than ``max_corrector_distance * ds`` from its predictor is
         rejected (protects against jumping to another branch); > 0.

@@ -114,12 +114,16 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
     if over:
         opts = dataclasses.replace(opts, **over)
     if formulation == "sphere":
-        base = wave_continuation_problem(family, "energy_ratio")
-        problem = dataclasses.replace(base, param_weights=(0.0, 0.0, _E_WEIGHT[family]),
-                                      name=f"{family} branch in E/g")
+        # the 9-state problem on its invariant x-z plane (6 states; same residuals, meshes and
+        # solutions as the 9-state form, a smaller collocation system)
+        from wavefamily.bvp.problem import PLANE_STATES
+        from wavefamily.bvp.solve import plane_continuation_problem
+
+        problem = plane_continuation_problem(family, "energy_ratio", _E_WEIGHT[family])
+        problem = dataclasses.replace(problem, name=f"{family} branch in E/g")
         guess = planar_closed_form_guess(family, e_min, nodes=400)
         p0 = np.array([guess.g, 0.0, e_min])
-        y0 = guess.y
+        y0 = guess.y[list(PLANE_STATES)]
     else:
         from wavefamily.bvp.solve import _planar_states, planar_continuation_problem
 
