@@ -43,8 +43,13 @@ separatrix).
 Corrector: ``solve_bvp`` on the augmented problem.  Step control: grow after easy solves,
 shrink after hard ones, halve and retry on failure down to ``ds_min``; a corrected point
 farther than ``max_corrector_distance * ds`` from its predictor is rejected.  The mesh is
-bounded by ``max_nodes`` and re-adapted (equidistributed arclength of the solution curve)
-when it grows past ``remesh_threshold * max_nodes``.  Folds: sign change of the ``lam``
+bounded by ``max_nodes``.  With ``mesh="residual"`` (default) it is re-adapted after every
+accepted point from that solution's collocation residuals (:func:`residual_mesh`: pruned where
+the solution became easy, refined where it became hard), and a corrector's mesh may grow at
+most ``max_node_growth`` times (a diverging corrector fails fast instead of refining to
+``max_nodes``); with ``mesh="grow"`` the accepted mesh is kept (solve_bvp only adds nodes)
+and re-adapted (equidistributed arclength of the solution curve) when it grows past
+``remesh_threshold * max_nodes``.  Folds: sign change of the ``lam``
 component of consecutive secants, then located as the extremum of ``lam`` along the local
 arclength (bounded Brent search to ``fold_tol``).  The branch ends exactly on ``lam_min`` or
 ``lam_max``: a step that crosses one is replaced by a fixed-``lam`` solve on it.
@@ -239,7 +244,7 @@ def remesh(sol, x, nodes: int) -> np.ndarray:
 _RESIDUAL_ORDER = 3.0
 
 
-def residual_mesh(x, rms, tol: float, *, safety: float = 0.5, floor: float = 0.25, min_nodes: int = 10,
+def residual_mesh(x, rms, tol: float, *, safety: float = 0.5, floor: float = 0.5, min_nodes: int = 10,
                   max_nodes: int = 20000) -> np.ndarray:
     """A mesh on [x[0], x[-1]] whose predicted collocation residuals are ``safety * tol``.
 
@@ -269,7 +274,10 @@ def residual_mesh(x, rms, tol: float, *, safety: float = 0.5, floor: float = 0.2
     h = np.diff(x)
     r = np.where(np.isfinite(rms), np.asarray(rms, dtype=float), 0.0)
     rho = (np.maximum(r, 0.0) / h ** _RESIDUAL_ORDER) ** (1.0 / _RESIDUAL_ORDER)  # nodes per unit length, up to a factor
-    # floor: a fraction of the mean density (no interval empties where the residual is at rounding level)
+    # floor: a fraction of the mean density, so that no interval empties where the residual is
+    # at rounding level; the slow passage near the top of a libration close to the separatrix
+    # needs it: with a floor of 1/4 alpha at E/g = 0.999 (tol 1e-8) was off by 1.0e-8 relative,
+    # with 1/2 by 9.6e-9 (the grown meshes of mesh="grow": 1.2e-9 on 20% more nodes)
     total = float(np.sum(rho * h))
     rho = np.maximum(rho, floor * total / (x[-1] - x[0]))
     cum = np.concatenate([[0.0], np.cumsum(rho * h)])

@@ -44,12 +44,12 @@ def branch_options(tol: float = 1e-8, **changes) -> ContinuationOptions:
     ~30-60 points; ``changes`` override any field (validated by ContinuationOptions).
     """
     # solve_bvp's niter counts its mesh rounds: on the residual-adapted mesh
-    # (ContinuationOptions.mesh) an easy step needs 1, and 3 or more means the solution moved
-    # farther than the mesh could follow, so the step grows only after 1 and shrinks from 3 (the
-    # generic 3 / 7 let the librating branch grow its step into four failed correctors near
-    # E/g = 0.8, each refining to max_nodes)
+    # (ContinuationOptions.mesh) an easy step needs 1 or 2, and 3 or more means the solution
+    # moved farther than the mesh could follow, so the step grows after <= 2 and shrinks from 3
+    # (the generic 3 / 7 grew the step after 3-round solves into failed correctors on the
+    # librating branch near E/g = 0.8, each refining to max_nodes)
     base = dict(bvp_tol=tol, bc_tol=tol, ds=0.02, ds_min=1e-7, ds_max=0.15, max_nodes=20000,
-                remesh_nodes=600, remesh_threshold=0.25, fold_tol=1e-6, easy_iterations=1, hard_iterations=3)
+                remesh_nodes=600, remesh_threshold=0.25, fold_tol=1e-6, easy_iterations=2, hard_iterations=3)
     base.update(changes)
     return ContinuationOptions(**base)
 
@@ -78,7 +78,10 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
     progress : callable or "stderr", optional
         Progress lines (overrides ``options.progress``; default silent).
     formulation : {"sphere", "pendulum"}
-        "sphere" (default): the 9-state problem of Eq. sphericalmotion with unfolding.
+        "sphere" (default): the 9-state problem of Eq. sphericalmotion with unfolding, solved
+        on its invariant x-z plane (6 states, :func:`wavefamily.bvp.solve.plane_continuation_problem`:
+        the same residuals, meshes and solutions, a smaller collocation system) with analytic
+        Jacobians.
         "pendulum": the 4-state planar form with analytic Jacobians
         (:func:`wavefamily.bvp.solve.planar_continuation_problem`): cheaper per point, but its
         corrector accepts states whose alpha is off by up to ~5e-7 relative near E/g = 0.9 at
