@@ -111,6 +111,8 @@ def main() -> int:
                             best[tag] = res
                 rows.append((level, fam, best["before"], best["after"]))
                 print(f"{level} {fam}: before {best['before']['cpu']:.1f} s, after {best['after']['cpu']:.1f} s", flush=True)
+                for tag in ("before", "after"):  # the row's numbers at once (a cut-off run keeps them)
+                    print(f"  {tag}: " + json.dumps(best[tag]), flush=True)
     cols = ("cpu", "points", "solve_bvp", "rejected", "rounds", "lu", "newton", "lu_s", "fun_s", "jac_s",
             "assembly_s", "driver_s", "nodes_max", "err")
     print()
