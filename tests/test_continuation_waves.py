@@ -245,3 +245,28 @@ def test_fold_in_pq_5_6_family_in_energy_ratio():
     assert 1.0 < f.lam < 1.1
     # after the fold E/g decreases again
     assert br.lam[-1] < f.lam
+
+
+@pytest.mark.parametrize("fam,e", [("librating", 0.5), ("rotating", 3.0)])
+def test_plane_form_is_the_sphere_form(fam, e):
+    # the planar branches run on the 9-state problem's invariant x-z plane (6 states): one
+    # fixed-E/g solve from the same closed-form guess in both forms gives the same mesh and the
+    # same solution (the dropped states' residuals are exactly 0 in the 9-state form); bound
+    # 1e-10 on alpha and g / g: rounding of two different sparse LU factorisations through a
+    # few Newton steps at tol 1e-6
+    from wavefamily.bvp.guesses import planar_closed_form_guess
+    from wavefamily.bvp.problem import PLANE_STATES
+    from wavefamily.bvp.solve import plane_continuation_problem, wave_continuation_problem
+    from wavefamily.continuation.driver import solve_fixed
+
+    opts = branch_options(1e-6)
+    g = planar_closed_form_guess(fam, e, nodes=200)
+    p0 = np.array([g.g, 0.0, e])
+    a = solve_fixed(wave_continuation_problem(fam, "energy_ratio"), g.x, g.y, p0, opts)
+    b = solve_fixed(plane_continuation_problem(fam, "energy_ratio"), g.x, g.y[list(PLANE_STATES)], p0, opts)
+    assert a is not None and b is not None
+    assert a.x.size == b.x.size
+    assert abs(a.data["alpha"] - b.data["alpha"]) < 1e-10
+    assert abs(a.data["g"] - b.data["g"]) < 1e-10 * a.data["g"]
+    assert np.max(np.abs(a.y[list(PLANE_STATES)] - b.y)) < 1e-8
+    assert np.max(np.abs(a.y[[1, 4, 7]])) < 1e-12  # the 9-state solution is planar
