@@ -47,7 +47,7 @@ if level == "quick":
 else:
     lo, hi = {"librating": (-0.99, 0.999), "rotating": (1.001, 100.0)}[fam]
     opts = branch_options(1e-8)
-pr = cProfile.Profile()
+pr = cProfile.Profile(time.process_time)  # CPU seconds in the breakdown (wall time is 5-20x CPU under load)
 t0 = time.process_time()
 pr.enable()
 br = trace_alpha_branch(fam, lo, hi, options=opts)
