@@ -39,7 +39,10 @@ import cProfile, json, pstats, sys, time
 import numpy as np
 sys.path.insert(0, sys.argv[4])
 from bvp_reference import alpha_planar_ref
-from wavefamily.continuation.waves import trace_alpha_branch, branch_options
+from wavefamily.continuation import waves
+from wavefamily.continuation.waves import trace_alpha_branch
+# the options of level_branches(level): this tree's planar step control, the old tree's generic one
+branch_options = getattr(waves, "planar_branch_options", waves.branch_options)
 fam, level = sys.argv[1], sys.argv[2]
 if level == "quick":
     lo, hi = {"librating": (-0.9, 0.99), "rotating": (1.01, 20.0)}[fam]

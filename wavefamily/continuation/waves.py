@@ -26,7 +26,8 @@ from wavefamily.continuation.branch import Branch
 from wavefamily.continuation.driver import continuation
 from wavefamily.continuation.options import ContinuationOptions
 
-__all__ = ["trace_alpha_branch", "trace_family", "alpha_vs_e_points", "level_branches", "points_from_branches", "DEFAULT_RANGES", "branch_options"]
+__all__ = ["trace_alpha_branch", "trace_family", "alpha_vs_e_points", "level_branches", "points_from_branches", "DEFAULT_RANGES", "branch_options",
+           "planar_branch_options"]
 
 # The planar ranges of the issue: librating from E/g <= -0.99 to >= 0.999, rotating from
 # <= 1.001 to >= 100.
@@ -43,15 +44,24 @@ def branch_options(tol: float = 1e-8, **changes) -> ContinuationOptions:
     ``bc_tol = tol`` as well; ``ds``/``ds_max`` sized so that a planar branch takes
     ~30-60 points; ``changes`` override any field (validated by ContinuationOptions).
     """
-    # solve_bvp's niter counts its mesh rounds: on the residual-adapted mesh
-    # (ContinuationOptions.mesh) an easy step needs 1 or 2, and 3 or more means the solution
-    # moved farther than the mesh could follow, so the step grows after <= 2 and shrinks from 3
-    # (the generic 3 / 7 grew the step after 3-round solves into failed correctors on the
-    # librating branch near E/g = 0.8, each refining to max_nodes)
     base = dict(bvp_tol=tol, bc_tol=tol, ds=0.02, ds_min=1e-7, ds_max=0.15, max_nodes=20000,
-                remesh_nodes=600, remesh_threshold=0.25, fold_tol=1e-6, easy_iterations=2, hard_iterations=3)
+                remesh_nodes=600, remesh_threshold=0.25, fold_tol=1e-6)
     base.update(changes)
     return ContinuationOptions(**base)
+
+
+# solve_bvp's niter counts its mesh rounds: on the residual-adapted mesh
+# (ContinuationOptions.mesh) an easy step of a planar branch needs 1 or 2, and 3 or more means
+# the solution moved farther than the mesh could follow, so the step grows after <= 2 and
+# shrinks from 3 (the generic 3 / 7 grew the step after 3-round solves into failed correctors on
+# the librating branch near E/g = 0.8, each refining to max_nodes)
+_PLANAR_STEPS = dict(easy_iterations=2, hard_iterations=3)
+
+
+def planar_branch_options(tol: float = 1e-8, **changes) -> ContinuationOptions:
+    """:func:`branch_options` with the step control of the planar branches (grow after <= 2
+    solve_bvp mesh rounds, shrink from 3): the default of :func:`trace_alpha_branch`."""
+    return branch_options(tol, **{**_PLANAR_STEPS, **changes})
 
 
 def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | None = None, *,
@@ -108,7 +118,7 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
         raise V.ValidationError("(e_min, e_max)", (e_min, e_max), "1 < e_min < e_max <= 1e300 on the rotating branch")
     if options is not None and not isinstance(options, ContinuationOptions):
         raise V.ValidationError("options", options, "a ContinuationOptions")
-    opts = branch_options(V.real("tol", tol, 0.0, lo_open=True)) if options is None else options
+    opts = planar_branch_options(V.real("tol", tol, 0.0, lo_open=True)) if options is None else options
     over = {}
     if max_seconds is not None:
         over["max_seconds"] = max_seconds
@@ -246,10 +256,10 @@ def level_branches(level: str) -> dict:
     """The planar branches behind :func:`alpha_vs_e_points` at ``level`` (dict of Branch)."""
     if level == "quick":
         ranges = {"librating": (-0.9, 0.99), "rotating": (1.01, 20.0)}
-        opts = branch_options(1e-6, ds_max=0.3)
+        opts = planar_branch_options(1e-6, ds_max=0.3)
     elif level == "full":
         ranges = DEFAULT_RANGES
-        opts = branch_options(1e-8)
+        opts = planar_branch_options(1e-8)
     else:
         raise ValueError(f"level must be 'quick' or 'full', got {level!r}")
     out = {fam: trace_alpha_branch(fam, lo, hi, options=opts) for fam, (lo, hi) in ranges.items()}
