@@ -180,9 +180,9 @@ class OrbitKindProblem:
         self.wT = V.real("period_weight", period_weight, 0.0)
         self.max_newton = self.opts.max_newton if max_newton is None else V.integer("max_newton", max_newton, 1, 1000)
         self.name = name
-        self.budget = None
+        self.budget: V.Budget | None = None
         self.lam_scale = 1.0
-        self._systems = {}
+        self._systems: dict = {}
         self.flow_maps = 0
         self.memo, self.memo_key = memo, dict(memo_key or {})
 

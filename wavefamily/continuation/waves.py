@@ -9,7 +9,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # type hints only
     from wavefamily._typing import Progress
@@ -44,7 +44,7 @@ def branch_options(tol: float = 1e-8, **changes) -> ContinuationOptions:
     ``bc_tol = tol`` as well; ``ds``/``ds_max`` sized so that a planar branch takes
     ~30-60 points; ``changes`` override any field (validated by ContinuationOptions).
     """
-    base = dict(bvp_tol=tol, bc_tol=tol, ds=0.02, ds_min=1e-7, ds_max=0.15, max_nodes=20000,
+    base: dict[str, Any] = dict(bvp_tol=tol, bc_tol=tol, ds=0.02, ds_min=1e-7, ds_max=0.15, max_nodes=20000,
                 remesh_nodes=600, remesh_threshold=0.25, fold_tol=1e-6)
     base.update(changes)
     return ContinuationOptions(**base)
@@ -119,7 +119,7 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
     if options is not None and not isinstance(options, ContinuationOptions):
         raise V.ValidationError("options", options, "a ContinuationOptions")
     opts = planar_branch_options(V.real("tol", tol, 0.0, lo_open=True)) if options is None else options
-    over = {}
+    over: dict[str, Any] = {}
     if max_seconds is not None:
         over["max_seconds"] = max_seconds
     if progress is not None:
@@ -209,8 +209,12 @@ def trace_family(family: str, lam_min: float, lam_max: float, *, parameter: str 
         start = V.real("start", start, lam_min, lam_max)
     if max_seconds is not None or progress is not None:
         base = branch_options(tol) if options is None else options
-        options = dataclasses.replace(base, **({"max_seconds": max_seconds} if max_seconds is not None else {}),
-                                      **({"progress": progress} if progress is not None else {}))
+        extra: dict[str, Any] = {}
+        if max_seconds is not None:
+            extra["max_seconds"] = max_seconds
+        if progress is not None:
+            extra["progress"] = progress
+        options = dataclasses.replace(base, **extra)
     opts = branch_options(V.real("tol", tol, 0.0, lo_open=True)) if options is None else options
     problem = wave_continuation_problem(fam, parameter)
     if fam.kind == "pq":
@@ -268,7 +272,7 @@ def level_branches(level: str) -> dict:
 
 def points_from_branches(branches: dict) -> dict:
     """``{"librating": Branch, "rotating": Branch}`` -> the dict of :func:`alpha_vs_e_points`."""
-    out = {"tol": float(next(iter(branches.values())).options.bvp_tol)}
+    out: dict[str, Any] = {"tol": float(next(iter(branches.values())).options.bvp_tol)}
     for fam, br in branches.items():
         out[fam] = {"energy_ratio": br.energy_ratio.copy(), "alpha": br.alpha.copy()}
     return out

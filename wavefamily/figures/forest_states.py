@@ -56,7 +56,7 @@ def compute(p: dict, ctx) -> FigureData:
     t0 = time.perf_counter()
     got = collective_sweep(specs(p["level"]), ctx.cache_dir / "points", progress=ctx.progress)
     pts = [g for g in got if g["F"] > 1]
-    cols = {"density": [], "F": [], "random": []}
+    cols: dict[str, list] = {"density": [], "F": [], "random": []}
     for k in ORDER:
         cols[k] = []
     for g in pts:

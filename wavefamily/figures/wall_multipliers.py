@@ -95,9 +95,9 @@ def located(summary: dict, branch: str):
 
 def compute(p: dict, ctx) -> FigureData:
     st = studies(p, ctx)
-    mul = {k: [] for k in ("links", "branch", "h", "re", "im", "stable")}
-    pts = {k: [] for k in ("links", "branch", "h", "P", "stable", "max_mu", "flatness", "trivial_error")}
-    trs = {k: [] for k in ("links", "branch", "kind", "h", "error", "P")}
+    mul: dict[str, list] = {k: [] for k in ("links", "branch", "h", "re", "im", "stable")}
+    pts: dict[str, list] = {k: [] for k in ("links", "branch", "h", "P", "stable", "max_mu", "flatness", "trivial_error")}
+    trs: dict[str, list] = {k: [] for k in ("links", "branch", "kind", "h", "error", "P")}
     num = {"links": sorted(st)}
     comps = []
     hyst, bounded = {}, {}
