@@ -249,6 +249,36 @@ def test_simulate_steps_obstacles_with_the_implicit_repulsion():
     assert isinstance(_integrator_for(model_of(Scene.from_dict(d)), "sbdf2", 0.05), ImplicitObstacleSBDF2)
     assert type(_integrator_for(model_of(plain), "sbdf2", 0.05)) is INTEGRATORS["sbdf2"]
 
+
+def test_a_refused_obstacle_step_is_the_obstacle_contact_status(monkeypatch):
+    """A step that enters an obstacle's core even after the substeps (ObstacleContact) ends the run
+    with status obstacle_contact (its own message, not the wall's), a SolverError with the result."""
+    from wavefamily.chain import obstacles as obs_mod
+    from wavefamily.chain.simulate import simulate
+    from wavefamily.errors import SolverError
+    from wavefamily.scene import Scene, paper_scene
+
+    d = paper_scene(8, h=0.0, dimension=2).to_dict()
+    d["obstacles"] = [{"shape": "disc", "centre": [1.0, 3.0], "radius": 0.3}]
+    d["run"].update(t_max=4.0, window=2.0)
+    scene = Scene.from_dict(d)
+    cls = type(obs_mod.integrator_for(obs_mod_model(scene), scene.run.integrator, scene.run.dt))
+
+    def refuse(self, st):
+        raise obs_mod.ObstacleContact("bead 3 inside obstacle 0")
+
+    monkeypatch.setattr(cls, "step", refuse)
+    with pytest.raises(SolverError, match="obstacle_contact") as info:
+        simulate(scene)
+    assert info.value.result.status.code == "obstacle_contact"
+    assert "obstacle" in info.value.result.status.message
+
+
+def obs_mod_model(scene):
+    from wavefamily.chain.simulate import model_of
+
+    return model_of(scene)
+
 def test_lyapunov_start_inside_an_obstacle_is_a_clear_error():
     # A start state with a bead inside a core: SolverError naming the bead and the obstacle, not a
     # bare exception from the stepper.

@@ -43,6 +43,9 @@ class ChainStatus(enum.Enum):
     MAX_TIME = ("max_time", "not stationary within run.t_max: increase run.t_max, lengthen "
                 "run.window or loosen run.steady.rtol")
     WALL_CONTACT = ("wall_contact", "a bead reached the singular plane of Eq. wallforce: reduce dt")
+    OBSTACLE_CONTACT = ("obstacle_contact", "a bead reached an obstacle's core, where the repulsion is "
+                        "singular, even with the step redone in substeps down to dt/64: reduce run.dt or "
+                        "soften the repulsion (the scene's obstacle strength and exponent)")
     STEP_FAILED = ("step_failed", "the constraint projection failed: reduce run.dt")
     STEP_TOO_SMALL = ("step_too_small", "the error-controlled step fell below dt_min: loosen rtol/atol "
                       "or lower dt_min")
@@ -579,8 +582,10 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
                 status = ChainStatus.STEADY
     except V.BudgetExceeded:
         status = ChainStatus.BUDGET
-    except WallContact:
-        status = ChainStatus.WALL_CONTACT
+    except WallContact as exc:
+        from wavefamily.chain.obstacles import ObstacleContact  # (obstacles imports this module's importers)
+
+        status = ChainStatus.OBSTACLE_CONTACT if isinstance(exc, ObstacleContact) else ChainStatus.WALL_CONTACT
     except ProjectionFailed:
         status = ChainStatus.STEP_FAILED
     except StepSizeTooSmall:
