@@ -40,7 +40,8 @@ __all__ = ["ForestLocalEuler", "simulate_forest", "ForestResult", "lattice_ancho
 class _Stack:
     """Stacking of F filaments' rows into one state (n, d), n = sum N_f, each relative to its anchor.
 
-    The helpers the forest steppers share (no dense matrix is built: O(n) memory): ``split``,
+    The helpers every multi-filament stepper shares (ForestLocalEuler, and HydroEuler with its
+    subclasses by inheritance; no dense matrix is built here: O(n) memory): ``split``,
     ``links``, ``world``, ``forces`` (motor + wall + extra, no bending, no tension), ``starts``,
     ``anchors`` (F, d), ``n``, ``models``.
     """

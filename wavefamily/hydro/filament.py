@@ -41,6 +41,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from wavefamily._validate import Budget, BudgetExceeded, ValidationError, choice, real
+from wavefamily.chain.forest import _Stack
 from wavefamily.chain.model import ProjectionFailed
 from wavefamily.errors import SolverError
 from wavefamily.hydro.rpy import rpy_blocks
@@ -59,7 +60,7 @@ def _embed(r: np.ndarray) -> np.ndarray:
     return out
 
 
-class HydroEuler:
+class HydroEuler(_Stack):
     """First-order implicit-bending step with a dense, configuration-dependent mobility.
 
     One filament, or several (a forest: their beads share one mobility, so they interact
@@ -91,13 +92,8 @@ class HydroEuler:
 
     def __init__(self, model, dt: float, drag: str = "rpy", a: float | None = None, wall="model",
                  anchors=None, extra_force=None):
-        models = list(model) if isinstance(model, (list, tuple)) else [model]
-        if not models:
-            raise ValidationError("model", model, "a ChainModel or a non-empty list of them")
-        d = models[0].dimension
-        if any(m.dimension != d for m in models):
-            raise ValidationError("model", [m.dimension for m in models], "models of one dimension")
-        self.models = models
+        _Stack.__init__(self, model, anchors, extra_force)  # models, anchors, starts, n, split/links/world/forces
+        models, d = self.models, self.models[0].dimension
         self.model = models[0]
         self.dt = real("dt", dt, 0.0, lo_open=True)
         self.drag = choice("drag", drag, DRAGS)
@@ -106,14 +102,7 @@ class HydroEuler:
         if wall == "model":
             wall = None if self.model._wall is None else -self.model._wall.width
         self.wall = None if wall is None else real("wall", wall)
-        F = len(models)
-        from wavefamily._validate import array_real
-        self.anchors = np.zeros((F, d)) if anchors is None else array_real("anchors", anchors, shape=(F, d))
-        self.extra_force = extra_force
         sizes = [m.N for m in models]
-        self.starts = np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(int)
-        self.n = int(sum(sizes))
-        self._anchor_rows = np.repeat(self.anchors, sizes, axis=0)
         self._inv_w = np.concatenate([m._inv_w for m in models])
         self._v_s = np.repeat([m._v_s for m in models], sizes)
         self._not_start = np.ones(self.n, dtype=bool)
@@ -138,29 +127,6 @@ class HydroEuler:
             Kb = sp.diags([k2, k1, k0, k1, k2], [-2, -1, 0, 1, 2], shape=(m.N, m.N))
             blocks.append(sp.kron(Kb, sp.identity(d)))
         return sp.block_diag(blocks, format="csr")
-
-    # ---- stacked helpers ----------------------------------------------------------------------
-    def split(self, a: np.ndarray) -> list:
-        """The stacked rows of ``a`` per filament."""
-        return np.split(a, self.starts[1:])
-
-    def links(self, r: np.ndarray) -> np.ndarray:
-        """Link vectors of every filament, stacked (n, d): link 0 of each runs from its anchor."""
-        dl = r.copy()
-        dl[1:] -= r[:-1]
-        dl[self.starts] = r[self.starts]
-        return dl
-
-    def world(self, r: np.ndarray) -> np.ndarray:
-        """Bead positions in the scene (anchor + relative), shape (n, d)."""
-        return r + self._anchor_rows
-
-    def forces(self, r: np.ndarray) -> np.ndarray:
-        """Motor, wall and extra (steric) forces on every bead, stacked (n, d); no bending, no tension."""
-        F = np.concatenate([m.explicit_force(x, include_bending=False) for m, x in zip(self.models, self.split(r))])
-        if self.extra_force is not None:
-            F += self.extra_force(self.world(r))
-        return F
 
     # ---- mobility ---------------------------------------------------------------------------
     def mobility(self, r: np.ndarray) -> np.ndarray:
@@ -202,19 +168,11 @@ class HydroEuler:
         Gt[nxt, :, nxt + 1] = e[nxt + 1]  # bead at the start of link i+1 (same filament)
         return Gt.reshape(n * d, n)
 
-    def step(self, state: dict, max_newton: int = 20, tol: float = 1e-12) -> dict:
-        dt = self.dt
-        r, lam = state["r"], state["lam"]
-        n, d = r.shape
-        M = self.mobility(r)
-        e = self.links(r)
-        Gt = self._tension_columns(e)
-        F = self.forces(r).ravel() + Gt @ lam
-        rhs = r.ravel() + dt * (M @ F)
-        rhs.reshape(n, d)[:, -1] += dt * self._v_s
-        lu = sla.lu_factor(np.eye(n * d) + dt * (M @ self._K), check_finite=False)
-        r_star = sla.lu_solve(lu, rhs, check_finite=False).reshape(n, d)
-        P = (dt * (M @ Gt)).reshape(n, d, n)  # displacement of each bead per unit mu_i
+    def _project(self, r_star: np.ndarray, P: np.ndarray, max_newton: int, tol: float):
+        """The dense-mobility constraint projection every dense step shares (this one, HydroSBDF2):
+        r = r* + P mu with P (n, d, n) the displacement per unit multiplier, Newton on
+        |link_i|^2 = b^2 to ``tol``; returns (r (n, d), mu (n,)); ProjectionFailed if it fails."""
+        n, d = r_star.shape
         dP = P.copy()
         dP[1:] -= P[:-1]  # link i = bead row i - row i-1 (each anchor is fixed)
         dP[self.starts] = P[self.starts]
@@ -238,9 +196,25 @@ class HydroEuler:
             mu += dmu
             rr = r_star + np.einsum("ikj,j->ik", P, mu)
             self.n_newton += 1
-        self.n_steps += 1
         if not np.all(np.isfinite(rr)):
             raise ProjectionFailed("the state became non-finite: reduce dt")
+        return rr, mu
+
+    def step(self, state: dict, max_newton: int = 20, tol: float = 1e-12) -> dict:
+        dt = self.dt
+        r, lam = state["r"], state["lam"]
+        n, d = r.shape
+        M = self.mobility(r)
+        e = self.links(r)
+        Gt = self._tension_columns(e)
+        F = self.forces(r).ravel() + Gt @ lam
+        rhs = r.ravel() + dt * (M @ F)
+        rhs.reshape(n, d)[:, -1] += dt * self._v_s
+        lu = sla.lu_factor(np.eye(n * d) + dt * (M @ self._K), check_finite=False)
+        r_star = sla.lu_solve(lu, rhs, check_finite=False).reshape(n, d)
+        P = (dt * (M @ Gt)).reshape(n, d, n)  # displacement of each bead per unit mu_i
+        rr, mu = self._project(r_star, P, max_newton, tol)
+        self.n_steps += 1
         return {"r": rr, "lam": lam + mu}
 
 

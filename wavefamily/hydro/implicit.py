@@ -50,37 +50,6 @@ class KrylovFailed(ProjectionFailed):
     """A GMRES solve of :class:`HydroKrylov` did not reach its tolerance within its iteration cap."""
 
 
-def _newton(self, r_star, P, max_newton, tol):
-    """The dense projection of HydroEuler.step (shared): r = r* + P mu, |links| = b; returns (r, mu)."""
-    n, d = r_star.shape
-    dP = P.copy()
-    dP[1:] -= P[:-1]
-    dP[self.starts] = P[self.starts]
-    mu = np.zeros(n)
-    b2 = self._b2
-    rr = r_star
-    for it in range(1, max_newton + 2):
-        dl = self.links(rr)
-        g = np.einsum("ij,ij->i", dl, dl) - b2
-        if np.abs(g / b2).max() <= tol:
-            break
-        if it > max_newton:
-            raise ProjectionFailed(f"constraint projection (dense mobility) did not converge in {max_newton} "
-                                   f"Newton iterations (max | |d|^2/b^2 - 1 | = {np.abs(g / b2).max():.3g}); "
-                                   "reduce dt")
-        J = 2.0 * np.einsum("ik,ikj->ij", dl, dP)
-        try:
-            dmu = np.linalg.solve(J, -g)
-        except np.linalg.LinAlgError:
-            raise ProjectionFailed("tension system singular (dense mobility): reduce dt") from None
-        mu += dmu
-        rr = r_star + np.einsum("ikj,j->ik", P, mu)
-        self.n_newton += 1
-    if not np.all(np.isfinite(rr)):
-        raise ProjectionFailed("the state became non-finite: reduce dt")
-    return rr, mu
-
-
 class HydroSBDF2(HydroEuler):
     """Second-order SBDF2 step with the mobility at the extrapolated configuration (module docstring).
 
@@ -121,7 +90,7 @@ class HydroSBDF2(HydroEuler):
         lu = sla.lu_factor(np.eye(n * d) + c * (M @ self._K), check_finite=False)
         r_star = sla.lu_solve(lu, rhs / 3.0, check_finite=False).reshape(n, d)
         P = (c * (M @ Gt)).reshape(n, d, n)
-        rr, mu = _newton(self, r_star, P, max_newton, tol)
+        rr, mu = self._project(r_star, P, max_newton, tol)
         self.n_steps += 1
         return {"r": rr, "lam": lam_hat + mu, "r_old": r, "lam_old": lam, "F_old": F, "d_old": d_n}
 
@@ -129,7 +98,9 @@ class HydroSBDF2(HydroEuler):
 class HydroKrylov(HydroEuler):
     """HydroEuler's first-order scheme, matrix-free: GMRES with M applied by FMM or by the direct sum.
 
-    Parameters (besides HydroEuler's; ``drag`` must be "rpy")
+    Besides HydroEuler's parameters (``drag`` must be "rpy"):
+
+    Parameters
     ----------
     product : "auto", "fmm" or "direct"
         "fmm": :func:`wavefamily.hydro.fmm.mobility_times_fmm` (free space only, needs fmm3dpy);
