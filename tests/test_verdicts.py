@@ -350,13 +350,14 @@ WRONG_SIM = [
     ("wave_shapes", "printed_rotating_fast", "printed_rotating_fast", [0.0506, 0.0505750213]),  # 2.5e-5 off
     ("work_precision", "alpha_cost", "alpha_cost_ratio", 3.2),  # stable form 3.2x the naive one
     ("work_precision", "chain_speedup", "chain_speedup", 25.0),  # only 25x faster
-    # the committed 64-link study located neither transition (None: "not located", verdict no); a
-    # located one at the paper's h within its error must flip the verdict to yes
-    ("wall_multipliers", "flat_to_helix_64", "flat_to_helix_64", [0.385, 1e-5]),
-    ("wall_multipliers", "helix_to_flat_64", "helix_to_flat_64", [0.425, 1e-5]),
-    # located inside the 64-link sweep's brackets (0.30, 0.38) / (0.38, 0.42) but > 0.01 off the paper
-    ("wall_multipliers", "flat_to_helix_64_in_sweep", "flat_to_helix_64", [0.34, 1e-5]),
-    ("wall_multipliers", "helix_to_flat_64_in_sweep", "helix_to_flat_64", [0.40, 1e-5]),
+    # the committed 64-link study locates both folds: the flat orbit's at 0.383206 (within 0.01 of
+    # the paper's 0.385: yes; outside the quick sweep's (0.30, 0.38): no) and the out-of-plane
+    # orbit's at 0.409973 (0.015 below 0.425: no; inside (0.38, 0.42): yes). Each wrong value flips
+    # one verdict and keeps the other one of its pair:
+    ("wall_multipliers", "flat_to_helix_64", "flat_to_helix_64", [0.40, 1e-5]),     # 0.015 off 0.385, still outside (0.30, 0.38)
+    ("wall_multipliers", "helix_to_flat_64", "helix_to_flat_64", [0.419, 1e-5]),    # within 0.01 of 0.425, still inside (0.38, 0.42)
+    ("wall_multipliers", "flat_to_helix_64_in_sweep", "flat_to_helix_64", [0.378, 1e-5]),  # inside (0.30, 0.38), still within 0.01
+    ("wall_multipliers", "helix_to_flat_64_in_sweep", "helix_to_flat_64", [0.44, 1e-5]),   # outside (0.38, 0.42), still 0.015 off
     ("selection", "R_inf", "R_inf", 2.73),                      # 0.016 above 2.7144 +- 0.009
     ("selection", "R_inf", "R_inf", 2.70),                      # 0.014 below
 ]
