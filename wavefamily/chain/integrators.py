@@ -283,18 +283,31 @@ class SBDF2(_Base):
 
     def _step_general(self, state: dict) -> dict:
         """The same step for a model with terms the fast path does not know (reference form)."""
+        rhs, g, lam_hat, e_hat = self._general_rhs(state)
+        return self._general_finish(state, self._solve(rhs), lam_hat, e_hat)
+
+    def _general_rhs(self, state: dict, g_old=None):
+        """The reference form's right-hand side 4 r_n - r_{n-1} + 2 dt (2 g_n - g_{n-1} + W^-1 G^T
+        lam_hat), shape (N, d), with g_n, lam_hat, e_hat; ``g_old`` = g_{n-1} when the caller kept
+        it (else evaluated here)."""
         m, dt = self.model, self.dt
         r, r_old = state["r"], state["r_old"]
         lam_hat = 2.0 * state["lam"] - state["lam_old"]
         e_hat = 2.0 * state["d"] - state["d_old"]
         g = m.nonstiff_velocity(r)
-        g_old = m.nonstiff_velocity(r_old)
+        if g_old is None:
+            g_old = m.nonstiff_velocity(r_old)
+            self.n_rhs += 1
         rhs = 4.0 * r - r_old + (2.0 * dt) * (2.0 * g - g_old + m._apply_tension(lam_hat, e_hat) / m.w[:, None])
-        r_new, mu, it, d_new = m._project(self._solve(rhs), e_hat, 2.0 * dt / 3.0)
+        return rhs, g, lam_hat, e_hat
+
+    def _general_finish(self, state: dict, x, lam_hat, e_hat) -> dict:
+        """Project the implicit solve's ``x`` (N, d) onto the links and return the next state."""
+        r_new, mu, it, d_new = self.model._project(x, e_hat, 2.0 * self.dt / 3.0)
         self.n_steps += 1
-        self.n_rhs += 2
+        self.n_rhs += 1
         self.n_newton += it
-        return {"r": r_new, "lam": lam_hat + mu, "r_old": r, "lam_old": state["lam"],
+        return {"r": r_new, "lam": lam_hat + mu, "r_old": state["r"], "lam_old": state["lam"],
                 "u_old": state["u_old"], "d": d_new, "d_old": state["d"]}
 
 

@@ -237,8 +237,10 @@ class ObstacleSet:
         y = np.clip(rep.range / s - 1.0, 0.0, None)  # s >= range: 0
         return rep.strength * y ** rep.exponent
 
-    def add_force(self, r, out):
-        """Add the repulsion of every obstacle to ``out`` (shape (N, d)); raise on contact."""
+    def _in_range(self, r):
+        """The bead-obstacle pairs within the repulsion's range, per group with any: yields
+        (g, rows, dist, off, s) (bead rows, distance to the centre or axis, offset in the group's
+        frame, gap s = dist - radius, all restricted to s < range); raises on contact (s <= 0)."""
         for g, (rows, jj, dist, off) in zip(self._groups, self._all_pairs(r)):
             if rows.size == 0:
                 continue
@@ -247,11 +249,14 @@ class ObstacleSet:
                 i = int(np.argmin(s))
                 raise self._contact(float(s[i]), int(rows[i]), int(g.index[jj[i]]))
             act = s < self.repulsion.range
-            if not np.any(act):
-                continue
-            f = self._magnitude(s[act]) / dist[act]
-            F = (off[act] * f[:, None]) @ g.P
-            np.add.at(out, rows[act], F)
+            if np.any(act):
+                yield g, rows[act], dist[act], off[act], s[act]
+
+    def add_force(self, r, out):
+        """Add the repulsion of every obstacle to ``out`` (shape (N, d)); raise on contact."""
+        for g, rows, dist, off, s in self._in_range(r):
+            f = self._magnitude(s) / dist
+            np.add.at(out, rows, (off * f[:, None]) @ g.P)
 
     def force(self, r: np.ndarray) -> np.ndarray:
         out = np.zeros_like(np.asarray(r, dtype=float))
@@ -291,21 +296,11 @@ class ObstacleSet:
         d = r.shape[1]
         rep = self.repulsion
         rows_all, blocks = [], []
-        for g, (rows, jj, dist, off) in zip(self._groups, self._all_pairs(r)):
-            if rows.size == 0:
-                continue
-            s = dist - g.radii[jj]
-            if np.any(s <= 0.0):
-                i = int(np.argmin(s))
-                raise self._contact(float(s[i]), int(rows[i]), int(g.index[jj[i]]))
-            act = s < rep.range
-            if not np.any(act):
-                continue
-            sa = s[act]
+        for g, rows, dist, off, sa in self._in_range(r):
             y = rep.range / sa - 1.0
             kn = rep.strength * rep.exponent * y ** (rep.exponent - 1.0) * rep.range / (sa * sa)
-            n = (off[act] / dist[act][:, None]) @ g.P  # (m, d) unit normals in the bead's space
-            rows_all.append(rows[act])
+            n = (off / dist[:, None]) @ g.P  # (m, d) unit normals in the bead's space
+            rows_all.append(rows)
             blocks.append(kn[:, None, None] * n[:, :, None] * n[:, None, :])
         if not rows_all:
             return np.zeros(0, dtype=np.int64), np.zeros((0, d, d))
@@ -517,14 +512,7 @@ def _implicit_integrators():
         def _step_general(self, state: dict) -> dict:
             m, dt = self.model, self.dt
             r, r_old = state["r"], state["r_old"]
-            lam_hat = 2.0 * state["lam"] - state["lam_old"]
-            e_hat = 2.0 * state["d"] - state["d_old"]
-            g = m.nonstiff_velocity(r)
-            g_old = state.get("g")
-            if g_old is None:
-                g_old = m.nonstiff_velocity(r_old)
-                self.n_rhs += 1
-            rhs = 4.0 * r - r_old + (2.0 * dt) * (2.0 * g - g_old + m._apply_tension(lam_hat, e_hat) / m.w[:, None])
+            rhs, g, lam_hat, e_hat = self._general_rhs(state, state.get("g"))
             rows, S = self.obstacles.normal_stiffness(r)
             if rows.size == 0:
                 x = self._solve(rhs)
@@ -533,12 +521,7 @@ def _implicit_integrators():
                 z[rows] += (2.0 * dt) * np.einsum("mab,mb->ma", S, 2.0 * r[rows] - r_old[rows])
                 x = _implicit_solve(m, rows, S, 3.0, 2.0 * dt, z)
                 self.n_implicit += 1
-            r_new, mu, it, d_new = m._project(x, e_hat, 2.0 * dt / 3.0)
-            self.n_steps += 1
-            self.n_rhs += 1
-            self.n_newton += it
-            return {"r": r_new, "lam": lam_hat + mu, "r_old": r, "lam_old": state["lam"],
-                    "u_old": state["u_old"], "d": d_new, "d_old": state["d"], "g": g}
+            return {**self._general_finish(state, x, lam_hat, e_hat), "g": g}
 
         def counters(self) -> dict:
             c = super().counters()
