@@ -35,6 +35,25 @@ def add_arguments(parser) -> None:
                         help="wall-time budget of the run (status 'budget' when spent; the partial result is written)")
 
 
+def _checked_out(args) -> Path | None:
+    """OUT: ``--out``, or the scene's path without its suffix; its folder checked (and created)
+    before computing, so that a result is never lost to an unwritable folder.  None (with the
+    message printed) when it cannot be written."""
+    from wavefamily._validate import ValidationError, path_writable
+
+    out = args.out if args.out is not None else args.scene.with_suffix("")
+    try:
+        path_writable("--out", out.parent if str(out.parent) else Path("."))
+    except ValidationError as exc:
+        print(f"wavefamily simulate: {exc}", file=sys.stderr)
+        return None
+    return out
+
+
+def _progress(args):
+    """Progress lines on stderr unless -q."""
+    return None if getattr(args, "quiet", False) else (lambda line: print(line, file=sys.stderr, flush=True))
+
 def run(args) -> int:
     from wavefamily.chain.simulate import simulate
     from wavefamily.errors import SolverError
@@ -51,15 +70,10 @@ def run(args) -> int:
     except (OSError, SceneError) as exc:
         print(f"wavefamily simulate: {exc}", file=sys.stderr)
         return 2
-    from wavefamily._validate import ValidationError, path_writable
-
-    out = args.out if args.out is not None else args.scene.with_suffix("")
-    try:  # checked (and created) before computing: a result is never lost to an unwritable folder
-        path_writable("--out", out.parent if str(out.parent) else Path("."))
-    except ValidationError as exc:
-        print(f"wavefamily simulate: {exc}", file=sys.stderr)
+    out = _checked_out(args)
+    if out is None:
         return 2
-    progress = None if getattr(args, "quiet", False) else (lambda line: print(line, file=sys.stderr, flush=True))
+    progress = _progress(args)
     code = 0
     try:
         result = simulate(scene, checkpoint=out.with_suffix(".ckpt.npz") if args.checkpoint else None,
@@ -122,7 +136,7 @@ def forest_summary(fs, res) -> dict:
 
 
 def _run_forest(args) -> int:
-    from wavefamily._validate import ValidationError, path_writable
+    from wavefamily._validate import ValidationError
     from wavefamily.chain.collective import order_parameters
     from wavefamily.chain.forest import ForestScene, simulate_forest_scene
     from wavefamily.errors import SolverError
@@ -140,13 +154,10 @@ def _run_forest(args) -> int:
               "use run.t_max and --max-seconds, or a sweep (wavefamily.chain.collective) for resumable runs",
               file=sys.stderr)
         return 2
-    out = args.out if args.out is not None else args.scene.with_suffix("")
-    try:
-        path_writable("--out", out.parent if str(out.parent) else Path("."))
-    except ValidationError as exc:
-        print(f"wavefamily simulate: {exc}", file=sys.stderr)
+    out = _checked_out(args)
+    if out is None:
         return 2
-    progress = None if getattr(args, "quiet", False) else (lambda line: print(line, file=sys.stderr, flush=True))
+    progress = _progress(args)
     code = 0
     try:
         res = simulate_forest_scene(fs, max_seconds=getattr(args, "max_seconds", None), progress=progress)
