@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from _orbit_toys import mobius
+from _orbit_toys import mobius, transverse
 
 from wavefamily._validate import ValidationError
 from wavefamily.orbits import ODESystem, OrbitOptions, shoot
@@ -13,19 +13,9 @@ from wavefamily.orbits.continuation import chain_family, continue_orbits
 
 
 def _transverse(mu, pair):
-    """The unit cycle of x' = x(1 - r^2) - y, y' = y(1 - r^2) + x (T = 2 pi) with a transverse
-    direction z' = (mu - r^2) z (real multiplier exp(2 pi (mu - 1)): through +1 at mu = 1, a
-    branch point, the cycle continuing on both sides) or a transverse pair
-    (z, w)' = (mu - r^2)(z, w) + 0.3 (-w, z) (complex multipliers exp(2 pi (mu - 1 +- 0.3 i)):
-    a torus bifurcation at mu = 1)."""
-    def f(x):
-        r2 = x[0] ** 2 + x[1] ** 2
-        out = [x[0] * (1 - r2) - x[1], x[1] * (1 - r2) + x[0], (mu - r2) * x[2]]
-        if pair:
-            out[2] -= 0.3 * x[3]
-            out.append(0.3 * x[2] + (mu - r2) * x[3])
-        return np.array(out)
-    return ODESystem(f, 4 if pair else 3, steps=100)
+    """tests/_orbit_toys.transverse at 100 steps a period: a branch point (pair False) or a torus
+    (pair True) at mu = 1."""
+    return transverse(mu, pair, steps=100)
 
 
 _mobius = mobius  # tests/_orbit_toys.py

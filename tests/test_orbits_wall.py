@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from _orbit_toys import mobius
+from _orbit_toys import mobius, transverse
 
 from wavefamily import store
 from wavefamily._validate import ValidationError
@@ -23,16 +23,7 @@ def _transverse(mu, kind, steps=100):
     period_doubling: a plane whose frame turns by phi/2 (Moebius), multipliers -exp(2 pi (mu - 1)), -exp(-2 pi)."""
     if kind == "period_doubling":
         return mobius(mu, steps=steps)  # tests/_orbit_toys.py
-    pair = kind == "torus"
-
-    def f(x):
-        r2 = x[0] ** 2 + x[1] ** 2
-        out = [x[0] * (1 - r2) - x[1], x[1] * (1 - r2) + x[0], (mu - r2) * x[2]]
-        if pair:
-            out[2] -= 0.3 * x[3]
-            out.append(0.3 * x[2] + (mu - r2) * x[3])
-        return np.array(out)
-    return ODESystem(f, 4 if pair else 3, steps=steps)
+    return transverse(mu, pair=kind == "torus", steps=steps)  # tests/_orbit_toys.py
 
 
 def _fold_family(mu, steps=100):
