@@ -97,3 +97,93 @@ def test_a_failed_compiled_step_is_redone_by_numpy_which_raises_its_own_error():
     s = SBDF2.from_history(m, r, r_old, np.zeros(16), np.zeros(16))
     with pytest.raises(WallContact, match="bead 16"):  # numpy's message, naming the bead
         fast.step(s)
+
+
+# ---- the compiled error-controlled step (AdaptiveSBDF2 with kernel="c", accel.CAdaptive) ----------
+
+def _adaptive_run(m, r0, kernel, rtol, steps, t_stop=None):
+    from wavefamily.chain.integrators import AdaptiveSBDF2
+
+    a = AdaptiveSBDF2(m, rtol, kernel=kernel)
+    s = a.start(r0)
+    seq = []
+    for _ in range(steps):
+        rej = a.n_rejected
+        s = a.step(s, t_stop=t_stop)
+        seq.append((s["h"], a.n_rejected - rej))  # each accepted step's size and the rejections before it
+    return a, s, seq
+
+
+@needs_kernel
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_compiled_error_controlled_step_takes_the_numpy_sequence_and_agrees_to_rounding(case):
+    from wavefamily.chain.simulate import initial_state
+
+    sc = _scene(case)
+    m = model_of(sc)
+    r0 = initial_state(sc)
+    ref, ref_s, ref_seq = _adaptive_run(m, r0, "numpy", 1e-4, 400)
+    fast, fast_s, fast_seq = _adaptive_run(m, r0, "c", 1e-4, 400)
+    assert ref._cad is None and fast._cad is not None and fast.kernel == "c"
+    # the same accepted/rejected sequence: every step size (grid values, compared exactly) and every
+    # rejection; the run from the straight start's buckling has rejections to compare
+    assert fast_seq == ref_seq
+    assert ref.n_rejected > 0 and len({h for h, _ in ref_seq}) > 3  # sizes changed: variable steps ran
+    cr, cf = ref.counters(), fast.counters()
+    assert (cr["steps"], cr["rejected_steps"], cr["attempts"]) == (cf["steps"], cf["rejected_steps"], cf["attempts"])
+    # a convergence test within rounding of its threshold may take one more iteration in either
+    assert abs(cr["newton_iterations"] - cf["newton_iterations"]) <= 0.01 * cr["newton_iterations"]
+    assert fast_s["t"] == ref_s["t"]
+    # 400 steps through the buckling; per step ~1e-15 relative (summation order of the banded and
+    # tridiagonal solves, the estimate's dot product) grown by the run's instability: 1e-9 is
+    # rounding, a different formula shows at 1e-4 or more
+    for k in ("r", "r_old", "r_older", "lam", "u_old"):
+        assert np.max(np.abs(ref_s[k] - fast_s[k])) <= 1e-9 * np.max(np.abs(ref_s[k])), k
+    assert fast.last_err == pytest.approx(ref.last_err, rel=1e-6)
+    assert fast.dt == ref.dt and fast.dt_used == ref.dt_used
+
+
+@needs_kernel
+def test_compiled_error_controlled_simulate_and_its_checkpoint(tmp_path, monkeypatch):
+    sc = _scene("3d_flow", t_max=30.0)
+    runs = {}
+    for k in ("numpy", "c"):
+        monkeypatch.setenv(accel.KERNEL_ENV, k)
+        runs[k] = simulate(sc, rtol=1e-4, raise_on_failure=False)
+    a, b = runs["numpy"], runs["c"]
+    assert a.status == b.status and (a.steps, a.rejected_steps) == (b.steps, b.rejected_steps)
+    assert a.dt_range == b.dt_range
+    # as above: rounding grown over the run (and through the dense output, which is shared code)
+    assert np.max(np.abs(a.final_state - b.final_state)) <= 1e-9 * np.max(np.abs(a.final_state))
+    assert abs(a.Rc_mid - b.Rc_mid) <= 1e-9 * abs(a.Rc_mid)
+    # a checkpointed compiled run resumed is the uninterrupted one (the C loop's step size and
+    # counters are the integrator's, saved and restored with it)
+    ck = tmp_path / "c.npz"
+    first = simulate(sc.with_(**{"run.t_max": 20.0}), rtol=1e-4, checkpoint=ck, raise_on_failure=False)
+    resumed = simulate(sc, rtol=1e-4, checkpoint=ck, raise_on_failure=False)
+    assert first.steps < resumed.steps == b.steps and resumed.rejected_steps == b.rejected_steps
+    np.testing.assert_array_equal(resumed.final_state, b.final_state)
+
+
+@needs_kernel
+def test_compiled_error_controlled_step_reports_the_wall_and_the_step_floor():
+    from wavefamily.chain.integrators import AdaptiveSBDF2, StepSizeTooSmall
+    from wavefamily.chain.model import WallContact
+
+    m = model_of(_scene("2d_flow_wall"))
+    a = AdaptiveSBDF2(m, 1e-4, kernel="c")
+    r_old = np.cumsum(np.tile([0.0, 1.0], (16, 1)), axis=0)
+    r = r_old.copy()
+    r[-1, 0] = -1.5  # past the singular plane x = -1
+    d_old = m.links(r_old)
+    s = {"r": r, "r_old": r_old, "r_older": None, "lam": np.zeros(16), "lam_old": np.zeros(16),
+         "u_old": m.motor_wall_force(r_old, d_old), "d": m.links(r), "d_old": d_old, "t": 1.0, "h": 0.01,
+         "h_old": None}
+    with pytest.raises(WallContact, match="bead 16"):  # numpy's message, naming the bead
+        a.step(s)
+    from wavefamily.chain.simulate import initial_state
+
+    b = AdaptiveSBDF2(model_of(_scene("3d")), 1e-9, kernel="c", dt_min=0.05, dt_initial=0.05, dt_max=0.1)
+    st = b.start(initial_state(_scene("3d")))
+    with pytest.raises(StepSizeTooSmall, match="dt_min"):
+        b.advance(st, 50.0)

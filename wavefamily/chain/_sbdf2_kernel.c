@@ -174,3 +174,296 @@ int sbdf2_step(int N, int D,
     }
     return 1;
 }
+
+/* ---- the error-controlled (variable-step) SBDF2 of AdaptiveSBDF2, its estimate and controller ----
+ *
+ * wavefamily.chain.integrators.AdaptiveSBDF2.step, fast path, in C: the same formulas in the same
+ * order as the numpy reference (AdaptiveSBDF2 with kernel="numpy": SBDF2.step at omega = 1,
+ * AdaptiveSBDF2._variable_step otherwise, the Milne estimate and the Hairer-Wanner controller
+ * with the step-size grid and hysteresis); tests/test_chain_adaptive.py checks that a run takes
+ * the same accepted/rejected sequence and agrees to rounding.  The implicit operator
+ * (a0 W + dt K) is factorised here per attempt (LAPACK dpbtf2's algorithm, ~10 N flops), so no
+ * cache of factorisations is needed. */
+
+/* LAPACK dpbtf2 (upper, kd = 2) on ab (3, n) in place; 1 if not positive definite. */
+static int pbtf2(int n, double *ab)
+{
+    double *a0 = ab, *a1 = ab + n, *a2 = ab + 2 * n;
+    for (int j = 0; j < n; j++) {
+        double ajj = a2[j];
+        if (!(ajj > 0.0)) return 1;
+        ajj = sqrt(ajj);
+        a2[j] = ajj;
+        int kn = n - 1 - j < 2 ? n - 1 - j : 2;
+        if (kn > 0) {
+            double rc = 1.0 / ajj;
+            double x1 = (a1[j + 1] *= rc), x2 = 0.0;
+            if (kn == 2) x2 = (a0[j + 2] *= rc);
+            a2[j + 1] += x1 * (-x1);
+            if (kn == 2) {
+                a1[j + 2] += x1 * (-x2);
+                a2[j + 2] += x2 * (-x2);
+            }
+        }
+    }
+    return 0;
+}
+
+/* Model data of the variable step (fixed for a run). */
+typedef struct {
+    int N, D, has_wall, max_iter;
+    const double *w, *inv_w, *kb; /* kb: K's upper band (3, N) as Bending.upper_banded(0, 1) */
+    double neg_half_fk, v_s, wall_A, wall_l, b2, lim;
+} vmodel;
+
+/* One attempt: r_new, d_new, lam_new, u from the state at coefficients (a0, a1, a2, e1, e2) and
+ * step dt.  0: success (*iters Newton iterations); 1: projection failed; 2: wall reached. */
+static int vattempt(const vmodel *m, double a0, double a1, double a2, double e1, double e2, double dt,
+                    const double *r, const double *r_old, const double *d, const double *d_old,
+                    const double *lam, const double *lam_old, const double *u_old,
+                    double *work, double *r_new, double *d_new, double *lam_new, double *u, int *iters)
+{
+    const int N = m->N, D = m->D, ND = N * D;
+    const double *w = m->w, *iw = m->inv_w;
+    double *e = work, *rs = work + ND, *E0 = work + 2 * ND, *E1 = work + 3 * ND, *E2 = work + 4 * ND;
+    double *lam_hat = work + 5 * ND, *g = lam_hat + N, *dl = g + N, *dg = dl + N, *du = dg + N;
+    double *ab = du + N; /* 3 N */
+    double *ndw = ab + 3 * N, *offw = ndw + N, *cw = offw + N;
+    int i, k, it;
+
+    for (i = 0; i < N; i++) {
+        lam_hat[i] = e1 * lam[i] - e2 * lam_old[i];
+        for (k = 0; k < D; k++) {
+            e[i * D + k] = e1 * d[i * D + k] - e2 * d_old[i * D + k];
+            u[i * D + k] = d[i * D + k] * m->neg_half_fk;
+        }
+    }
+    for (i = 0; i < N - 1; i++)
+        for (k = 0; k < D; k++) u[i * D + k] += u[(i + 1) * D + k];
+    if (m->has_wall) {
+        for (i = 0; i < N; i++) {
+            double y = r[i * D] / m->wall_l;
+            if (y <= -1.0) return 2;
+            double in = y < 0.0 ? y : 0.0;
+            u[i * D] += m->wall_A * (in * in) / ((in + 1.0) * (in + 1.0));
+        }
+    }
+    /* W r* rhs = dt (e1 u_n - e2 u_{n-1} - G(e_hat)^T lam_hat) + W (a1 r_n - a2 r_{n-1}) (+ dt v_s W k) */
+    for (i = 0; i < N; i++) {
+        for (k = 0; k < D; k++) {
+            double s = e1 * u[i * D + k] - e2 * u_old[i * D + k];
+            s -= lam_hat[i] * e[i * D + k];
+            if (i + 1 < N) s += lam_hat[i + 1] * e[(i + 1) * D + k];
+            s *= dt;
+            s += w[i] * (a1 * r[i * D + k] - a2 * r_old[i * D + k]);
+            rs[i * D + k] = s;
+        }
+        if (m->v_s != 0.0) rs[i * D + D - 1] += (dt * m->v_s) * w[i];
+    }
+    /* (a0 W + dt K), factorised */
+    for (i = 0; i < N; i++) {
+        ab[2 * N + i] = a0 * w[i] + dt * m->kb[2 * N + i];
+        ab[N + i] = i >= 1 ? dt * m->kb[N + i] : 0.0;
+        ab[i] = i >= 2 ? dt * m->kb[i] : 0.0;
+    }
+    if (pbtf2(N, ab)) return 1;
+    pbtrs(N, D, ab, rs);
+
+    /* the projection (ChainModel._project) with c = dt / a0: its scaled inverse drags first */
+    const double c = dt / a0;
+    for (i = 0; i < N; i++) {
+        double both = iw[i] + (i >= 1 ? iw[i - 1] : 0.0);
+        if (i == 0) both = iw[0];
+        ndw[i] = (-2.0 * c) * both;
+        offw[i] = (2.0 * c) * iw[i];
+        cw[i] = c * iw[i];
+    }
+    for (i = 0; i < N; i++) {
+        for (k = 0; k < D; k++) {
+            E0[i * D + k] = e[i * D + k] * ndw[i];
+            E1[i * D + k] = i + 1 < N ? e[(i + 1) * D + k] * offw[i] : 0.0;
+            E2[i * D + k] = i >= 1 ? e[(i - 1) * D + k] * offw[i - 1] : 0.0;
+        }
+        lam_new[i] = 0.0;
+    }
+    memcpy(r_new, rs, sizeof(double) * ND);
+    for (it = 1; it <= m->max_iter + 1; it++) {
+        double gmax = 0.0;
+        for (i = 0; i < N; i++) {
+            double s = 0.0;
+            for (k = 0; k < D; k++) {
+                double v = i == 0 ? r_new[k] : r_new[i * D + k] - r_new[(i - 1) * D + k];
+                d_new[i * D + k] = v;
+                s += v * v;
+            }
+            g[i] = s - m->b2;
+            if (fabs(g[i]) > gmax) gmax = fabs(g[i]);
+        }
+        if (!(gmax == gmax)) return 1; /* NaN */
+        if (it > 1 && gmax <= m->lim) {
+            *iters = it - 1;
+            for (i = 0; i < N; i++) lam_new[i] += lam_hat[i];
+            return 0;
+        }
+        if (it > m->max_iter) break;
+        for (i = 0; i < N; i++) {
+            double s0 = 0.0, s1 = 0.0, s2 = 0.0;
+            for (k = 0; k < D; k++) {
+                s0 += d_new[i * D + k] * E0[i * D + k];
+                s1 += d_new[i * D + k] * E1[i * D + k];
+                s2 += d_new[i * D + k] * E2[i * D + k];
+            }
+            dg[i] = s0;
+            if (i + 1 < N) du[i] = s1;
+            if (i >= 1) dl[i - 1] = s2;
+            g[i] = -g[i];
+        }
+        if (gtsv(N, dl, dg, du, g)) return 1;
+        for (i = 0; i < N; i++) {
+            if (!isfinite(g[i])) return 1;
+            lam_new[i] += g[i];
+        }
+        for (i = 0; i < N; i++) {
+            for (k = 0; k < D; k++) {
+                double s = -(lam_new[i] * e[i * D + k]);
+                if (i + 1 < N) s += lam_new[i + 1] * e[(i + 1) * D + k];
+                s *= cw[i];
+                r_new[i * D + k] = rs[i * D + k] + s;
+            }
+        }
+    }
+    return 1;
+}
+
+/* AdaptiveSBDF2._grid */
+static double vgrid(double dt, double dt_max, double dt_min, double G)
+{
+    if (dt >= dt_max) return dt_max;
+    double k = ceil(G * log2(dt_max / dt) - 1e-9);
+    double v = dt_max * pow(2.0, -k / G);
+    return v > dt_min ? v : dt_min;
+}
+
+/* ctl (in/out): 0 t, 1 h, 2 h_old (NaN: none), 3 dt (the next step), 4 rtol, 5 atol, 6 safety, 7 fac_min,
+ * 8 fac_max, 9 grow, 10 dt_max, 11 dt_min, 12 omega0, 13 last_err (NaN: none), 14 smallest and 15 largest
+ * accepted step, 16 grid (steps per factor 2), 17 the failing dt (codes 3, 4).
+ * cnt (in/out, int64): 0 accepted steps, 1 rejected, 2 attempts, 3 rhs evaluations, 4 Newton iterations,
+ * 5 whether r_older holds a state, 6 (out) accepted in this call.
+ * Takes accepted steps until t >= t_until - slack or max_accept of them (t_stop: NaN for none).
+ * Returns 0; 2 if a bead reached the wall singularity (state: the last accepted step); 3 if the step fell
+ * below dt_min; 4 if a step was rejected at dt_min. */
+int vsbdf2_advance(int N, int D,
+                   double *r, double *r_old, double *r_older, double *d, double *d_old,
+                   double *lam, double *lam_old, double *u_old,
+                   const double *w, const double *inv_w, const double *kb,
+                   double neg_half_fk, double v_s, int has_wall, double wall_A, double wall_l,
+                   double b2, double lim, int max_iter,
+                   double *ctl, long long *cnt, double *work, /* 8 N D + 15 N doubles */
+                   double t_until, double t_stop, double slack, int max_accept)
+{
+    const int ND = N * D;
+    vmodel m = {N, D, has_wall, max_iter, w, inv_w, kb, neg_half_fk, v_s, wall_A, wall_l, b2, lim};
+    double *r_new = work + 5 * ND + 15 * N, *d_new = r_new + ND, *u = d_new + ND;
+    double *lam_new = work + 5 * ND + 12 * N; /* after the attempt's 12 N scalars */
+    const int has_stop = t_stop == t_stop;
+    const double rtol = ctl[4], atol = ctl[5], safety = ctl[6], fac_min = ctl[7], fac_max = ctl[8];
+    const double grow = ctl[9], dt_max = ctl[10], dt_min = ctl[11], omega0 = ctl[12], G = ctl[16];
+    int accepted = 0;
+    cnt[6] = 0;
+    while (accepted < max_accept && ctl[0] < t_until - slack) {
+        const double t = ctl[0], h = ctl[1], h_old = ctl[2];
+        int rejected = 0;
+        for (;;) {
+            double dt = ctl[3];
+            if (fac_max * h < dt) dt = fac_max * h;
+            if (has_stop) {
+                double left = t_stop - t;
+                if (left <= dt * (1.0 + 1e-9)) dt = left;
+                else if (left < 2.0 * dt) dt = 0.5 * left;
+            }
+            if (dt < dt_min * (1.0 - 1e-12) && (!has_stop || dt < t_stop - t)) {
+                ctl[17] = dt;
+                return 3;
+            }
+            double omega = dt / h, a0, a1, a2, e1, e2;
+            if (fabs(omega - 1.0) < 1e-12) {
+                a0 = 1.5; a1 = 2.0; a2 = 0.5; e1 = 2.0; e2 = 1.0;
+            } else {
+                a0 = (1.0 + 2.0 * omega) / (1.0 + omega); a1 = 1.0 + omega; a2 = omega * omega / (1.0 + omega);
+                e1 = 1.0 + omega; e2 = omega;
+            }
+            int it = 0;
+            int code = vattempt(&m, a0, a1, a2, e1, e2, dt, r, r_old, d, d_old, lam, lam_old, u_old,
+                                work, r_new, d_new, lam_new, u, &it);
+            if (code == 2) return 2;
+            double fac;
+            if (code == 1) { /* rejected, retried at a quarter of the size */
+                fac = 0.25;
+            } else {
+                cnt[2] += 1; cnt[3] += 1; cnt[4] += it;
+                double err = NAN;
+                if (cnt[5] && cnt[0] >= 3) { /* the Milne estimate, history free of the Euler start */
+                    double x0 = -h - h_old, x1 = -h, x2 = 0.0, l0 = 1.0, l1 = 1.0, l2 = 1.0;
+                    l0 *= (dt - x1) / (x0 - x1); l0 *= (dt - x2) / (x0 - x2);
+                    l1 *= (dt - x0) / (x1 - x0); l1 *= (dt - x2) / (x1 - x2);
+                    l2 *= (dt - x0) / (x2 - x0); l2 *= (dt - x1) / (x2 - x1);
+                    double ma0 = a0, ma1 = a1, ma2 = a2;
+                    { /* _milne uses sbdf2_coefficients(dt / h) also at omega = 1 (the same values) */
+                        double wq = dt / h;
+                        ma0 = (1.0 + 2.0 * wq) / (1.0 + wq); ma1 = 1.0 + wq; ma2 = wq * wq / (1.0 + wq);
+                    }
+                    double cb = (ma1 * pow(dt, 3.0) - ma2 * pow(dt + h, 3.0)) / (6.0 * ma0);
+                    double cp = dt * (dt + h) * (dt + h + h_old) / 6.0;
+                    double coef = fabs(cb / (cp - cb)) / (omega0 * dt) / sqrt((double)ND);
+                    double s = 0.0;
+                    for (int q = 0; q < ND; q++) {
+                        double est = r_new[q] - l2 * r[q];
+                        est -= l1 * r_old[q];
+                        est -= l0 * r_older[q];
+                        est /= fabs(r_new[q]) * rtol + atol;
+                        s += est * est;
+                    }
+                    err = coef * sqrt(s);
+                    if (!isfinite(err)) err = INFINITY;
+                }
+                ctl[13] = err;
+                int has_err = err == err;
+                fac = has_err ? safety * pow(err > 1e-10 ? err : 1e-10, -0.5) : fac_max;
+                if (!(has_err && err > 1.0)) { /* accepted */
+                    fac = (rejected || (has_err && fac < grow)) ? 1.0 : (fac < fac_max ? fac : fac_max);
+                    double base = (has_stop && dt < ctl[3]) ? ctl[3] : dt;
+                    double nd = vgrid(base * fac, dt_max, dt_min, G);
+                    ctl[3] = nd < dt_max ? nd : dt_max;
+                    cnt[0] += 1;
+                    if (dt < ctl[14]) ctl[14] = dt;
+                    if (dt > ctl[15]) ctl[15] = dt;
+                    memcpy(r_older, r_old, sizeof(double) * ND);
+                    memcpy(r_old, r, sizeof(double) * ND);
+                    memcpy(r, r_new, sizeof(double) * ND);
+                    memcpy(d_old, d, sizeof(double) * ND);
+                    memcpy(d, d_new, sizeof(double) * ND);
+                    memcpy(u_old, u, sizeof(double) * ND);
+                    memcpy(lam_old, lam, sizeof(double) * N);
+                    memcpy(lam, lam_new, sizeof(double) * N);
+                    cnt[5] = 1;
+                    ctl[0] = t + dt;
+                    ctl[2] = h;
+                    ctl[1] = dt;
+                    accepted++;
+                    cnt[6] = accepted;
+                    break;
+                }
+                fac = fac > fac_min ? fac : fac_min;
+            }
+            /* AdaptiveSBDF2._reject */
+            cnt[1] += 1;
+            if (dt <= dt_min * (1.0 + 1e-12)) {
+                ctl[17] = dt;
+                return 4;
+            }
+            ctl[3] = vgrid(dt * fac, dt_max, dt_min, G);
+            rejected = 1;
+        }
+    }
+    return 0;
+}

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import math
 import os
 import shutil
 import subprocess
@@ -30,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["available", "load", "KERNEL_ENV", "KERNELS"]
+__all__ = ["available", "load", "load_adaptive", "KERNEL_ENV", "KERNELS", "CStep", "CAdaptive"]
 
 KERNEL_ENV = "WAVEFAMILY_CHAIN_KERNEL"
 KERNELS = ("numpy", "c")
@@ -80,6 +81,9 @@ def _build() -> ctypes.CDLL:
     fn = lib.sbdf2_step
     fn.restype = I
     fn.argtypes = ([I, I] + [P] * 9 + [Dbl, Dbl, Dbl, I, Dbl, Dbl] + [P] * 3 + [Dbl, Dbl, I] + [P] * 6)
+    fv = lib.vsbdf2_advance
+    fv.restype = I
+    fv.argtypes = ([I, I] + [P] * 11 + [Dbl, Dbl, I, Dbl, Dbl, Dbl, Dbl, I] + [P] * 3 + [Dbl, Dbl, Dbl, I])
     return lib
 
 
@@ -89,12 +93,19 @@ def load():
         if "error" in _state:
             raise OSError(_state["error"])
         try:
-            _state["fn"] = _build().sbdf2_step
+            lib = _build()
+            _state["fn"], _state["vfn"] = lib.sbdf2_step, lib.vsbdf2_advance
         except OSError as exc:
             _state["error"] = (f"compiled chain step unavailable ({exc}); cache folder {_cache_dir()} "
                                f"(set WAVEFAMILY_CACHE to a writable folder); the numpy step runs")
             raise OSError(_state["error"]) from exc
     return _state["fn"]
+
+
+def load_adaptive():
+    """The error-controlled step's ctypes function (``vsbdf2_advance``), built on first use."""
+    load()
+    return _state["vfn"]
 
 
 def available() -> tuple[bool, str]:
@@ -160,3 +171,69 @@ class CStep:
 
 
 _IN = ("r", "r_old", "d", "d_old", "lam", "lam_old", "u_old")
+
+
+class CAdaptive:
+    """The compiled error-controlled step bound to one AdaptiveSBDF2 (its model and settings).
+
+    ``advance`` runs AdaptiveSBDF2.step's loop (variable-step SBDF2, Milne estimate, controller,
+    rejections) in one C call for as many accepted steps as asked; the state is copied in and the
+    new state copied out (the caller owns what it gets), and the integrator's step size, counters
+    and last error are synchronised both ways, so that checkpoints and the numpy path see one
+    integrator."""
+
+    _ARR = ("r", "r_old", "r_older", "d", "d_old", "lam", "lam_old", "u_old")
+
+    def __init__(self, integ):
+        m = integ.model
+        self.fn = load_adaptive()
+        self.model = m
+        N, D = m.N, m.dimension
+        self.w = np.ascontiguousarray(m.w, dtype=float)
+        self.inv_w = np.ascontiguousarray(m._inv_w, dtype=float)
+        self.kb = np.ascontiguousarray(m.bending.upper_banded(np.zeros(N), 1.0))  # K's band (3, N)
+        self.buf = {k: np.zeros((N,) if k.startswith("lam") else (N, D)) for k in self._ARR}
+        self.ctl = np.zeros(18)
+        self.cnt = np.zeros(8, dtype=np.int64)
+        self.work = np.empty(8 * N * D + 15 * N)
+        wall = m._wall
+        w_on, w_A, w_l = (1, float(wall.strength), float(wall.width)) if wall is not None else (0, 0.0, 1.0)
+        ptr = lambda a: a.ctypes.data  # noqa: E731
+        self._args = ([N, D] + [ptr(self.buf[k]) for k in self._ARR] + [ptr(self.w), ptr(self.inv_w), ptr(self.kb)]
+                      + [float(m._neg_half_fk), float(m._v_s), w_on, w_A, w_l, m.b * m.b, 1e-12 * m.b * m.b, 20]
+                      + [ptr(self.ctl), ptr(self.cnt), ptr(self.work)])
+        c = self.ctl
+        c[4:13] = (integ.rtol, integ.atol, integ.safety, integ.fac_min, integ.fac_max, integ.GROW, integ.dt_max,
+                   integ.dt_min, integ.omega0)
+        c[16] = integ.GRID
+
+    def advance(self, integ, state: dict, t_until: float, t_stop, slack: float, max_accept: int):
+        """(new state, accepted steps, code): code 0, or 2 (wall), 3 / 4 (step below dt_min); the
+        state is the last accepted one."""
+        b, c, n = self.buf, self.ctl, self.cnt
+        for k in self._ARR:
+            v = state[k]
+            if v is not None:
+                np.copyto(b[k], v)
+        c[0], c[1] = state["t"], state["h"]
+        c[2] = math.nan if state["h_old"] is None else state["h_old"]
+        c[3] = integ.dt
+        c[14], c[15] = integ.dt_used
+        n[0], n[1], n[2:5] = integ.n_steps, integ.n_rejected, 0
+        n[5] = state["r_older"] is not None
+        code = self.fn(*self._args, float(t_until), math.nan if t_stop is None else float(t_stop), float(slack),
+                       int(max_accept))
+        integ.dt = float(c[3])
+        integ.dt_used = [float(c[14]), float(c[15])]
+        integ.n_steps, integ.n_rejected = int(n[0]), int(n[1])
+        integ._var["steps"] += int(n[2])
+        integ._var["rhs"] += int(n[3])
+        integ._var["newton"] += int(n[4])
+        acc = int(n[6])
+        if acc:
+            integ.last_err = None if math.isnan(c[13]) else float(c[13])
+            new = {k: b[k].copy() for k in self._ARR}
+            new.update(t=float(c[0]), h=float(c[1]), h_old=None if math.isnan(c[2]) else float(c[2]))
+        else:
+            new = state
+        return new, acc, code, float(c[17])

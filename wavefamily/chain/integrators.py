@@ -386,6 +386,11 @@ class AdaptiveSBDF2:
         self._est_coef: dict = {}
         eng = self._engine(self.dt)
         self.kernel, self.kernel_note = eng.kernel, eng.kernel_note
+        self._cad = None  # the compiled error-controlled loop (accel.CAdaptive), with the compiled step
+        if self.kernel == "c":
+            from wavefamily.chain import accel
+
+            self._cad = accel.CAdaptive(self)
 
     # -- step sizes and cached operators
     def _grid(self, dt: float) -> float:
@@ -467,11 +472,46 @@ class AdaptiveSBDF2:
         self._var["newton"] += it
         return {"r": r_new, "lam": lam_hat + mu, "r_old": r, "lam_old": lam, "u_old": u, "d": d_new, "d_old": d}
 
+    def advance(self, state: dict, t_until: float, t_stop: float | None = None, slack: float = 0.0,
+                max_steps: int = 256) -> tuple[dict, int]:
+        """Accepted steps until ``state["t"] >= t_until - slack`` (at most ``max_steps``, none past
+        ``t_stop``): (new state, steps taken).  With the compiled kernel the whole loop (steps,
+        estimates, controller, rejections) is one C call (:class:`wavefamily.chain.accel.CAdaptive`);
+        else it is :meth:`step` repeated, the reference."""
+        n = 0
+        while n < max_steps and state["t"] < t_until - slack:
+            if self._cad is not None and state["h"] is not None:
+                state, k = self._c_advance(state, t_until, t_stop, slack, max_steps - n)
+                n += k
+                continue
+            state = self.step(state, t_stop)
+            n += 1
+        return state, n
+
+    def _c_advance(self, state, t_until, t_stop, slack, max_steps):
+        new, k, code, dt_fail = self._cad.advance(self, state, t_until, t_stop, slack, max_steps)
+        if code == 2:  # a bead at the wall singularity: numpy's wall force raises its own message
+            self.model.motor_wall_force(new["r"], new["d"])
+            from wavefamily.chain.model import WallContact
+
+            raise WallContact("a bead reached the wall singularity (compiled step)")  # pragma: no cover
+        if code == 3:
+            raise StepSizeTooSmall(
+                f"the error-controlled SBDF2 step fell to {dt_fail:.3g} < dt_min = {self.dt_min:g} at t = "
+                f"{new['t']:.6g} ({self.n_rejected} rejected steps): loosen rtol/atol or lower dt_min")
+        if code == 4:
+            raise StepSizeTooSmall(
+                f"the error-controlled SBDF2 step was rejected at dt_min = {self.dt_min:g} at t = {new['t']:.6g} "
+                f"({self.n_rejected} rejected steps): loosen rtol/atol or lower dt_min")
+        return new, k
+
     def step(self, state: dict, t_stop: float | None = None) -> dict:
         """One accepted step (rejected attempts retried inside); it does not pass ``t_stop``."""
         from wavefamily.chain.model import ProjectionFailed
 
         t, h = state["t"], state["h"]
+        if self._cad is not None and h is not None:
+            return self._c_advance(state, math.inf, t_stop, 0.0, 1)[0]
         rejected = False
         while True:
             dt = self.dt

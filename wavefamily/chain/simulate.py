@@ -529,8 +529,8 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
                 if adaptive:  # steps to (or past) the sample, never past the window's end
                     t_next = (sample_index + 1) * run.sample_dt
                     while state["t"] < t_next - 1e-9 * run.sample_dt:
-                        state = integrator.step(state, t_stop=t_window)
-                        budget.tick(1)
+                        state, n_adv = integrator.advance(state, t_next, t_window, 1e-9 * run.sample_dt)
+                        budget.tick(n_adv)
                     sample_index += 1
                     t = t_next
                     if k == samples_per_window - 1:
