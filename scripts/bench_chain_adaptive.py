@@ -12,7 +12,12 @@ The converged value is the paper's scheme (RK4 at dt = 0.001) on the same model:
 Rc' = 2.70958728, P' = 17.06870418 (docs/chain_work_precision.csv, scripts/bench_chain.py part 1);
 error = max relative error of Rc' and P'.
 
-    PYTHONPATH=$PWD python3 scripts/bench_chain_adaptive.py [--N 64] [--kernels numpy c] [--halving]
+Kernels: ``numpy`` (the reference), ``c`` (the compiled fixed step, and the error-controlled step's
+whole loop -- variable step, estimate, controller -- in one C call per sample, accel.CAdaptive) and
+``c-pyloop`` (the compiled fixed step under the Python controller and the numpy variable step:
+the state before the loop was compiled, kept here to measure what compiling it bought).
+
+    PYTHONPATH=$PWD python3 scripts/bench_chain_adaptive.py [--N 64] [--kernels numpy c c-pyloop] [--halving]
 """
 
 from __future__ import annotations
@@ -48,10 +53,15 @@ def main(N=64, kernels=("numpy", "c"), halving=False):
     print("| kernel | run | dt | steps | CPU s | error | cheapest fixed step meeting the accuracy |")
     print("|---|---|---|---|---|---|---|")
     rows = []
+    from wavefamily.chain import accel
+
+    compiled_loop = accel.CAdaptive
     for kernel in kernels:
-        os.environ["WAVEFAMILY_CHAIN_KERNEL"] = kernel
-        fixed = []
-        for dt in FIXED_DT:
+        os.environ["WAVEFAMILY_CHAIN_KERNEL"] = "c" if kernel.startswith("c") else kernel
+        accel.CAdaptive = (lambda integ: None) if kernel == "c-pyloop" else compiled_loop
+        if kernel != "c-pyloop":  # (c-pyloop is compared with the c fixed step measured just before)
+            fixed = []
+        for dt in FIXED_DT if kernel != "c-pyloop" else ():  # (its fixed step is the c one)
             c0 = time.process_time()
             res = simulate(scene(N, dt))
             c = time.process_time() - c0
@@ -64,7 +74,7 @@ def main(N=64, kernels=("numpy", "c"), halving=False):
             res = simulate(scene(N, 0.1), rtol=rtol)
             c = time.process_time() - c0
             best = min((x for x in fixed if x[2] <= tol), key=lambda x: x[1], default=None)
-            note = f"dt = {best[0]:g}: {best[1]:.2f} s" if best else "none"
+            note = f"dt = {best[0]:g}: {best[1]:.2f} s ({c / best[1]:.2f}x)" if best else "none"
             rows.append({"kernel": kernel, "run": f"rtol {rtol:.3g}", "steps": res.steps, "cpu": c,
                          "error": err(res), "rejected": res.rejected_steps})
             print(f"| {kernel} | simulate(rtol={rtol:.3g}) for {tol:g} ({res.rejected_steps} rejected) | "
@@ -87,7 +97,7 @@ def main(N=64, kernels=("numpy", "c"), halving=False):
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--N", type=int, default=64, choices=sorted(REF))
-    ap.add_argument("--kernels", nargs="+", default=["numpy", "c"], choices=["numpy", "c"])
+    ap.add_argument("--kernels", nargs="+", default=["numpy", "c", "c-pyloop"], choices=["numpy", "c-pyloop", "c"])
     ap.add_argument("--halving", action="store_true", help="also simulate_to_accuracy (step halving)")
     args = ap.parse_args()
     main(args.N, tuple(args.kernels), args.halving)

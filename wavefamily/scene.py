@@ -228,7 +228,14 @@ class Run:
     ``t_max`` simulation time (at most ``MAX_STEPS`` steps), observables sampled every
     ``sample_dt`` (a multiple of dt) and reduced to statistics over windows of ``window`` time
     units (each should hold >= 3 periods; the paper's chain has P ~ 18-20), and a steady-state
-    criterion (``steady = false`` in TOML, None here: always run to t_max)."""
+    criterion (``steady = false`` in TOML, None here: always run to t_max).
+
+    ``rtol`` (and optionally ``atol``) ask for the error-controlled step instead of a fixed dt
+    (:class:`wavefamily.chain.integrators.AdaptiveSBDF2`, as ``simulate(scene, rtol=, atol=)``):
+    the local error per unit step is kept below atol + rtol |r| (atol defaults to rtol * b);
+    needs integrator = "sbdf2"; ``dt`` is then not used (sample_dt must still be a multiple of
+    it).  Unset (None), they are left out of the scene's dict and TOML, so that every scene
+    written before they existed, and every stored result keyed on one, is unchanged."""
 
     integrator: str = DEFAULT_INTEGRATOR
     dt: float = DEFAULT_DT
@@ -236,9 +243,20 @@ class Run:
     sample_dt: float = 0.1
     window: float = 100.0
     steady: Steady | None = field(default_factory=Steady)
+    rtol: float | None = None
+    atol: float | None = None
 
     def __post_init__(self):
         _v(V.choice, "run.integrator", self.integrator, INTEGRATOR_NAMES)
+        if self.rtol is not None:
+            # the bounds of AdaptiveSBDF2 (0 < rtol < 1, atol > 0)
+            _v(V.real, "run.rtol", self.rtol, 0.0, 1.0, lo_open=True, hi_open=True)
+            _check(self.integrator == "sbdf2", f"run.rtol (the error-controlled step, variable-step SBDF2) needs "
+                   f'run.integrator = "sbdf2", got {self.integrator!r}', "run.integrator", self.integrator)
+        if self.atol is not None:
+            _check(self.rtol is not None, f"run.atol = {self.atol!r} needs run.rtol (it is the error-controlled "
+                   "step's absolute tolerance)", "run.atol", self.atol)
+            _pos("run.atol", self.atol)
         for name in ("dt", "t_max", "sample_dt", "window"):
             _pos(f"run.{name}", getattr(self, name))
         ratio = self.sample_dt / self.dt
@@ -535,7 +553,8 @@ class Scene:
             eff["flow"] = {"h": self.effects.h}
         if self.effects.wall is not None:
             eff["wall"] = _fields(self.effects.wall)
-        run = {k: v for k, v in _fields(self.run).items() if k != "steady"}
+        # (rtol / atol only when set: the dicts, and the store keys, of scenes without them stand)
+        run = {k: v for k, v in _fields(self.run).items() if k != "steady" and not (k in ("rtol", "atol") and v is None)}
         run["steady"] = False if self.run.steady is None else _fields(self.run.steady)
         obs = _fields(self.observe)
         obs["quantities"] = list(obs["quantities"])

@@ -344,25 +344,28 @@ static double vgrid(double dt, double dt_max, double dt_min, double G)
     return v > dt_min ? v : dt_min;
 }
 
-/* ctl (in/out): 0 t, 1 h, 2 h_old (NaN: none), 3 dt (the next step), 4 rtol, 5 atol, 6 safety, 7 fac_min,
+/* p: pointers r, r_old, r_older, d, d_old (N, D), lam, lam_old (N), u_old (N, D) -- the state, updated
+ * in place --, w, inv_w (N), kb (3, N: K's upper band as Bending.upper_banded(0, 1)), work (8 N D + 15 N).
+ * ip: N, D, has_wall, max_iter.
+ * ctl (in/out): 0 t, 1 h, 2 h_old (NaN: none), 3 dt (the next step), 4 rtol, 5 atol, 6 safety, 7 fac_min,
  * 8 fac_max, 9 grow, 10 dt_max, 11 dt_min, 12 omega0, 13 last_err (NaN: none), 14 smallest and 15 largest
- * accepted step, 16 grid (steps per factor 2), 17 the failing dt (codes 3, 4).
+ * accepted step, 16 grid (steps per factor 2), 17 the failing dt (codes 3, 4); the model: 18 -f_k/2,
+ * 19 v_s, 20 wall strength, 21 wall width, 22 b^2, 23 the projection's tolerance on |d|^2 - b^2; the
+ * call: 24 t_until, 25 t_stop (NaN: none), 26 slack, 27 max_accept.
  * cnt (in/out, int64): 0 accepted steps, 1 rejected, 2 attempts, 3 rhs evaluations, 4 Newton iterations,
  * 5 whether r_older holds a state, 6 (out) accepted in this call.
- * Takes accepted steps until t >= t_until - slack or max_accept of them (t_stop: NaN for none).
+ * Takes accepted steps until t >= t_until - slack or max_accept of them, none past t_stop.
  * Returns 0; 2 if a bead reached the wall singularity (state: the last accepted step); 3 if the step fell
  * below dt_min; 4 if a step was rejected at dt_min. */
-int vsbdf2_advance(int N, int D,
-                   double *r, double *r_old, double *r_older, double *d, double *d_old,
-                   double *lam, double *lam_old, double *u_old,
-                   const double *w, const double *inv_w, const double *kb,
-                   double neg_half_fk, double v_s, int has_wall, double wall_A, double wall_l,
-                   double b2, double lim, int max_iter,
-                   double *ctl, long long *cnt, double *work, /* 8 N D + 15 N doubles */
-                   double t_until, double t_stop, double slack, int max_accept)
+int vsbdf2_advance(double *const *p, const int *ip, double *ctl, long long *cnt)
 {
+    const int N = ip[0], D = ip[1];
+    double *r = p[0], *r_old = p[1], *r_older = p[2], *d = p[3], *d_old = p[4];
+    double *lam = p[5], *lam_old = p[6], *u_old = p[7], *work = p[11];
+    const double t_until = ctl[24], t_stop = ctl[25], slack = ctl[26];
+    const int max_accept = (int)ctl[27];
     const int ND = N * D;
-    vmodel m = {N, D, has_wall, max_iter, w, inv_w, kb, neg_half_fk, v_s, wall_A, wall_l, b2, lim};
+    vmodel m = {N, D, ip[2], ip[3], p[8], p[9], p[10], ctl[18], ctl[19], ctl[20], ctl[21], ctl[22], ctl[23]};
     double *r_new = work + 5 * ND + 15 * N, *d_new = r_new + ND, *u = d_new + ND;
     double *lam_new = work + 5 * ND + 12 * N; /* after the attempt's 12 N scalars */
     const int has_stop = t_stop == t_stop;

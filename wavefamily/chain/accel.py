@@ -83,7 +83,7 @@ def _build() -> ctypes.CDLL:
     fn.argtypes = ([I, I] + [P] * 9 + [Dbl, Dbl, Dbl, I, Dbl, Dbl] + [P] * 3 + [Dbl, Dbl, I] + [P] * 6)
     fv = lib.vsbdf2_advance
     fv.restype = I
-    fv.argtypes = ([I, I] + [P] * 11 + [Dbl, Dbl, I, Dbl, Dbl, Dbl, Dbl, I] + [P] * 3 + [Dbl, Dbl, Dbl, I])
+    fv.argtypes = [P] * 4  # pointers, ints, scalars (in/out), counters (in/out): the call converts 4 arguments
     return lib
 
 
@@ -177,63 +177,88 @@ class CAdaptive:
     """The compiled error-controlled step bound to one AdaptiveSBDF2 (its model and settings).
 
     ``advance`` runs AdaptiveSBDF2.step's loop (variable-step SBDF2, Milne estimate, controller,
-    rejections) in one C call for as many accepted steps as asked; the state is copied in and the
-    new state copied out (the caller owns what it gets), and the integrator's step size, counters
-    and last error are synchronised both ways, so that checkpoints and the numpy path see one
-    integrator."""
+    rejections) in one C call for as many accepted steps as asked.  The state is copied in and the
+    new state copied out: its arrays are views of one fresh block (one copy; the caller owns it),
+    and a state passed back as it was returned is copied in as that one block.  The integrator's
+    step size, counters and last error are synchronised both ways, so that checkpoints and the
+    numpy path see one integrator."""
 
     _ARR = ("r", "r_old", "r_older", "d", "d_old", "lam", "lam_old", "u_old")
 
     def __init__(self, integ):
         m = integ.model
         self.fn = load_adaptive()
-        self.model = m
         N, D = m.N, m.dimension
+        ND = N * D
+        sizes = [N if k.startswith("lam") else ND for k in self._ARR]
+        self.block = np.zeros(sum(sizes))
+        o = np.cumsum([0] + sizes).tolist()
+        self._slices = [(k, o[i], o[i + 1]) for i, k in enumerate(self._ARR)]
+        self.buf = self._views(self.block, N, D)
         self.w = np.ascontiguousarray(m.w, dtype=float)
         self.inv_w = np.ascontiguousarray(m._inv_w, dtype=float)
         self.kb = np.ascontiguousarray(m.bending.upper_banded(np.zeros(N), 1.0))  # K's band (3, N)
-        self.buf = {k: np.zeros((N,) if k.startswith("lam") else (N, D)) for k in self._ARR}
-        self.ctl = np.zeros(18)
+        self.work = np.empty(8 * ND + 15 * N)
+        self.ctl = np.zeros(28)
         self.cnt = np.zeros(8, dtype=np.int64)
-        self.work = np.empty(8 * N * D + 15 * N)
         wall = m._wall
         w_on, w_A, w_l = (1, float(wall.strength), float(wall.width)) if wall is not None else (0, 0.0, 1.0)
-        ptr = lambda a: a.ctypes.data  # noqa: E731
-        self._args = ([N, D] + [ptr(self.buf[k]) for k in self._ARR] + [ptr(self.w), ptr(self.inv_w), ptr(self.kb)]
-                      + [float(m._neg_half_fk), float(m._v_s), w_on, w_A, w_l, m.b * m.b, 1e-12 * m.b * m.b, 20]
-                      + [ptr(self.ctl), ptr(self.cnt), ptr(self.work)])
+        self.ip = np.array([N, D, w_on, 20], dtype=np.intc)  # 20: ChainModel._project's max_iter
+        self.ptrs = np.array([self.buf[k].ctypes.data for k in self._ARR]
+                             + [a.ctypes.data for a in (self.w, self.inv_w, self.kb, self.work)], dtype=np.uintp)
         c = self.ctl
         c[4:13] = (integ.rtol, integ.atol, integ.safety, integ.fac_min, integ.fac_max, integ.GROW, integ.dt_max,
                    integ.dt_min, integ.omega0)
         c[16] = integ.GRID
+        c[18:24] = (m._neg_half_fk, m._v_s, w_A, w_l, m.b * m.b, 1e-12 * m.b * m.b)  # _project's default tol
+        self._args = tuple(a.ctypes.data for a in (self.ptrs, self.ip, self.ctl, self.cnt))
+        self._last = None  # (block, views) of the state last returned
+        self._c, self._n = memoryview(self.ctl), memoryview(self.cnt)
+        self._shape = (N, D)
+
+    def _views(self, block, N, D):
+        return {k: block[a:b].reshape((N,) if k.startswith("lam") else (N, D)) for k, a, b in self._slices}
 
     def advance(self, integ, state: dict, t_until: float, t_stop, slack: float, max_accept: int):
-        """(new state, accepted steps, code): code 0, or 2 (wall), 3 / 4 (step below dt_min); the
-        state is the last accepted one."""
-        b, c, n = self.buf, self.ctl, self.cnt
-        for k in self._ARR:
-            v = state[k]
-            if v is not None:
-                np.copyto(b[k], v)
-        c[0], c[1] = state["t"], state["h"]
+        """(new state, accepted steps, code, failing dt): code 0, or 2 (wall), 3 / 4 (step below
+        dt_min); the state is the last accepted one."""
+        c, n = self._c, self._n  # memoryviews: element access without numpy scalars
+        last = self._last
+        if last is not None and all(state[k] is v for k, v in last[1].items()):
+            np.copyto(self.block, last[0])  # the state as returned (or changed in place): one copy
+        else:
+            for k in self._ARR:
+                v = state[k]
+                if v is not None:
+                    np.copyto(self.buf[k], v)
+        c[0] = state["t"]
+        c[1] = state["h"]
         c[2] = math.nan if state["h_old"] is None else state["h_old"]
         c[3] = integ.dt
         c[14], c[15] = integ.dt_used
-        n[0], n[1], n[2:5] = integ.n_steps, integ.n_rejected, 0
+        c[24] = t_until
+        c[25] = math.nan if t_stop is None else t_stop
+        c[26] = slack
+        c[27] = max_accept
+        n[0] = integ.n_steps
+        n[1] = integ.n_rejected
+        n[2] = n[3] = n[4] = 0
         n[5] = state["r_older"] is not None
-        code = self.fn(*self._args, float(t_until), math.nan if t_stop is None else float(t_stop), float(slack),
-                       int(max_accept))
-        integ.dt = float(c[3])
-        integ.dt_used = [float(c[14]), float(c[15])]
-        integ.n_steps, integ.n_rejected = int(n[0]), int(n[1])
-        integ._var["steps"] += int(n[2])
-        integ._var["rhs"] += int(n[3])
-        integ._var["newton"] += int(n[4])
-        acc = int(n[6])
-        if acc:
-            integ.last_err = None if math.isnan(c[13]) else float(c[13])
-            new = {k: b[k].copy() for k in self._ARR}
-            new.update(t=float(c[0]), h=float(c[1]), h_old=None if math.isnan(c[2]) else float(c[2]))
-        else:
-            new = state
-        return new, acc, code, float(c[17])
+        code = self.fn(*self._args)
+        integ.dt = c[3]
+        integ.dt_used = [c[14], c[15]]
+        integ.n_steps, integ.n_rejected = n[0], n[1]
+        v = integ._var
+        v["steps"] += n[2]
+        v["rhs"] += n[3]
+        v["newton"] += n[4]
+        acc = n[6]
+        if not acc:
+            return state, 0, code, c[17]
+        integ.last_err = None if math.isnan(c[13]) else c[13]
+        out = self.block.copy()
+        views = self._views(out, *self._shape)
+        self._last = (out, views)
+        new = dict(views)
+        new.update(t=c[0], h=c[1], h_old=None if math.isnan(c[2]) else c[2])
+        return new, acc, code, c[17]

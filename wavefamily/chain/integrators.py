@@ -599,15 +599,21 @@ class AdaptiveSBDF2:
     def dense(state: dict, t: float, rows=None) -> np.ndarray:
         """The state's beads (``rows`` of them, default all) at time t within the last step, by the
         quadratic through the last three states (error O(dt^3), the order of the local error)."""
-        sel = (lambda a: a) if rows is None else (lambda a: a[rows])
         t1, h = state["t"], state["h"]
+        r = state["r"] if rows is None else state["r"][rows]
         if h is None:
-            return np.array(sel(state["r"]))
+            return np.array(r)
         if state["r_older"] is None:
             l0, l1 = lagrange_weights((t1 - h, t1), t)
-            return l0 * sel(state["r_old"]) + l1 * sel(state["r"])
-        l0, l1, l2 = lagrange_weights((t1 - h - state["h_old"], t1 - h, t1), t)
-        return l0 * sel(state["r_older"]) + l1 * sel(state["r_old"]) + l2 * sel(state["r"])
+            r_old = state["r_old"] if rows is None else state["r_old"][rows]
+            return l0 * r_old + l1 * r
+        # lagrange_weights((t1 - h - h_old, t1 - h, t1), t) written out (called once per sample)
+        x0, x1 = t1 - h - state["h_old"], t1 - h
+        a, b_, c = t - x0, t - x1, t - t1
+        out = (a * b_ / ((t1 - x0) * (t1 - x1))) * r
+        out += (a * c / ((x1 - x0) * (x1 - t1))) * (state["r_old"] if rows is None else state["r_old"][rows])
+        out += (b_ * c / ((x0 - x1) * (x0 - t1))) * (state["r_older"] if rows is None else state["r_older"][rows])
+        return out
 
 
 INTEGRATORS = {cls.name: cls for cls in (RK4, IMEXEuler, SBDF2)}

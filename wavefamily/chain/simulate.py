@@ -374,6 +374,7 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
     raise_on_failure : bool
         Raise :class:`SolverError` (result attached) unless ``result.ok``.
     rtol, atol : float, optional
+        Default: the scene's ``run.rtol`` / ``run.atol`` (each keyword overrides its key).
         Error-controlled step: the local error of every step, estimated per coordinate, is kept
         below ``atol + rtol |r|`` in the rms norm (lengths in the scene's units; atol defaults to
         rtol * b).  Needs ``run.integrator = "sbdf2"``.  What a tolerance buys in the steady
@@ -405,6 +406,9 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
         raise V.ValidationError("progress", progress, 'a callable taking one string, "stderr" or None')
     model = model_of(scene)
     run = scene.run
+    # the scene's [run] rtol / atol, each overridden by the keyword of the same name
+    rtol = run.rtol if rtol is None else rtol
+    atol = run.atol if atol is None else atol
     adaptive = rtol is not None
     integrator: Any  # AdaptiveSBDF2 or one of INTEGRATORS (their counters differ)
     if adaptive:
@@ -700,7 +704,7 @@ def simulate_to_accuracy(scene: Scene, rtol: float, *, dt_max: float = 0.1, max_
     Parameters
     ----------
     scene : Scene
-        Its run.dt and run.steady are ignored: each run stops when two windows agree to
+        Its run.dt, run.rtol / run.atol and run.steady are ignored: each run stops when two windows agree to
         ``steady_rtol`` (default rtol / 4, so that the stopping rule does not mask the step error;
         a wave whose windows scatter more than that, e.g. a planar wave's Rc at h > 0, ends
         not steady and ``ok`` is False).
@@ -731,7 +735,7 @@ def simulate_to_accuracy(scene: Scene, rtol: float, *, dt_max: float = 0.1, max_
         sample = dt * max(1, round(sample / dt))
         window = max(scene.run.window, 20 * sample)
         sc = scene.with_(run=replace(scene.run, dt=dt, sample_dt=sample, window=window,
-                                     steady=Steady(rtol=steady_rtol)))
+                                     steady=Steady(rtol=steady_rtol), rtol=None, atol=None))
         left = None if max_seconds is None else max(1e-3, max_seconds - (time.perf_counter() - t0))
         return simulate(sc, initial=initial, max_seconds=left, raise_on_failure=False)
 
