@@ -197,3 +197,82 @@ def test_the_general_variable_step_agrees_with_the_fast_one_to_rounding():
     general = AdaptiveSBDF2(model, 1e-3)._variable_step(s, 0.03, 1.5)
     assert np.abs(fast["r"] - general["r"]).max() < 1e-12
     assert np.abs(fast["lam"] - general["lam"]).max() < 1e-11 * np.abs(fast["lam"]).max()
+
+
+# ---- [run] rtol / atol in scene files ------------------------------------------------------------
+
+# store.key_of(scene.to_dict()) of scenes that exist, computed at commit cbd74f0 (before run.rtol /
+# run.atol existed) by this same expression: a scene that does not set them keeps its dict and so
+# the key of every stored result (sweep points, the figure store)
+_OLD_KEYS = {"paper_scene()": "e1cf365e0a99a5d4", "period_vs_h.toml": "ce7b26730cc30b0c",
+             "r_vs_l.toml": "7ee0a14d1b11224e", "rad_curv_vs_h.toml": "7fea582f2785f1b7"}
+
+
+def test_scenes_without_run_rtol_keep_their_dict_and_store_key():
+    from pathlib import Path
+
+    from wavefamily import store
+    from wavefamily.scene import paper_scene
+
+    root = Path(__file__).resolve().parents[1] / "paper_figures" / "scenes"
+    for name, key in _OLD_KEYS.items():
+        sc = paper_scene() if name == "paper_scene()" else Scene.from_toml(root / name)
+        assert sc.run.rtol is None and sc.run.atol is None
+        assert "rtol" not in sc.to_dict()["run"] and "atol" not in sc.to_dict()["run"]
+        assert store.key_of(sc.to_dict()) == key, name
+        toml = sc.to_toml()
+        assert toml.count("rtol") == toml.count("steady = { rtol") and "atol" not in toml  # only the steady rule's
+
+
+def test_run_rtol_round_trips_and_bad_values_are_named(tmp_path):
+    from wavefamily.scene import SceneError
+
+    sc = _short().with_(**{"run.rtol": 1e-4, "run.atol": 2e-5})
+    p = tmp_path / "a.toml"
+    p.write_text(sc.to_toml())
+    back = Scene.from_toml(p)
+    assert back == sc and back.run.rtol == 1e-4 and back.run.atol == 2e-5
+    assert _short().with_(**{"run.rtol": 1e-4}).to_dict()["run"]["rtol"] == 1e-4
+    bad = [({"run.rtol": 0.0}, "run.rtol"), ({"run.rtol": 1.0}, "run.rtol"), ({"run.rtol": float("nan")}, "run.rtol"),
+           ({"run.atol": 1e-3}, "run.atol"), ({"run.rtol": 1e-4, "run.atol": -1.0}, "run.atol"),
+           ({"run.rtol": "1e-4"}, "run.rtol")]
+    for change, name in bad:
+        with pytest.raises(SceneError, match=name.replace(".", r"\.")):
+            _short().with_(**change)
+    with pytest.raises(SceneError, match="sbdf2"):
+        _short().with_(run=replace(_short().run, integrator="rk4", dt=0.002, rtol=1e-4))
+    p.write_text(sc.to_toml().replace("rtol = 0.0001\n", "rtol = 0.0001\nrtoll = 1\n", 1))
+    with pytest.raises(SceneError, match="rtoll"):  # a typo is an error (strict keys)
+        Scene.from_toml(p)
+
+
+def test_run_rtol_is_simulates_rtol_and_the_cli_and_sweeps_honour_it(tmp_path, monkeypatch, capsys):
+    import json
+
+    from wavefamily.chain.sweep import sweep
+    from wavefamily.cli import main
+
+    monkeypatch.delenv("WAVEFAMILY_CHAIN_KERNEL", raising=False)
+    base = _short(t_max=4.0, steady=None, links=8, window=2.0)
+    sc = base.with_(**{"run.rtol": 1e-3})
+    by_key = simulate(base, rtol=1e-3, raise_on_failure=False)
+    by_scene = simulate(sc, raise_on_failure=False)
+    assert by_scene.dt_range is not None and by_scene.steps == by_key.steps  # the error-controlled step ran
+    np.testing.assert_array_equal(by_scene.final_state, by_key.final_state)  # the same run
+    fixed = simulate(base, raise_on_failure=False)
+    assert fixed.dt_range is None and fixed.steps == 200  # the unchanged scene: t_max / dt fixed steps
+    # a keyword overrides the key: rtol=1e-4 is a different (more steps) run
+    assert simulate(sc, rtol=1e-4, raise_on_failure=False).steps > by_scene.steps
+    # the CLI: a scene file with [run] rtol runs error-controlled
+    p = tmp_path / "s.toml"
+    p.write_text(sc.to_toml())
+    main(["simulate", str(p), "--out", str(tmp_path / "o"), "-q"])
+    summary = json.loads((tmp_path / "o.json").read_text())
+    assert summary["steps"] == by_scene.steps and summary["dt_range"] == list(by_scene.dt_range)
+    assert summary["scene"]["run"]["rtol"] == 1e-3
+    # a sweep (serial executor: the point in this process)
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(1) as ex:
+        pts = sweep([sc], tmp_path / "sw", executor=ex)
+    assert pts[0].summary["steps"] == by_scene.steps and pts[0].summary["dt_range"] is not None
