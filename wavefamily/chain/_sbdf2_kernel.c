@@ -357,13 +357,12 @@ static double vgrid(double dt, double dt_max, double dt_min, double G)
  * Takes accepted steps until t >= t_until - slack or max_accept of them, none past t_stop.
  * Returns 0; 2 if a bead reached the wall singularity (state: the last accepted step); 3 if the step fell
  * below dt_min; 4 if a step was rejected at dt_min. */
-int vsbdf2_advance(double *const *p, const int *ip, double *ctl, long long *cnt)
+static int vloop(double *const *p, const int *ip, double *ctl, long long *cnt,
+                 double t_until, double t_stop, double slack, int max_accept)
 {
     const int N = ip[0], D = ip[1];
     double *r = p[0], *r_old = p[1], *r_older = p[2], *d = p[3], *d_old = p[4];
     double *lam = p[5], *lam_old = p[6], *u_old = p[7], *work = p[11];
-    const double t_until = ctl[24], t_stop = ctl[25], slack = ctl[26];
-    const int max_accept = (int)ctl[27];
     const int ND = N * D;
     vmodel m = {N, D, ip[2], ip[3], p[8], p[9], p[10], ctl[18], ctl[19], ctl[20], ctl[21], ctl[22], ctl[23]};
     double *r_new = work + 5 * ND + 15 * N, *d_new = r_new + ND, *u = d_new + ND;
@@ -372,7 +371,6 @@ int vsbdf2_advance(double *const *p, const int *ip, double *ctl, long long *cnt)
     const double rtol = ctl[4], atol = ctl[5], safety = ctl[6], fac_min = ctl[7], fac_max = ctl[8];
     const double grow = ctl[9], dt_max = ctl[10], dt_min = ctl[11], omega0 = ctl[12], G = ctl[16];
     int accepted = 0;
-    cnt[6] = 0;
     while (accepted < max_accept && ctl[0] < t_until - slack) {
         const double t = ctl[0], h = ctl[1], h_old = ctl[2];
         int rejected = 0;
@@ -453,7 +451,7 @@ int vsbdf2_advance(double *const *p, const int *ip, double *ctl, long long *cnt)
                     ctl[2] = h;
                     ctl[1] = dt;
                     accepted++;
-                    cnt[6] = accepted;
+                    cnt[6] += 1;
                     break;
                 }
                 fac = fac > fac_min ? fac : fac_min;
@@ -467,6 +465,61 @@ int vsbdf2_advance(double *const *p, const int *ip, double *ctl, long long *cnt)
             ctl[3] = vgrid(dt * fac, dt_max, dt_min, G);
             rejected = 1;
         }
+    }
+    return 0;
+}
+
+/* The quadratic dense output at time t of rows (n_rows) of the state into out (n_rows, D):
+ * AdaptiveSBDF2.dense, the same formula (the line through the last two states before a third). */
+static void vdense(const double *r, const double *r_old, const double *r_older, int has_older, int D,
+                   double t1, double h, double h_old, double t, const long long *rows, int n_rows, double *out)
+{
+    double w0 = 0.0, w1, w2;
+    if (has_older) {
+        double x0 = t1 - h - h_old, x1 = t1 - h;
+        double a = t - x0, b = t - x1, c = t - t1;
+        w2 = a * b / ((t1 - x0) * (t1 - x1));
+        w1 = a * c / ((x1 - x0) * (x1 - t1));
+        w0 = b * c / ((x0 - x1) * (x0 - t1));
+    } else {
+        w1 = 1.0; w1 *= (t - t1) / ((t1 - h) - t1);
+        w2 = 1.0; w2 *= (t - (t1 - h)) / (t1 - (t1 - h));
+    }
+    for (int q = 0; q < n_rows; q++) {
+        const long long i = rows[q];
+        for (int k = 0; k < D; k++) {
+            double v;
+            if (has_older) {
+                v = w2 * r[i * D + k];
+                v += w1 * r_old[i * D + k];
+                v += w0 * r_older[i * D + k];
+            } else {
+                v = w1 * r_old[i * D + k] + w2 * r[i * D + k];
+            }
+            out[q * D + k] = v;
+        }
+    }
+}
+
+/* vloop to t_until (ctl[24], at most ctl[27] accepted steps); or, with ctl[28] = n_samples > 0, to each
+ * sample time (ctl[29] + j) ctl[30] (j < n_samples) in turn, writing the dense output of the rows p[12]
+ * (int64, ip[4] of them) there into p[13] (n_samples, n_rows, D); ctl[31] != 0: the last sample ends a
+ * window, t is set to it (as simulate does).  cnt[6]: accepted steps, cnt[7]: samples written. */
+int vsbdf2_advance(double *const *p, const int *ip, double *ctl, long long *cnt)
+{
+    cnt[6] = 0;
+    cnt[7] = 0;
+    const int ns = (int)ctl[28];
+    if (ns <= 0) return vloop(p, ip, ctl, cnt, ctl[24], ctl[25], ctl[26], (int)ctl[27]);
+    const int D = ip[1], n_rows = ip[4];
+    const long long *rows = (const long long *)p[12];
+    for (int j = 0; j < ns; j++) {
+        double ts = (ctl[29] + j) * ctl[30];
+        int code = vloop(p, ip, ctl, cnt, ts, ctl[25], ctl[26], 2147483647);
+        if (code) return code;
+        if (ctl[31] != 0.0 && j == ns - 1) ctl[0] = ts;
+        vdense(p[0], p[1], p[2], (int)cnt[5], D, ctl[0], ctl[1], ctl[2], ts, rows, n_rows, p[13] + (long)j * n_rows * D);
+        cnt[7] = j + 1;
     }
     return 0;
 }

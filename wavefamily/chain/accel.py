@@ -199,13 +199,14 @@ class CAdaptive:
         self.inv_w = np.ascontiguousarray(m._inv_w, dtype=float)
         self.kb = np.ascontiguousarray(m.bending.upper_banded(np.zeros(N), 1.0))  # K's band (3, N)
         self.work = np.empty(8 * ND + 15 * N)
-        self.ctl = np.zeros(28)
+        self.ctl = np.zeros(32)
         self.cnt = np.zeros(8, dtype=np.int64)
         wall = m._wall
         w_on, w_A, w_l = (1, float(wall.strength), float(wall.width)) if wall is not None else (0, 0.0, 1.0)
-        self.ip = np.array([N, D, w_on, 20], dtype=np.intc)  # 20: ChainModel._project's max_iter
+        self.ip = np.array([N, D, w_on, 20, 0], dtype=np.intc)  # 20: ChainModel._project's max_iter
         self.ptrs = np.array([self.buf[k].ctypes.data for k in self._ARR]
-                             + [a.ctypes.data for a in (self.w, self.inv_w, self.kb, self.work)], dtype=np.uintp)
+                             + [a.ctypes.data for a in (self.w, self.inv_w, self.kb, self.work)] + [0, 0],
+                             dtype=np.uintp)  # + the sampled rows and their output (per call)
         c = self.ctl
         c[4:13] = (integ.rtol, integ.atol, integ.safety, integ.fac_min, integ.fac_max, integ.GROW, integ.dt_max,
                    integ.dt_min, integ.omega0)
@@ -222,6 +223,30 @@ class CAdaptive:
     def advance(self, integ, state: dict, t_until: float, t_stop, slack: float, max_accept: int):
         """(new state, accepted steps, code, failing dt): code 0, or 2 (wall), 3 / 4 (step below
         dt_min); the state is the last accepted one."""
+        c = self._c
+        c[24] = t_until
+        c[27] = max_accept
+        c[28] = 0
+        return self._call(integ, state, t_stop, slack)
+
+    def sample(self, integ, state: dict, i0: int, sample_dt: float, n: int, t_stop, slack: float, snap_last: bool,
+               rows: np.ndarray, out: np.ndarray):
+        """Steps to each sample time (i0 + j) sample_dt, j < n, in turn, writing the dense output of
+        ``rows`` (int64, shape (R,)) there into ``out`` (C-contiguous, shape (n, R, D)); ``snap_last``:
+        the last sample ends a window (t is set to it).  (new state, accepted steps, code, failing
+        dt, samples written)."""
+        c = self._c
+        c[28] = n
+        c[29] = i0
+        c[30] = sample_dt
+        c[31] = 1.0 if snap_last else 0.0
+        self.ip[4] = rows.size
+        self.ptrs[12] = rows.ctypes.data
+        self.ptrs[13] = out.ctypes.data
+        got = self._call(integ, state, t_stop, slack)
+        return got + (self._n[7],)
+
+    def _call(self, integ, state, t_stop, slack):
         c, n = self._c, self._n  # memoryviews: element access without numpy scalars
         last = self._last
         if last is not None and all(state[k] is v for k, v in last[1].items()):
@@ -236,10 +261,8 @@ class CAdaptive:
         c[2] = math.nan if state["h_old"] is None else state["h_old"]
         c[3] = integ.dt
         c[14], c[15] = integ.dt_used
-        c[24] = t_until
         c[25] = math.nan if t_stop is None else t_stop
         c[26] = slack
-        c[27] = max_accept
         n[0] = integ.n_steps
         n[1] = integ.n_rejected
         n[2] = n[3] = n[4] = 0
@@ -254,6 +277,8 @@ class CAdaptive:
         v["newton"] += n[4]
         acc = n[6]
         if not acc:
+            if state["t"] != c[0]:  # (a window end snapped without a step)
+                state = dict(state, t=c[0])
             return state, 0, code, c[17]
         integ.last_err = None if math.isnan(c[13]) else c[13]
         out = self.block.copy()

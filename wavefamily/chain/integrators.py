@@ -488,8 +488,31 @@ class AdaptiveSBDF2:
             n += 1
         return state, n
 
+    def can_sample(self, state: dict) -> bool:
+        """Whether :meth:`sample` runs compiled from this state (the compiled kernel, past the first step)."""
+        return self._cad is not None and state["h"] is not None
+
+    def sample(self, state: dict, i0: int, sample_dt: float, n: int, t_stop: float | None, slack: float,
+               snap_last: bool, rows: np.ndarray, out: np.ndarray) -> tuple[dict, int, int]:
+        """Compiled (:meth:`can_sample`): steps to each sample time (i0 + j) sample_dt (j < n) in turn and
+        the dense output of beads ``rows`` (shape (R,)) there into ``out`` (shape (n, R, d)), as
+        ``simulate``'s loop of :meth:`advance` and :meth:`dense` does it, in one C call; ``snap_last``:
+        the last sample ends a window (the state's t is set to it).  (new state, steps, samples)."""
+        rows64 = np.ascontiguousarray(rows, dtype=np.int64)
+        buf = out if out.flags.c_contiguous else np.empty(out.shape)
+        new, k, code, dt_fail, done = self._cad.sample(self, state, i0, sample_dt, n, t_stop, slack, snap_last,
+                                                       rows64, buf)
+        self._c_raise(new, code, dt_fail)
+        if buf is not out:
+            out[:done] = buf[:done]
+        return new, k, done
+
     def _c_advance(self, state, t_until, t_stop, slack, max_steps):
         new, k, code, dt_fail = self._cad.advance(self, state, t_until, t_stop, slack, max_steps)
+        self._c_raise(new, code, dt_fail)
+        return new, k
+
+    def _c_raise(self, new, code, dt_fail):
         if code == 2:  # a bead at the wall singularity: numpy's wall force raises its own message
             self.model.motor_wall_force(new["r"], new["d"])
             from wavefamily.chain.model import WallContact
@@ -503,7 +526,6 @@ class AdaptiveSBDF2:
             raise StepSizeTooSmall(
                 f"the error-controlled SBDF2 step was rejected at dt_min = {self.dt_min:g} at t = {new['t']:.6g} "
                 f"({self.n_rejected} rejected steps): loosen rtol/atol or lower dt_min")
-        return new, k
 
     def step(self, state: dict, t_stop: float | None = None) -> dict:
         """One accepted step (rejected attempts retried inside); it does not pass ``t_stop``."""

@@ -529,7 +529,20 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
         while len(windows) < n_windows_max and status is None:
             k = 0
             t_window = (sample_index + samples_per_window) * run.sample_dt
-            for k in range(samples_per_window):
+            compiled = adaptive and snaps is None and integrator.can_sample(state)
+            if compiled:  # the steps and the dense output of up to 64 samples per C call (the loop below, compiled)
+                while k < samples_per_window:
+                    n_s = min(samples_per_window - k, 64)
+                    state, n_adv, done = integrator.sample(state, sample_index + 1, run.sample_dt, n_s, t_window,
+                                                           1e-9 * run.sample_dt, k + n_s == samples_per_window,
+                                                           rows, buf[k:k + n_s])
+                    budget.tick(n_adv)
+                    times[k:k + done] = (sample_index + 1 + np.arange(done)) * run.sample_dt
+                    sample_index += done
+                    k += done
+                t = sample_index * run.sample_dt
+                k -= 1  # the last sample's index, as the loop below leaves it
+            for k in range(0 if compiled else samples_per_window):  # (an empty range leaves k as it is)
                 if adaptive:  # steps to (or past) the sample, never past the window's end
                     t_next = (sample_index + 1) * run.sample_dt
                     while state["t"] < t_next - 1e-9 * run.sample_dt:
