@@ -187,3 +187,37 @@ def test_compiled_error_controlled_step_reports_the_wall_and_the_step_floor():
     st = b.start(initial_state(_scene("3d")))
     with pytest.raises(StepSizeTooSmall, match="dt_min"):
         b.advance(st, 50.0)
+
+
+@needs_kernel
+def test_compiled_sampling_loops_are_the_per_step_loops_to_the_bit(monkeypatch):
+    # simulate's per-sample loop compiled (SBDF2.run_samples, AdaptiveSBDF2.sample) against the same
+    # loop in Python over the same compiled steps: the same arithmetic, so equal to the bit, with
+    # the step counters; the planar 64-link start at dt = 0.1 has rescued steps (failed compiled
+    # steps redone by numpy's substeps mid-chunk: 2 measured), the last case an error-controlled run
+    from wavefamily.chain.integrators import AdaptiveSBDF2
+    from wavefamily.scene import paper_scene
+
+    monkeypatch.setenv(accel.KERNEL_ENV, "c")
+    rescue = paper_scene(links=64, dimension=2).with_(run=Run(dt=0.1, t_max=10.0, sample_dt=0.1, window=5.0,
+                                                              steady=None))
+    cases = [(rescue, None), (_scene("2d_flow_wall"), None), (_scene("3d_flow"), 1e-4)]
+    for sc, rtol in cases:
+        fast = simulate(sc, rtol=rtol, raise_on_failure=False)
+        with monkeypatch.context() as mp:
+            mp.setattr(SBDF2, "can_run", lambda self, st: False)
+            mp.setattr(AdaptiveSBDF2, "can_sample", lambda self, st: False)
+            slow = simulate(sc, rtol=rtol, raise_on_failure=False)
+        assert fast.status == slow.status
+        assert (fast.steps, fast.newton_iterations, fast.rescued_steps, fast.rejected_steps) == \
+            (slow.steps, slow.newton_iterations, slow.rescued_steps, slow.rejected_steps)
+        np.testing.assert_array_equal(fast.final_state, slow.final_state)
+        assert fast.windows == slow.windows
+    assert simulate(cases[0][0], raise_on_failure=False).rescued_steps > 0  # the failure path ran
+    # the step budget stops the compiled loop where it stops the Python one (to a sample)
+    res = simulate(_scene("3d"), max_steps=250, raise_on_failure=False)
+    with monkeypatch.context() as mp:
+        mp.setattr(SBDF2, "can_run", lambda self, st: False)
+        ref = simulate(_scene("3d"), max_steps=250, raise_on_failure=False)
+    assert res.status.code == ref.status.code == "budget"
+    assert (res.t_end, res.steps) == (ref.t_end, ref.steps)

@@ -523,3 +523,46 @@ int vsbdf2_advance(double *const *p, const int *ip, double *ctl, long long *cnt)
     }
     return 0;
 }
+
+/* ---- fixed-step sampling: simulate's per-sample loop of SBDF2 steps, compiled ----
+ * n_samples times: per_sample steps of sbdf2_step (the very same step, so the trajectory is the
+ * one of the step called from Python, to the bit), then the rows of r into out (as np.take).
+ * p: r, r_old, d, d_old, lam, lam_old, u_old (state, in place), w, chol, neg_diag_w, off_w, c_w,
+ * rows (int64), out (n_samples, n_rows, D), r_new, lam_new, u, d_new, work (scratch).
+ * ip: N, D, has_wall, max_iter, n_rows, n_samples, per_sample.
+ * par: two_dt, flow_coef, neg_half_fk, wall_A, wall_l, b2, lim.
+ * cnt (out): 0 samples written, 1 steps taken, 2 Newton iterations, 3 steps into the sample that failed.
+ * Returns 0, or sbdf2_step's failure code (state: the last good step). */
+int sbdf2_run(double *const *p, const int *ip, const double *par, long long *cnt)
+{
+    const int N = ip[0], D = ip[1], ND = ip[0] * ip[1], n_rows = ip[4], ns = ip[5], per = ip[6];
+    double *r = p[0], *r_old = p[1], *d = p[2], *d_old = p[3], *lam = p[4], *lam_old = p[5], *u_old = p[6];
+    const long long *rows = (const long long *)p[12];
+    double *out = p[13], *r_new = p[14], *lam_new = p[15], *u = p[16], *d_new = p[17];
+    cnt[0] = cnt[1] = cnt[2] = cnt[3] = 0;
+    for (int s = 0; s < ns; s++) {
+        for (int q = 0; q < per; q++) {
+            int it = 0;
+            int code = sbdf2_step(N, D, r, r_old, d, d_old, lam, lam_old, u_old, p[7], p[8], par[0], par[1], par[2],
+                                  ip[2], par[3], par[4], p[9], p[10], p[11], par[5], par[6], ip[3], p[18],
+                                  r_new, lam_new, u, d_new, &it);
+            if (code) {
+                cnt[3] = q;
+                return code;
+            }
+            cnt[1] += 1;
+            cnt[2] += it;
+            memcpy(r_old, r, sizeof(double) * ND);
+            memcpy(r, r_new, sizeof(double) * ND);
+            memcpy(d_old, d, sizeof(double) * ND);
+            memcpy(d, d_new, sizeof(double) * ND);
+            memcpy(lam_old, lam, sizeof(double) * N);
+            memcpy(lam, lam_new, sizeof(double) * N);
+            memcpy(u_old, u, sizeof(double) * ND);
+        }
+        for (int q = 0; q < n_rows; q++)
+            memcpy(out + ((long)s * n_rows + q) * D, r + rows[q] * D, sizeof(double) * D);
+        cnt[0] = s + 1;
+    }
+    return 0;
+}

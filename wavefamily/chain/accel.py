@@ -84,6 +84,9 @@ def _build() -> ctypes.CDLL:
     fv = lib.vsbdf2_advance
     fv.restype = I
     fv.argtypes = [P] * 4  # pointers, ints, scalars (in/out), counters (in/out): the call converts 4 arguments
+    fr = lib.sbdf2_run
+    fr.restype = I
+    fr.argtypes = [P] * 4
     return lib
 
 
@@ -94,7 +97,7 @@ def load():
             raise OSError(_state["error"])
         try:
             lib = _build()
-            _state["fn"], _state["vfn"] = lib.sbdf2_step, lib.vsbdf2_advance
+            _state["fn"], _state["vfn"], _state["rfn"] = lib.sbdf2_step, lib.vsbdf2_advance, lib.sbdf2_run
         except OSError as exc:
             _state["error"] = (f"compiled chain step unavailable ({exc}); cache folder {_cache_dir()} "
                                f"(set WAVEFAMILY_CACHE to a writable folder); the numpy step runs")
@@ -106,6 +109,12 @@ def load_adaptive():
     """The error-controlled step's ctypes function (``vsbdf2_advance``), built on first use."""
     load()
     return _state["vfn"]
+
+
+def load_run():
+    """The fixed step's sampling loop's ctypes function (``sbdf2_run``), built on first use."""
+    load()
+    return _state["rfn"]
 
 
 def available() -> tuple[bool, str]:
@@ -159,6 +168,37 @@ class CStep:
                       + [self.two_dt, self.flow_coef, self.nhf, *self.wall]
                       + [ptr(self.neg_diag_w), ptr(self.off_w), ptr(self.c_w), self.b2, self.lim, 20, ptr(self.work)]
                       + [ptr(a) for a in self._out] + [ctypes.addressof(self.iters)])
+
+    _RUN = ("r", "r_old", "d", "d_old", "lam", "lam_old", "u_old")
+
+    def run(self, state: dict, n: int, per_sample: int, rows: np.ndarray, out: np.ndarray):
+        """``n`` times: ``per_sample`` steps (this very step, so the trajectory is the one of ``n *
+        per_sample`` calls, to the bit), then beads ``rows`` (int64, shape (R,)) of r into ``out[j]``
+        (C-contiguous, shape (n, R, D)), in one C call.  (new state, samples written, steps into the
+        sample that failed, steps taken, Newton iterations); samples written < n: a step failed (the
+        state is the last good one; the numpy path must redo that step)."""
+        if not hasattr(self, "_run"):
+            N, D = self.N, self.D
+            st = {k: np.empty((N,) if k.startswith("lam") else (N, D)) for k in self._RUN}
+            scratch = [np.empty((N, D)), np.empty(N), np.empty((N, D)), np.empty((N, D))]
+            ptrs = np.array([st[k].ctypes.data for k in self._RUN]
+                            + [a.ctypes.data for a in (self.w, self.chol, self.neg_diag_w, self.off_w, self.c_w)]
+                            + [0, 0] + [a.ctypes.data for a in scratch] + [self.work.ctypes.data], dtype=np.uintp)
+            wall_on, wall_A, wall_l = self.wall
+            ip = np.array([N, D, wall_on, 20, 0, 0, 0], dtype=np.intc)
+            par = np.array([self.two_dt, self.flow_coef, self.nhf, wall_A, wall_l, self.b2, self.lim])
+            cnt = np.zeros(4, dtype=np.int64)
+            self._run = (st, scratch, ptrs, ip, par, cnt, tuple(a.ctypes.data for a in (ptrs, ip, par, cnt)),
+                         load_run())
+        st, _, ptrs, ip, _, cnt, args, fn = self._run
+        for k in self._RUN:
+            np.copyto(st[k], state[k])
+        ip[4], ip[5], ip[6] = rows.size, n, per_sample
+        ptrs[12], ptrs[13] = rows.ctypes.data, out.ctypes.data
+        fn(*args)
+        done, steps, newton, partial = (int(x) for x in cnt)
+        new = {k: st[k].copy() for k in self._RUN} if steps else state
+        return new, done, partial, steps, newton
 
     def __call__(self, state: dict):
         """(r_new, lam_new, u, d_new, iterations), or None if the numpy path must redo the step."""

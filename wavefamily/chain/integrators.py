@@ -281,6 +281,27 @@ class SBDF2(_Base):
         mu += lam_hat
         return {"r": r_new, "lam": mu, "r_old": r, "lam_old": lam, "u_old": u, "d": d_new, "d_old": d}
 
+    def can_run(self, state: dict) -> bool:
+        """Whether :meth:`run_samples` runs compiled from this state (the compiled kernel, past the start)."""
+        return self._cstep is not None and state["r_old"] is not None
+
+    def run_samples(self, state: dict, n: int, per_sample: int, rows: np.ndarray, out: np.ndarray):
+        """Compiled (:meth:`can_run`): ``n`` times ``per_sample`` steps, then beads ``rows`` of r into
+        ``out[j]`` (shape (n, R, d)), in one C call: ``simulate``'s per-sample loop without its Python
+        work per sample, the trajectory of the same steps called one by one (to the bit).
+        (new state, samples written, steps into the sample that failed): fewer than n samples means
+        a step failed there; the state is the last good one, and the caller redoes that step through
+        :meth:`step` (numpy, which raises its own error or is rescued)."""
+        rows64 = np.ascontiguousarray(rows, dtype=np.int64)
+        buf = out if out.flags.c_contiguous else np.empty(out.shape)
+        new, done, partial, steps, newton = self._cstep.run(state, n, per_sample, rows64, buf)
+        self.n_steps += steps
+        self.n_rhs += steps
+        self.n_newton += newton
+        if buf is not out:
+            out[:done] = buf[:done]
+        return new, done, partial
+
     def _step_general(self, state: dict) -> dict:
         """The same step for a model with terms the fast path does not know (reference form)."""
         rhs, g, lam_hat, e_hat = self._general_rhs(state)

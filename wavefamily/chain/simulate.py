@@ -542,6 +542,35 @@ def simulate(scene: Scene, *, initial: np.ndarray | None = None, checkpoint: str
                     k += done
                 t = sample_index * run.sample_dt
                 k -= 1  # the last sample's index, as the loop below leaves it
+            elif (not adaptive and snaps is None and getattr(integrator, "can_run", None) is not None
+                  and integrator.can_run(state)):
+                # the fixed compiled step: per_sample steps and the sampled rows of up to 64 samples per
+                # C call (the same steps as the loop below, to the bit); a failed step is redone here
+                # by `advance` (numpy, rescue substeps), and that sample taken here
+                compiled = True
+                while k < samples_per_window:
+                    n_s = min(samples_per_window - k, 64)
+                    if budget.max_units is not None:  # (the step budget stays exact to a sample)
+                        n_s = max(1, min(n_s, (budget.max_units - budget.used) // per_sample))
+                    state, done, partial = integrator.run_samples(state, n_s, per_sample, rows, buf[k:k + n_s])
+                    budget.tick(done * per_sample)
+                    times[k:k + done] = (sample_index + 1 + np.arange(done)) * run.sample_dt
+                    sample_index += done
+                    k += done
+                    if done < n_s:
+                        for _ in range(per_sample - partial):
+                            state = advance(integrator, state)
+                        budget.tick(per_sample)
+                        sample_index += 1
+                        r = state["r"]
+                        if not math.isfinite(float(r.sum())):
+                            status = ChainStatus.DIVERGED
+                            break
+                        np.take(r, rows, axis=0, out=buf[k])
+                        times[k] = sample_index * run.sample_dt
+                        k += 1
+                t = sample_index * run.sample_dt
+                k -= 1
             for k in range(0 if compiled else samples_per_window):  # (an empty range leaves k as it is)
                 if adaptive:  # steps to (or past) the sample, never past the window's end
                     t_next = (sample_index + 1) * run.sample_dt
