@@ -14,6 +14,7 @@ term and a third coordinate (Flow with v_s = 0, a Wall of zero strength and its 
     python scripts/bench_chain.py --part 1 --Ns 128  # add N = 128 to the table
     python scripts/bench_chain.py --part 3           # per-step cost, before/after side by side
     python scripts/bench_chain.py --part 4           # accuracy-driven step vs fixed dt
+    python scripts/bench_chain.py --part 5           # Newton iterations per step against dt
 
 Part 3 (issue 14): per-step CPU and wall time of simulate() at N = 64, 128 and dt = 0.005 .. 0.1,
 the branch-start commit against this tree, alternating subprocesses, min of 3.
@@ -133,7 +134,8 @@ def part2(N=64, steps=3000):
 # over 2000 steps from a converged state (no start transient, no rescued steps; imports and a first
 # call outside the timing), at the scene's sampling (sample_dt = max(0.1, dt)), and reports CPU
 # (process time: all threads) and wall microseconds per step.
-BEFORE = "8635350"  # the branch start of issue 14's second session (numpy step, serial points)
+BEFORE = "cbd74f0"  # the branch start of the kernel session (compiled step called once per step from Python)
+BEFORE_KERNEL = "c"  # (8635350 with "numpy": the second session's start, scripts/bench_chain_part3.out of then)
 _MEASURE = r"""
 import json, sys, time
 import numpy as np
@@ -164,7 +166,7 @@ def part3(Ns=(64, 128), dts=(0.005, 0.02, 0.05, 0.1), repeats=3, steps=2000):
 
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run(f"git -C {ROOT} archive {BEFORE} | tar -x -C {tmp}", shell=True, check=True)
-        configs = {"before": (tmp, "numpy"), "numpy": (str(ROOT), "numpy"), "c": (str(ROOT), "c")}
+        configs = {"before": (tmp, BEFORE_KERNEL), "numpy": (str(ROOT), "numpy"), "c": (str(ROOT), "c")}
         warm = {}
         for N in Ns:  # a converged state to start from (this tree; every config starts from it)
             base = Scene(name="warm", filament=Filament(links=N), effects=Effects(dimension=3),
@@ -172,7 +174,7 @@ def part3(Ns=(64, 128), dts=(0.005, 0.02, 0.05, 0.1), repeats=3, steps=2000):
             warm[N] = str(Path(tmp) / f"warm{N}.npy")
             np.save(warm[N], simulate(base, raise_on_failure=False).final_state)
         print(f"per-step cost of simulate() (us per step, min of {repeats}; CPU and wall; {steps} steps per run; "
-              f"3-D, h = 0, from a converged state); before = {BEFORE}")
+              f"3-D, h = 0, from a converged state); before = {BEFORE} with kernel {BEFORE_KERNEL}")
         print("| N | dt | before CPU | numpy CPU | C CPU | before wall | numpy wall | C wall | CPU before/C |")
         print("|---|---|---|---|---|---|---|---|---|")
         rows = []
@@ -192,6 +194,37 @@ def part3(Ns=(64, 128), dts=(0.005, 0.02, 0.05, 0.1), repeats=3, steps=2000):
                 print(f"| {N} | {dt:g} | {b['cpu_us']:.1f} | {a['cpu_us']:.1f} | {c['cpu_us']:.1f} | {b['wall_us']:.1f} | "
                       f"{a['wall_us']:.1f} | {c['wall_us']:.1f} | {b['cpu_us'] / c['cpu_us']:.2f}x |", flush=True)
     return rows
+
+
+# Part 5: Newton iterations of the projection per step against dt (issue 14: does the projection
+# cost rise at large dt?), N = 64, 128, 3-D, h = 0: the compiled SBDF2 stepped directly (no
+# sampling) for 2000 steps from a converged state after 50 steps of its own, and through
+# simulate() from the same state (its restart included), as part 3 runs it.
+def part5(Ns=(64, 128), dts=(0.005, 0.02, 0.05, 0.1), steps=2000):
+    import os
+
+    os.environ["WAVEFAMILY_CHAIN_KERNEL"] = "c"
+    print(f"Newton iterations per step (compiled SBDF2, 3-D, h = 0, {steps} steps from a converged state)")
+    print("| N | dt | stepped directly | through simulate() (restart included) | rescued |")
+    print("|---|---|---|---|---|")
+    for N in Ns:
+        base = Scene(name="warm", filament=Filament(links=N), effects=Effects(dimension=3),
+                     run=Run(dt=0.02, t_max=200.0, window=100.0, steady=None))
+        warm = simulate(base, raise_on_failure=False).final_state
+        m = model_of(base)
+        for dt in dts:
+            f = SBDF2(m, dt)
+            s = f.start(warm)
+            for _ in range(50):
+                s = f.step(s)
+            n0 = f.n_newton
+            for _ in range(steps):
+                s = f.step(s)
+            t_span = steps * dt
+            sc = base.with_(run=Run(dt=dt, t_max=t_span, sample_dt=max(0.1, dt), window=t_span / 2, steady=None))
+            res = simulate(sc, initial=warm, raise_on_failure=False)
+            print(f"| {N} | {dt:g} | {(f.n_newton - n0) / steps:.4f} | {res.newton_iterations / res.steps:.4f} | "
+                  f"{res.rescued_steps} |", flush=True)
 
 
 # Part 4: CPU to reach the 64-link steady state (h = 0, 3-D) within 0.5%, 0.05%, 0.005% of the
@@ -232,11 +265,13 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--Ns", type=int, nargs="+", default=[64, 32],
                     help="chain sizes for part 1 (rows of other sizes already in the CSV are kept)")
-    ap.add_argument("--part", choices=("1", "2", "3", "4", "both"), default="both")
+    ap.add_argument("--part", choices=("1", "2", "3", "4", "5", "both"), default="both")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     if args.part == "3":
         part3(repeats=args.repeats)
+    if args.part == "5":
+        part5()
     if args.part == "4":
         part4()
     if args.part in ("2", "both"):

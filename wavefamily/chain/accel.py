@@ -11,6 +11,16 @@ use with the C compiler Python was built with (``sysconfig``'s CC, else ``cc``) 
 hash, and loaded with ctypes.  No compiler, a failed build or a non-writable cache: the
 accelerator is unavailable (:func:`available` says why) and the numpy path runs.
 
+Three entry points, each the numpy path's loop in one call (issue 14): ``sbdf2_step`` (one fixed
+step, :class:`CStep`), ``sbdf2_run`` (simulate's per-sample loop of fixed steps with the sampled
+rows, :meth:`CStep.run`: the same steps, so the same trajectory to the bit) and
+``vsbdf2_advance`` (the error-controlled step of AdaptiveSBDF2 -- variable-step SBDF2, Milne
+estimate, controller, rejections -- and its sampling loop with the dense output,
+:class:`CAdaptive`; the same accepted/rejected sequence as the numpy reference, agreeing to
+rounding).  The Python work per step or per sample (~10-40 numpy calls and dict handling) was
+what made the compiled step's cost rise with dt and the error-controlled run cost 2-3x the
+fixed one.
+
 Use: ``SBDF2(model, dt, kernel="c")`` or the environment variable ``WAVEFAMILY_CHAIN_KERNEL=c``
 (then every SBDF2 of the process, e.g. in ``simulate`` and the studies, uses it when it can);
 the default is the numpy path.  The kernel covers the fast path (motor, flow, wall); a model

@@ -335,10 +335,13 @@ class SBDF2(_Base):
 class AdaptiveSBDF2:
     """SBDF2 with an embedded local error estimate and step-size control: ask for an accuracy.
 
-    The step (:func:`sbdf2_coefficients`) is the variable-step form of :class:`SBDF2`; a step of
-    the same size as the last one is exactly the fixed-step :class:`SBDF2` step (its compiled
-    kernel included, ``kernel="c"``); a step after a change of size (omega != 1) runs the
-    variable-step numpy formula.  Steps are taken from the grid dt_max * 2^(-k/4), so that the
+    The step (:func:`sbdf2_coefficients`) is the variable-step form of :class:`SBDF2`; in the
+    numpy reference (``kernel="numpy"``) a step of the same size as the last one is exactly the
+    fixed-step :class:`SBDF2` step and a step after a change of size (omega != 1) runs
+    :meth:`_variable_step`.  With ``kernel="c"`` (fast-path models) the whole of :meth:`step` --
+    both step forms, the estimate, the controller, the rejections -- and ``simulate``'s sampling
+    loop (:meth:`sample`) run in C (:class:`wavefamily.chain.accel.CAdaptive`), tested to take the
+    same accepted/rejected sequence and to agree to rounding (tests/test_chain_accel.py).  Steps are taken from the grid dt_max * 2^(-k/4), so that the
     few sizes in use keep their factorised operators (a cache of fixed-step engines) and the size
     changes only when the controller asks for at least a 2^(1/4) = 1.19x change.
 
