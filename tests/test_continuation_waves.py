@@ -149,7 +149,7 @@ def test_rotating_branch_near_its_start():
 def test_pendulum_form_branch():
     # the 4-state form with analytic Jacobians on a short piece, against the mpmath quadrature;
     # its corrector admits alpha errors of up to ~50 tol (docs/bvp.md), bound 1e-4 at tol 1e-6
-    br = trace_alpha_branch("librating", -0.5, 0.5, tol=1e-6, formulation="pendulum")
+    br = trace_alpha_branch("librating", -0.5, 0.5, tol=1e-6, method="bvp", formulation="pendulum")
     assert check_branch(br, bounds=_bounds(1e-6)) == ()
     assert br.energy_ratio[0] == -0.5 and br.energy_ratio[-1] == 0.5
     assert np.max(_rel_err(br)) < 1e-4

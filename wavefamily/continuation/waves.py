@@ -1,8 +1,9 @@
 """Continuation of the travelling-wave families (Eq. sphericalmotion) with the general driver.
 
 * :func:`trace_alpha_branch` -- the planar branches alpha(E/g), continued in E/g (the
-  continuation lands exactly on ``e_min`` and ``e_max``); alpha = <w_z> comes out of the BVP
-  (Eq. alpha_constraint), never from the closed form.
+  continuation lands exactly on ``e_min`` and ``e_max``); alpha = <w_z> comes out of the
+  corrector (Eq. alpha_constraint; the Fourier collocation by default, solve_bvp with
+  ``method="bvp"``), never from the closed form.
 * :func:`trace_family` -- helices and (p, q) families, continued in alpha.
 * :func:`alpha_vs_e_points` -- BVP points for Fig. AlphaVsE.
 """
@@ -27,7 +28,7 @@ from wavefamily.continuation.driver import continuation
 from wavefamily.continuation.options import ContinuationOptions
 
 __all__ = ["trace_alpha_branch", "trace_family", "alpha_vs_e_points", "level_branches", "points_from_branches", "DEFAULT_RANGES", "branch_options",
-           "planar_branch_options"]
+           "planar_branch_options", "METHODS"]
 
 # The planar ranges of the issue: librating from E/g <= -0.99 to >= 0.999, rotating from
 # <= 1.001 to >= 100.
@@ -56,18 +57,28 @@ def branch_options(tol: float = 1e-8, **changes) -> ContinuationOptions:
 # shrinks from 3 (the generic 3 / 7 grew the step after 3-round solves into failed correctors on
 # the librating branch near E/g = 0.8, each refining to max_nodes)
 _PLANAR_STEPS = dict(easy_iterations=2, hard_iterations=3)
+# the Fourier corrector's niter counts Newton iterations: from the secant predictor a point
+# takes 3-4 (measured on both default branches at tol 1e-8: 26 of 29 and 41 of 48 points), so
+# the step grows after <= 4 and shrinks from 8 (with 3 / 6 the rotating branch kept its step
+# after 4-iteration solves and took 91 points instead of 48, for the same accuracy)
+_FOURIER_STEPS = dict(easy_iterations=4, hard_iterations=8)
+METHODS = ("fourier", "bvp")
 
 
-def planar_branch_options(tol: float = 1e-8, **changes) -> ContinuationOptions:
-    """:func:`branch_options` with the step control of the planar branches (grow after <= 2
-    solve_bvp mesh rounds, shrink from 3): the default of :func:`trace_alpha_branch`."""
-    return branch_options(tol, **{**_PLANAR_STEPS, **changes})
+def planar_branch_options(tol: float = 1e-8, method: str = "fourier", **changes) -> ContinuationOptions:
+    """:func:`branch_options` with the step control of the planar branches for ``method``: the
+    default of :func:`trace_alpha_branch`.  "fourier": grow after <= 4 Newton iterations, shrink
+    from 8; "bvp": grow after <= 2 solve_bvp mesh rounds, shrink from 3."""
+    V.choice("method", method, METHODS)
+    steps = _FOURIER_STEPS if method == "fourier" else _PLANAR_STEPS
+    return branch_options(tol, **{**steps, **changes})
 
 
 def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | None = None, *,
                        tol: float = 1e-8, options: ContinuationOptions | None = None,
-                       max_seconds: float | None = None, progress: Progress = None, formulation: str = "sphere") -> Branch:
-    """alpha(E/g) along a planar branch by BVP continuation in E/g.
+                       max_seconds: float | None = None, progress: Progress = None, method: str = "fourier",
+                       formulation: str | None = None) -> Branch:
+    """alpha(E/g) along a planar branch by continuation in E/g.
 
     Parameters
     ----------
@@ -77,18 +88,29 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
         lands on them).  Defaults: ``DEFAULT_RANGES[family]``.  Librating needs
         -1 < e_min < e_max < 1, rotating 1 < e_min < e_max.
     tol : float
-        solve_bvp tolerance (rms relative collocation residual per interval); also bc_tol.
-        At the default 1e-8 alpha agrees with the closed form to ~1e-10 relative
-        (docs/bvp.md has the work-precision table).
+        The corrector's tolerance (``bvp_tol`` of the options; also bc_tol).  "fourier": the
+        Fourier tail of w and the midpoint defect of the interpolant are below it
+        (:mod:`wavefamily.continuation.planar_fourier`); alpha then agrees with the mpmath
+        quadrature to ~1e-13 relative on the default branches at tol 1e-8 (4e-11 at the start
+        E/g = 1.001 of the rotating one).  "bvp": solve_bvp's rms relative collocation residual
+        per interval; alpha to ~1e-9 at 1e-8 (docs/bvp.md has the work-precision table).
     options : ContinuationOptions, optional
-        Full control (then ``tol`` is ignored).
+        Full control (then ``tol`` is ignored); default :func:`planar_branch_options` of
+        ``method``.
     max_seconds : float, optional
         Wall-time budget (overrides ``options.max_seconds``, default 1800 s); when spent the
         branch so far is raised with SolverError (status BUDGET_EXCEEDED).
     progress : callable or "stderr", optional
         Progress lines (overrides ``options.progress``; default silent).
-    formulation : {"sphere", "pendulum"}
-        "sphere" (default): the 9-state problem of Eq. sphericalmotion with unfolding, solved
+    method : {"fourier", "bvp"}
+        "fourier" (default): Newton on the periodic Fourier collocation of the pendulum form
+        (:mod:`wavefamily.bvp.fourier`; 16-200 nodes, dense analytic Jacobian), a problem kind of
+        the same continuation core.  On the default branches at tol 1e-8 it takes ~0.3-0.5 CPU s
+        per branch (docs/continuation.md).  "bvp": solve_bvp continuation
+        (:func:`wavefamily.continuation.driver.continuation`) in ``formulation``.
+    formulation : {"sphere", "pendulum"}, optional
+        For ``method="bvp"`` only (default "sphere"):
+        "sphere": the 9-state problem of Eq. sphericalmotion with unfolding, solved
         on its invariant x-z plane (6 states, :func:`wavefamily.bvp.solve.plane_continuation_problem`:
         the same residuals, meshes and solutions, a smaller collocation system) with analytic
         Jacobians.
@@ -105,10 +127,19 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
         order; also ``g``, ``beta``, ``Lz_natural``, ``period_natural``, ``mean_wx``,
         ``mean_wy``, ``norm_w_error``, ``constraint_error``, ``energy_drift`` and
         ``energy_ratio_measured`` (mean E / g of the solution, a check of the E/g condition).
+        ``nodes`` is the mesh size (Fourier: N), ``max_rms_residual`` the collocation residual
+        (Fourier: the relative defect at the midpoints of the nodes), ``solutions`` the
+        ``(x, y (6, m), p, sol)`` of each point in the plane states of
+        :func:`wavefamily.bvp.problem.plane_rhs`.
     """
     if family not in DEFAULT_RANGES:
         raise V.ValidationError("family", family, "'librating' or 'rotating' (trace_alpha_branch)")
-    V.choice("formulation", formulation, ("pendulum", "sphere"))
+    V.choice("method", method, METHODS)
+    if formulation is not None:
+        V.choice("formulation", formulation, ("pendulum", "sphere"))
+        if method != "bvp":
+            raise V.ValidationError("formulation", formulation, "None with method='fourier'",
+                                    "the formulation chooses the solve_bvp form: pass method='bvp'")
     lo, hi = DEFAULT_RANGES[family]
     e_min = lo if e_min is None else V.real("e_min", e_min)
     e_max = hi if e_max is None else V.real("e_max", e_max)
@@ -118,7 +149,7 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
         raise V.ValidationError("(e_min, e_max)", (e_min, e_max), "1 < e_min < e_max <= 1e300 on the rotating branch")
     if options is not None and not isinstance(options, ContinuationOptions):
         raise V.ValidationError("options", options, "a ContinuationOptions")
-    opts = planar_branch_options(V.real("tol", tol, 0.0, lo_open=True)) if options is None else options
+    opts = planar_branch_options(V.real("tol", tol, 0.0, lo_open=True), method) if options is None else options
     over: dict[str, Any] = {}
     if max_seconds is not None:
         over["max_seconds"] = max_seconds
@@ -126,7 +157,12 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
         over["progress"] = progress
     if over:
         opts = dataclasses.replace(opts, **over)
-    if formulation == "sphere":
+    if method == "fourier":
+        from wavefamily.continuation.planar_fourier import run_branch
+
+        branch, _ = run_branch(family, e_min, e_max, _E_WEIGHT[family], opts)
+        return _with_exact_energy_ratio(branch)
+    if formulation in (None, "sphere"):
         # the 9-state problem on its invariant x-z plane (6 states; same residuals, meshes and
         # solutions as the 9-state form, a smaller collocation system)
         from wavefamily.bvp.problem import PLANE_STATES
@@ -256,17 +292,19 @@ def alpha_vs_e_points(level: str = "quick") -> dict:
     return points_from_branches(level_branches(level))
 
 
-def level_branches(level: str) -> dict:
-    """The planar branches behind :func:`alpha_vs_e_points` at ``level`` (dict of Branch)."""
+def level_branches(level: str, method: str = "fourier") -> dict:
+    """The planar branches behind :func:`alpha_vs_e_points` at ``level`` (dict of Branch),
+    computed by ``method`` (see :func:`trace_alpha_branch`)."""
+    V.choice("method", method, METHODS)
     if level == "quick":
         ranges = {"librating": (-0.9, 0.99), "rotating": (1.01, 20.0)}
-        opts = planar_branch_options(1e-6, ds_max=0.3)
+        opts = planar_branch_options(1e-6, method, ds_max=0.3)
     elif level == "full":
         ranges = DEFAULT_RANGES
-        opts = planar_branch_options(1e-8)
+        opts = planar_branch_options(1e-8, method)
     else:
         raise ValueError(f"level must be 'quick' or 'full', got {level!r}")
-    out = {fam: trace_alpha_branch(fam, lo, hi, options=opts) for fam, (lo, hi) in ranges.items()}
+    out = {fam: trace_alpha_branch(fam, lo, hi, options=opts, method=method) for fam, (lo, hi) in ranges.items()}
     return out
 
 
