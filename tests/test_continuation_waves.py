@@ -201,11 +201,13 @@ def test_librating_branch_to_separatrix():
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("method", ["fourier", "bvp"])
 @pytest.mark.parametrize("fam", ["librating", "rotating"])
-def test_default_planar_branches(fam):
+def test_default_planar_branches(fam, method):
     # issue 3: at default settings librating reaches -0.99 .. 0.999, rotating 1.001 .. 100,
-    # every point within 1e-8 relative of alpha (measured: 2e-9)
-    br = trace_alpha_branch(fam)
+    # every point within 1e-8 relative of alpha (measured: Fourier 1.6e-13 / 4e-11, solve_bvp
+    # 9.6e-9 / 1.6e-9; the solve_bvp branches take ~30 CPU s each: slow)
+    br = trace_alpha_branch(fam, method=method)
     lo, hi = (-0.99, 0.999) if fam == "librating" else (1.001, 100.0)
     assert br.energy_ratio[0] <= lo and br.energy_ratio[-1] >= hi
     assert check_branch(br, bounds=_bounds(1e-8)) == ()

@@ -100,6 +100,10 @@ class PlanarFourierKind:
         return self._solve(z, last)
 
     def correct(self, base, t0, t1, dt, ds, guess):
+        return self._solve(np.array(guess, dtype=float), self.arclength_row(base, t0, t1, dt, ds))
+
+    def arclength_row(self, base, t0, t1, dt, ds):
+        """``last(z) -> (value, gradient (N + 3,))``: <X(z) - X(base), W (X(t1) - X(t0)) / dt> - ds."""
         tan = self.W * (self._X(t1.z) - self._X(t0.z)) / dt
         xb = self._X(base.z)
 
@@ -110,7 +114,7 @@ class PlanarFourierKind:
             grad[-1] = tan[2]
             return float(np.dot(X - xb, tan) - ds), grad
 
-        return self._solve(np.array(guess, dtype=float), last)
+        return last
 
     def _solve(self, z, last):
         """Newton, then node rounds until the tail and the midpoint defect are below tol."""
