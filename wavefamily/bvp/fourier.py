@@ -47,13 +47,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["diff_matrices", "resample", "spectrum", "modes_needed", "planar_residual", "planar_system",
-           "FourierPlaneSolution", "FourierState", "newton", "from_guess", "MIN_NODES", "MAX_NODES"]
+           "FourierPlaneSolution", "FourierState", "newton", "from_guess", "defect_floor", "derivatives", "tail",
+           "MIN_NODES", "MAX_NODES"]
 
 TWO_PI = 2.0 * math.pi
 MIN_NODES = 16
-# dense LU of the (N + 3)^2 Jacobian: ~1 ms at N = 256, ~50 ms at N = 1024; the default
-# branches need N <= 256 (docs/continuation.md)
-MAX_NODES = 2048
+# dense LU of the (N + 3)^2 Jacobian: ~5 ms at N = 256, ~0.1-0.3 s at N = 1024 (loaded
+# machine); the default branches need N <= 184 and E/g = 1 -+ 1e-6 about 300
+MAX_NODES = 1024
 
 
 @functools.lru_cache(maxsize=32)
@@ -137,6 +138,13 @@ def tail(a: np.ndarray) -> float:
     estimate of a solution on N nodes (``a`` from :func:`spectrum`)."""
     N = 2 * (a.size - 1)
     return float(np.max(a[(3 * N) // 8:]))
+
+
+def defect_floor(N: int) -> float:
+    """The rounding floor of the midpoint defect on N nodes: 10 eps N^2.  theta'' carries the
+    rounding of the top modes times (pi N)^2; measured 0.5-1.6 eps N^2 at N = 128-512 on both
+    branches (E/g = -0.99, 0.999, 3), so a factor ~6-20 of headroom."""
+    return 10.0 * np.finfo(float).eps * N * N
 
 
 def _nodes(N):
@@ -352,7 +360,8 @@ def newton(z0, r: int, last, *, tol: float, max_iter: int = 12, budget=None, not
     """Newton on :func:`planar_system` from ``z0`` (N + 3,).
 
     Stops when the update is below ``tol`` (max-norm of the u update in radians and of the
-    parameter updates relative to 1 + |value|); fails (None) after ``max_iter`` iterations, on
+    parameter updates relative to 1 + |value|), or when from the third iteration on it no longer
+    halves while below ``1e3 tol`` (rounding-limited, next to the separatrix); fails (None) after ``max_iter`` iterations, on
     a non-finite or singular system, or on an update of u above 4 radians (a predictor far from
     the branch).  ``budget`` (a :class:`wavefamily._validate.Budget`) is checked at every
     iteration (BudgetExceeded propagates).
@@ -364,6 +373,7 @@ def newton(z0, r: int, last, *, tol: float, max_iter: int = 12, budget=None, not
     """
     z = np.array(z0, dtype=float)
     N = z.size - 3
+    prev = math.inf
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         for it in range(1, max_iter + 1):
             if budget is not None:
@@ -382,8 +392,15 @@ def newton(z0, r: int, last, *, tol: float, max_iter: int = 12, budget=None, not
             dp = float(np.max(np.abs(dz[N:]) / (1.0 + np.abs(z[N:]))))
             if du > 4.0:
                 return None
-            if max(du, dp) <= tol:
+            step = max(du, dp)
+            if step <= tol:
                 return z, it
+            # rounding-limited: next to the separatrix the bordered system's condition grows like
+            # 1 / (1 - E/g) and the updates stagnate above tol (measured ~1e-10 at E/g = 1 - 1.3e-6
+            # for tol 1e-11); an update that no longer halves while below 1e3 tol is accepted
+            if it >= 3 and step > 0.5 * prev and step <= 1e3 * tol:
+                return z, it
+            prev = step
     return None
 
 

@@ -16,7 +16,9 @@ correctors.
 Accuracy control (``ContinuationOptions.bvp_tol`` = tol): a point is accepted when Newton's
 update is below ``max(1e-3 tol, 1e-12)``, the Fourier tail of w (largest coefficient in the top
 quarter of the band, :func:`wavefamily.bvp.fourier.tail`) is below tol and the relative defect
-of the interpolant at the midpoints of the nodes is below tol; otherwise the nodes are raised
+of the interpolant at the midpoints of the nodes is below tol or its rounding floor
+(:func:`wavefamily.bvp.fourier.defect_floor`, 10 eps N^2: a tol below ~1e-12 is met by the
+tail and by alpha, not by the defect, and ``check_branch`` reports the defect); otherwise the nodes are raised
 (to :func:`wavefamily.bvp.fourier.modes_needed` of the spectrum, at least 1.5x) and Newton
 resumes from the resampled solution.  The next predictor's node count comes from the accepted
 point's spectrum (so the count follows the branch, down as well as up).  ``Branch.nodes`` holds
@@ -135,7 +137,7 @@ class PlanarFourierKind:
             t = F.tail(a)
             sol = F.FourierPlaneSolution(z[:N], self.r, z[N], z[N + 1])
             defect = sol.defect() if t <= self.tol else math.inf
-            if t <= self.tol and defect <= self.tol:
+            if t <= self.tol and defect <= max(self.tol, F.defect_floor(N)):
                 break
             if N >= self.max_nodes:
                 return None
