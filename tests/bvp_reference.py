@@ -14,12 +14,21 @@
 ``scripts/bvp_reference.py`` prints these values.
 """
 
+import functools
+
 import mpmath as mp
 
 DPS = 30
 
 
 def alpha_planar_ref(e) -> float:
+    """alpha at E/g = e (float), 30-digit quadrature rounded to a double (cached: the planar
+    branch tests ask for the same points several times)."""
+    return _alpha_planar_ref(float(e))
+
+
+@functools.lru_cache(maxsize=4096)
+def _alpha_planar_ref(e: float) -> float:
     with mp.workdps(DPS):
         e = mp.mpf(e)
         if -1 < e < 1:

@@ -151,6 +151,15 @@ def _nodes(N):
     return np.arange(N) / N
 
 
+def _grid(xi):
+    """M if xi is the closed grid j / M, j = 0 .. M (M even), else None."""
+    M = xi.size - 1
+    if M >= 2 and M % 2 == 0 and xi[0] == 0.0 and xi[-1] == 1.0 and \
+            float(np.max(np.abs(xi - np.arange(M + 1) / M))) < 1e-15:
+        return M
+    return None
+
+
 def derivatives(u):
     """(D1 u, D2 u) by the FFT, each shape (N,): the same operators as :func:`diff_matrices`
     (D1 without, D2 with the Nyquist mode), but rounded like the FFT (~eps |u| per mode, times
@@ -258,6 +267,7 @@ class FourierState:
     next_nodes: int
     sol: "FourierPlaneSolution | None" = None
     data: dict = field(default_factory=dict)
+    y: "np.ndarray | None" = None  # the plane states on the closed node grid (cached by the kind)
 
     @property
     def N(self) -> int:
@@ -316,16 +326,25 @@ class FourierPlaneSolution:
     def _series(c, xi, order):
         """sum_k w_k c_k (2 pi i k)^order e^{2 pi i k xi} (real part), w_0 = 1, w_k = 2."""
         k = np.arange(c.size)
-        wk = np.where(k == 0, 1.0, 2.0) * c * (2j * math.pi * k) ** order
+        ck = c * (2j * math.pi * k) ** order
+        M = _grid(xi)
+        if M is not None and c.size <= M // 2 + 1:  # xi = j / M, j = 0 .. M: by the FFT
+            d = np.zeros(M // 2 + 1, dtype=complex)
+            d[:c.size] = ck  # (the Nyquist entries of c are 0, so irfft's weights are w_k)
+            vals = np.fft.irfft(d * M, n=M)
+            return np.append(vals, vals[0])
         E = np.exp(2j * math.pi * np.outer(xi, k))
-        return (E @ wk).real
+        return (E @ (np.where(k == 0, 1.0, 2.0) * ck)).real
 
-    @staticmethod
-    def _integral(c, xi):
+    @classmethod
+    def _integral(cls, c, xi):
         """int_0^xi of the series with coefficients c (rfft / M), shape (len(xi),)."""
-        k = np.arange(1, c.size)
-        E = np.exp(2j * math.pi * np.outer(xi, k)) - 1.0
-        return c[0].real * xi + (E @ (2.0 * c[1:] / (2j * math.pi * k))).real
+        k = np.arange(c.size)
+        b = np.zeros(c.size, dtype=complex)
+        b[1:] = c[1:] / (2j * math.pi * k[1:])
+        S = cls._series(b, xi, 0)
+        S0 = float(2.0 * np.sum(b.real))
+        return c[0].real * xi + S - S0
 
     def theta(self, xi, nu: int = 0):
         """theta (nu = 0), theta' (1) or theta'' (2) at xi, shape (len(xi),)."""

@@ -187,8 +187,10 @@ class PlanarFourierKind:
     def record(self, pt):
         x = np.linspace(0.0, 1.0, pt.N + 1)
         p = np.array([pt.g, pt.beta, pt.lam])
+        if pt.y is None:
+            pt.y = pt.sol(x)
         return {"nodes": pt.N, "rms": pt.defect, "bc_res": pt.bc_res, "p": p, "data": pt.data,
-                "solution": (x, pt.sol(x), p, pt.sol), "remeshed": pt.next_nodes != pt.N}
+                "solution": (x, pt.y, p, pt.sol), "remeshed": pt.next_nodes != pt.N}
 
 
 def start_vector(family: str, energy_ratio: float, nodes: int = 64) -> np.ndarray:
