@@ -153,6 +153,11 @@ def test_budget_and_bad_input():
     with pytest.raises(SolverError, match="BUDGET_EXCEEDED") as exc:
         trace_alpha_branch("librating", max_seconds=1e-6)
     assert exc.value.result is not None
+    # a node cap too small for tol: the start fails with a status (16 nodes hold w at E/g = 0.9
+    # to ~1e-4 only), not a hang or a bare exception
+    opts = planar_branch_options(1e-8, max_nodes=16, remesh_nodes=10, raise_on_failure=False)
+    br = trace_alpha_branch("librating", 0.9, 0.95, options=opts)
+    assert br.status.name == "START_FAILED" and len(br) == 0
 
 
 _B = {"norm_w_error": 30 * TOL, "constraint_error": 10 * TOL, "mean_wx": 10 * TOL, "mean_wy": 10 * TOL, "beta": 1e-6}

@@ -65,7 +65,8 @@ class PlanarFourierKind:
         self.options = options
         self.tol = float(options.bvp_tol)
         self.newton_tol = max(1e-3 * self.tol, 1e-12)
-        self.max_nodes = min(int(options.max_nodes), F.MAX_NODES)
+        # N is even, at least MIN_NODES (a max_nodes below 16 is raised to 16) and at most MAX_NODES
+        self.max_nodes = max(F.MIN_NODES, min(int(options.max_nodes), F.MAX_NODES) // 2 * 2)
         self.name = f"{self.fam.kind} branch in energy_ratio (Fourier)"
         self.lam_scale = 1.0 / math.sqrt(e_weight)
         self.budget = None
@@ -143,14 +144,14 @@ class PlanarFourierKind:
                 return None
             need = F.modes_needed(a, self.tol)
             M = max(need or 2 * N, 8 * int(math.ceil(1.5 * N / 8)))
-            M = min(M, self.max_nodes - self.max_nodes % 2)
+            M = min(M, self.max_nodes)
             z = np.concatenate([F.resample(z[:N], M), z[N:]])
         g, beta = float(z[N]), float(z[N + 1])
         if not (g > 0.0 and abs(beta) <= UNFOLD_TOL):
             return None
         R, _ = F.planar_system(z, self.r, last)
         nxt = F.modes_needed(a, self.tol) or N
-        nxt = int(min(max(nxt, F.MIN_NODES), self.max_nodes - self.max_nodes % 2))
+        nxt = int(min(max(nxt, F.MIN_NODES), self.max_nodes))
         pt = F.FourierState(z=z, r=self.r, niter=niter, rounds=rounds, defect=defect, tail=t,
                             bc_res=float(max(abs(R[N]), abs(R[N + 1]))), next_nodes=nxt)
         pt.sol = sol
@@ -215,5 +216,5 @@ def run_branch(family: str, e_min: float, e_max: float, e_weight: float, options
         ``options.raise_on_failure``) and the kind (its ``rounds`` and ``newton_steps``).
     """
     kind = PlanarFourierKind(family, e_weight, options)
-    br = core.run(kind, e_min, e_max, options, guess=start_vector(family, e_min), lam0=e_min)
+    br = core.run(kind, e_min, e_max, options, guess=start_vector(family, e_min, min(64, kind.max_nodes)), lam0=e_min)
     return br, kind

@@ -186,7 +186,8 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
 
 def _with_exact_energy_ratio(branch: Branch) -> Branch:
     data = dict(branch.data)
-    data["energy_ratio_measured"] = data["energy_ratio"]
+    # (a branch that failed at its start has no points and no observables)
+    data["energy_ratio_measured"] = data.get("energy_ratio", branch.lam.copy())
     data["energy_ratio"] = branch.lam.copy()
     return dataclasses.replace(branch, data=data)
 
