@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["diff_matrices", "resample", "spectrum", "modes_needed", "planar_residual", "planar_system",
-           "FourierPlaneSolution", "FourierState", "newton", "from_guess", "defect_floor", "derivatives", "tail",
+           "FourierPlaneSolution", "FourierState", "newton", "newton_damped", "from_guess", "defect_floor", "derivatives", "tail",
            "MIN_NODES", "MAX_NODES"]
 
 TWO_PI = 2.0 * math.pi
@@ -420,6 +420,56 @@ def newton(z0, r: int, last, *, tol: float, max_iter: int = 12, budget=None, not
             if it >= 3 and step > 0.5 * prev and step <= 1e3 * tol:
                 return z, it
             prev = step
+    return None
+
+
+def newton_damped(z0, r: int, last, *, tol: float, max_iter: int = 40, budget=None, note: str = "",
+                  min_damping: float = 1.0 / 256):
+    """Damped Newton on :func:`planar_system` (the fallback of the corrector when :func:`newton`
+    fails): the step lam dz is accepted when the simplified Newton correction at the trial point
+    (the old LU applied to the new residual) is below (1 - lam / 4) |dz| (Deuflhard's natural
+    monotonicity test, scaled norm as in :func:`newton`), else lam is halved down to
+    ``min_damping``; lam starts from twice the last accepted one.  Same return value and budget
+    checks as :func:`newton`."""
+    import scipy.linalg as sla
+
+    z = np.array(z0, dtype=float)
+    N = z.size - 3
+
+    def scaled(dz, zz):
+        return float(np.sqrt(np.sum(dz[:N] ** 2) / N + np.sum((dz[N:] / (1.0 + np.abs(zz[N:]))) ** 2)))
+
+    damp = 1.0
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        for it in range(1, max_iter + 1):
+            if budget is not None:
+                budget.tick(0, note)
+            R, J = planar_system(z, r, last)
+            if not (np.all(np.isfinite(R)) and np.all(np.isfinite(J))):
+                return None
+            try:
+                lu = sla.lu_factor(J, check_finite=False)
+            except (ValueError, np.linalg.LinAlgError):
+                return None
+            dz = -sla.lu_solve(lu, R, check_finite=False)
+            if not np.all(np.isfinite(dz)):
+                return None
+            du = float(np.max(np.abs(dz[:N])))
+            dp = float(np.max(np.abs(dz[N:]) / (1.0 + np.abs(z[N:]))))
+            if max(du, dp) <= tol:
+                return z + dz, it
+            nd = scaled(dz, z)
+            damp = min(1.0, 2.0 * damp)
+            while True:
+                zt = z + damp * dz
+                Rt, _ = planar_system(zt, r, last)
+                dzb = -sla.lu_solve(lu, Rt, check_finite=False)
+                if np.all(np.isfinite(dzb)) and scaled(dzb, zt) <= (1.0 - damp / 4.0) * nd:
+                    break
+                damp *= 0.5
+                if damp < min_damping:
+                    return None
+            z = zt
     return None
 
 

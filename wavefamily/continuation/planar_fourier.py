@@ -90,6 +90,14 @@ class PlanarFourierKind:
         d = self._X(pt.z) - self._X(guess)
         return float(np.sqrt(np.sum(self.W * d * d)))
 
+    def tail_target(self, lam: float) -> float:
+        """The Fourier tail a point at E/g = ``lam`` must reach: tol, times |1 - E/g| / 1e-4 within
+        1e-4 of the separatrix.  There the E/g condition is ill-conditioned (d alpha / d(E/g) ~
+        1 / (|1 - E/g| log^2 |1 - E/g|), wavefamily.bvp.solve.SEPARATRIX_SWITCH) and amplifies
+        the truncation: with the tail at tol = 1e-8 alpha was off by 3.2e-6 at E/g = 1 + 1e-8
+        (128 nodes); with this target by 3.7e-12 (256 nodes)."""
+        return self.tol * min(1.0, abs(1.0 - lam) / 1e-4)
+
     # ---------------------------------------------------------------- correctors
     def solve_at(self, lam, guess):
         z = np.array(guess, dtype=float)
@@ -100,7 +108,16 @@ class PlanarFourierKind:
             grad[-1] = 1.0
             return zz[-1] - lam, grad
 
-        return self._solve(z, last)
+        # a start from the closed form next to the separatrix may need more nodes before Newton
+        # converges at all (E/g = 1 + 1e-8: fails on 64 nodes, converges on 128): twice the
+        # nodes, twice at most
+        for _ in range(3):
+            pt = self._solve(z, last)
+            N = z.size - 3
+            if pt is not None or 2 * N > self.max_nodes:
+                return pt
+            z = np.concatenate([F.resample(z[:N], 2 * N), z[N:]])
+        return pt
 
     def correct(self, base, t0, t1, dt, ds, guess):
         return self._solve(np.array(guess, dtype=float), self.arclength_row(base, t0, t1, dt, ds))
@@ -128,6 +145,11 @@ class PlanarFourierKind:
             self.rounds += 1
             res = F.newton(z, self.r, last, tol=self.newton_tol, budget=self.budget, note=note)
             if res is None:
+                # next to the separatrix g depends on E/g like log^2 |1 - E/g| and plain Newton
+                # oscillates from the predictor (measured at E/g = 1 + 1e-6); the damped one
+                # converges there (from 1 + 1e-6 to 1 + 4.5e-4 in 17 iterations)
+                res = F.newton_damped(z, self.r, last, tol=self.newton_tol, budget=self.budget, note=note)
+            if res is None:
                 return None
             z, it = res
             niter += it
@@ -137,12 +159,13 @@ class PlanarFourierKind:
             a = F.spectrum(th)
             t = F.tail(a)
             sol = F.FourierPlaneSolution(z[:N], self.r, z[N], z[N + 1])
-            defect = sol.defect() if t <= self.tol else math.inf
-            if t <= self.tol and defect <= max(self.tol, F.defect_floor(N)):
+            target = self.tail_target(float(z[-1]))
+            defect = sol.defect() if t <= target else math.inf
+            if t <= target and defect <= max(self.tol, F.defect_floor(N)):
                 break
             if N >= self.max_nodes:
                 return None
-            need = F.modes_needed(a, self.tol)
+            need = F.modes_needed(a, target)
             M = max(need or 2 * N, 8 * int(math.ceil(1.5 * N / 8)))
             M = min(M, self.max_nodes)
             z = np.concatenate([F.resample(z[:N], M), z[N:]])
@@ -150,7 +173,7 @@ class PlanarFourierKind:
         if not (g > 0.0 and abs(beta) <= UNFOLD_TOL):
             return None
         R, _ = F.planar_system(z, self.r, last)
-        nxt = F.modes_needed(a, self.tol) or N
+        nxt = F.modes_needed(a, target) or N
         nxt = int(min(max(nxt, F.MIN_NODES), self.max_nodes))
         pt = F.FourierState(z=z, r=self.r, niter=niter, rounds=rounds, defect=defect, tail=t,
                             bc_res=float(max(abs(R[N]), abs(R[N + 1]))), next_nodes=nxt)
