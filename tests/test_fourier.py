@@ -196,3 +196,18 @@ def test_default_branches_fourier_against_mpmath(default_branches, fam):
     br = default_branches[fam]
     ref = np.array([alpha_planar_ref(e) for e in br.energy_ratio])
     assert np.max(np.abs(br.alpha - ref) / np.abs(ref)) < 1e-8
+
+
+@pytest.mark.parametrize("fam,lo,hi", [("librating", 0.999, 1 - 1e-6), ("rotating", 1 + 1e-6, 1.001)])
+def test_branches_into_the_separatrix(fam, lo, hi):
+    # within 1e-6 of the separatrix (period in natural units ~17, g ~ 300-1200): the Fourier
+    # corrector needs 150-310 nodes and the damped Newton fallback (rotating start), ~0.4 s each;
+    # alpha measured within 5e-13 / 4e-11 of the closed form (solve_bvp: minutes and 4.7e-6,
+    # test_continuation_waves.py::test_librating_branch_to_separatrix); bound 1e-9
+    from wavefamily.pendulum import alpha
+
+    br = trace_alpha_branch(fam, lo, hi)
+    assert br.energy_ratio[0] == lo and br.energy_ratio[-1] == hi
+    assert check_branch(br, bounds=_B) == ()
+    assert np.max(np.abs(br.alpha / alpha(br.energy_ratio) - 1)) < 1e-9
+    assert br.nodes.max() <= 512
