@@ -134,16 +134,18 @@ def test_trace_family_bad_input(args, match):
 
 
 @pytest.mark.slow
-def test_rotating_branch_near_its_start():
+@pytest.mark.parametrize("method,bound", [("bvp", 1e-5), ("fourier", 1e-9)])
+def test_rotating_branch_near_its_start(method, bound):
     # the piece next to E/g = 1.001 where the old first step (0.45 in E/g) failed ten times; the
     # first secant now comes from a tiny step, but longer arclength steps there still fail at
-    # max_nodes and are halved (3 minutes on the loaded machine: slow).  The branch completes
-    # and is accurate.
-    br = trace_alpha_branch("rotating", 1.001, 1.05, tol=1e-6)
+    # max_nodes and are halved (solve_bvp: 3 minutes on the loaded machine: slow; Fourier: 0.2 s).
+    # The branch completes and is accurate.
+    br = trace_alpha_branch("rotating", 1.001, 1.05, tol=1e-6, method=method)
     assert br.energy_ratio[0] == 1.001 and br.energy_ratio[-1] == 1.05
-    # tol 1e-6 gives ~1e-7 away from the separatrix; at the start E/g = 1.001 (d alpha / d(E/g) ~ 30)
-    # the measured error is 1.8e-6
-    assert np.max(_rel_err(br)) < 1e-5
+    # solve_bvp: tol 1e-6 gives ~1e-7 away from the separatrix; at the start E/g = 1.001
+    # (d alpha / d(E/g) ~ 30) the measured error is 1.8e-6.  Fourier: its tail test at tol 1e-6
+    # leaves alpha within ~1e-11 (measured 2e-11 on the quick rotating branch)
+    assert np.max(_rel_err(br)) < bound
 
 
 def test_pendulum_form_branch():
@@ -189,11 +191,12 @@ def test_rotating_within_1e6_of_separatrix():
 
 @pytest.mark.slow
 def test_librating_branch_to_separatrix():
-    # continued from 0.999 towards 1 - 1e-6 with at most 30 points (several minutes: meshes
-    # of 10^4 nodes).  alpha is ill-conditioned there, d alpha / d(E/g) ~ 1 / ((1 - e) log^2),
+    # solve_bvp continued from 0.999 towards 1 - 1e-6 with at most 30 points (several minutes:
+    # meshes of 10^4 nodes).  alpha is ill-conditioned there, d alpha / d(E/g) ~ 1 / ((1 - e) log^2),
     # so the collocation error shows up amplified (measured up to 4.7e-6 relative at tol 1e-8).
-    # The bound asserted is how close the branch must get: within 1e-4 of the separatrix.
-    br = trace_alpha_branch("librating", 0.999, 1 - 1e-6,
+    # The bound asserted is how close the branch must get: within 1e-4 of the separatrix.  (The
+    # Fourier corrector's branch to 1 - 1e-6 is test_fourier.py::test_branches_into_the_separatrix.)
+    br = trace_alpha_branch("librating", 0.999, 1 - 1e-6, method="bvp",
                             options=branch_options(1e-8, max_steps=30, max_nodes=50000, raise_on_failure=False))
     assert check_branch(br, bounds=_bounds(1e-8), require_completed=False) == ()
     assert 1 - br.energy_ratio[-1] < 1e-4
