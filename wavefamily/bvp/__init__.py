@@ -4,7 +4,8 @@
 prescribed alpha or E/g and returns a frozen :class:`WaveSolution`; the formulation (states,
 tension elimination, unfolding, phase conditions) is documented in
 :mod:`wavefamily.bvp.problem`; :mod:`wavefamily.bvp.shapes` reconstructs the filament
-u(sigma) (Eq. travelling).
+u(sigma) (Eq. travelling); :mod:`wavefamily.bvp.fourier` is the periodic Fourier collocation of
+the planar waves (the default corrector of ``trace_alpha_branch``).
 """
 
 from wavefamily.bvp.problem import FAMILIES, WaveFamily, parse_family, wave_bc, wave_rhs
