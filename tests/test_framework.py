@@ -125,4 +125,16 @@ def test_figures_sharing_points_run_in_one_task_and_timers_run_alone():
     tasks = [[short_name(m) for m in t] for t in reproduce._tasks(FIGURES)]
     assert ["rad_curv_vs_h", "period_vs_h"] in tasks  # period_vs_h reuses rad_curv_vs_h's points
     assert sorted(n for t in tasks for n in t) == sorted(short_name(m) for m in FIGURES)
-    assert "work_precision" in reproduce.EXCLUSIVE  # it times methods: no neighbour on the other core
+    # work_precision times methods in CPU time, so it may share the machine: it is pooled
+    assert "work_precision" not in reproduce.EXCLUSIVE
+
+
+def test_work_precision_times_cpu_not_wall():
+    # its timer counts this process's CPU: a 0.3 s sleep costs (almost) none of it, a wall-time
+    # clock would report >= 0.3 s (the bound 0.1 s leaves room for a loaded machine's overhead)
+    import time
+
+    from wavefamily.figures import work_precision
+
+    out, secs = work_precision._timed(lambda: time.sleep(0.3) or 7)
+    assert out == 7 and 0.0 <= secs < 0.1

@@ -170,6 +170,22 @@ class Context:
         """
         return self._memo(key, fn)
 
+    def probe(self, key: dict) -> dict | None:
+        """The stored value of ``key`` (as :meth:`memo` would return it), or None: nothing is
+        computed or written.  For a figure that computes its missing points elsewhere (in
+        parallel) and then stores each through :meth:`memo`."""
+
+        class _Miss(Exception):
+            pass
+
+        def miss():
+            raise _Miss
+
+        try:
+            return self._memo(key, miss)
+        except _Miss:
+            return None
+
     def shared(self, name: str, *sources: str) -> "Context":
         """A Context for memos shared between figures: folder ``cache/NAME`` beside this one's,
         keyed by the fingerprint of ``sources`` (the modules that compute them); same stream,

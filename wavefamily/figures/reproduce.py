@@ -180,17 +180,21 @@ def _tasks(modules: list[str]) -> list[list[str]]:
     return tasks
 
 
-# Seconds each figure took from scratch at the quick level (reproduce --quick --force --jobs 2 on
-# this 2-core machine, 2026-12-16, chain points in parallel and the compiled chain step, under a
-# load average of ~20: the absolute values are ~10x a quiet machine's, the order is what counts;
-# helical_branch from the run before, scaled).  Used only when the output folder holds no
-# record of a previous run at the level (:func:`measured_costs`, which is preferred), to start the
-# longest tasks first; never a limit.  A figure not listed counts as COST_DEFAULT.
-COST_HINT = {"alpha_vs_e": 1096, "helical_branch": 1300, "r_vs_l": 303, "chain_convergence": 208,
-             "selection": 141, "wall_period_vs_h": 133, "wave_shapes": 108, "rad_curv_vs_h": 62, "onset": 41,
-             "period_vs_h": 20, "prolate": 17}
-#: figures that measure wall times: run alone, after the parallel ones
-EXCLUSIVE = {"work_precision"}
+# Seconds each figure took from scratch at the quick level (logs/last_run.json of
+# reproduce --quick --force --jobs 2 on this 2-core machine, 2026-12-16, load ~15; helical_branch
+# and work_precision as this session left them: each runs two units in parallel, and the figure
+# lasts about as long as its longest unit, the 128-link branch and the RK4 reference).  Used
+# only when the output folder holds no record of a previous run at the level
+# (:func:`measured_costs`, which is preferred), to start the longest tasks first; never a limit.
+# A figure not listed counts as COST_DEFAULT.
+COST_HINT = {"helical_branch": 150, "work_precision": 140, "obstacles_chaos": 23, "forest_states": 17,
+             "r_vs_l": 15, "forest_flow": 11, "chain_convergence": 10, "selection": 10, "alpha_vs_e": 8,
+             "wall_period_vs_h": 6, "wave_shapes": 5, "rad_curv_vs_h": 5, "wall_nearly_flat": 4,
+             "wall_multipliers": 3.4, "onset": 3, "prolate": 1.3, "period_vs_h": 1.2}
+#: figures that measure wall times: run alone, after the parallel ones.  None today:
+#: work_precision, the one figure that times methods, measures CPU time (time.process_time of the
+#: measuring process), which a neighbour on the other core does not enter, so it runs in the pool
+EXCLUSIVE: set = set()
 COST_DEFAULT = 30.0
 
 

@@ -1,7 +1,12 @@
-"""What accuracy costs: error against wall time for every method, measured side by side in one run.
+"""What accuracy costs: error against CPU time for every method, measured side by side in one run.
 
-One table per method, each measured in this one process so that the ratios compare like with like
-(the machine is shared and noisy: read ratios, not seconds):
+One table per method, all measured in this one run so that the ratios compare like with like
+(the machine is shared and noisy: read ratios, not seconds).  Every time is CPU time
+(``time.process_time``) of the process that measured it, not wall time: the figure runs as two
+units (the chain's RK4 reference; everything else) in parallel processes where ``reproduce``
+gives it ``--jobs`` workers, and beside other figures, and CPU time does not count a neighbour's
+work (shared caches and memory bandwidth still slow it a little: that is in the noise of a
+shared machine).
 
 * closed form ``alpha(e)``: the paper's naive elliptic formula, the stable evaluation and mpmath,
   error against 40-digit mpmath, time per evaluation;
@@ -12,7 +17,7 @@ One table per method, each measured in this one process so that the ratios compa
 * rotating-state BVP (``rotating_filament``): tol against the error of Omega and Rc_mid
   (a tighter run is the reference) and the time per solution;
 * the bead chain: each integrator and step against the paper's RK4 at dt = 0.001 (steady Rc' and
-  P'), wall time to the steady state, and the time of the continuum rotating-state BVP at the
+  P'), CPU time to the steady state, and the time of the continuum rotating-state BVP at the
   same L for the same observables.
 
 No step is memoised: a cached timing from another run would not be side by side.
@@ -29,7 +34,7 @@ from wavefamily.figures._framework import Comparison, FigureData
 
 NAME = "work_precision"
 PAPER_LABEL = None
-TITLE = "What accuracy costs: error against wall time, every method, one run"
+TITLE = "What accuracy costs: error against CPU time, every method, one run"
 
 
 COST_RATIO = 3.0  # the issue's bound: the stable alpha(e) costs at most 3x the naive formula
@@ -67,11 +72,14 @@ def params(level: str) -> dict:
 
 
 def _timed(fn, repeat: int = 1):
+    """(fn(), the least CPU seconds of ``repeat`` calls): ``time.process_time`` of this process,
+    which counts its own work only, not a neighbour's on the other core (the figure's units run
+    beside other figures).  With more than one BLAS thread it adds the threads' CPU."""
     best, out = math.inf, None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return out, best
 
 
@@ -113,16 +121,16 @@ def _bvp_rows(p):
     for tol in p["bvp_tols"]:
         # a coarse start (20 nodes), so that the mesh solve_bvp builds is what tol asks for
         opts = WaveOptions(tol=tol, nodes=20, max_nodes=50000)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         try:
             sol = solve_wave("librating", energy_ratio=e, options=opts)
         except SolverError as exc:  # a failed tolerance is a result too: report it, keep going
             rows.append({"method": f"solve_wave (librating, E/g = {e:g})", "setting": f"tol {tol:g}: "
-                         f"{exc.result.status.name}", "error": float("nan"), "seconds": time.perf_counter() - t0,
+                         f"{exc.result.status.name}", "error": float("nan"), "seconds": time.process_time() - t0,
                          "unit": "s/solution"})
             continue
         rows.append({"method": f"solve_wave (librating, E/g = {e:g})", "setting": f"tol {tol:g} ({sol.nodes} nodes)",
-                     "error": abs(sol.alpha / exact - 1), "seconds": time.perf_counter() - t0,
+                     "error": abs(sol.alpha / exact - 1), "seconds": time.process_time() - t0,
                      "unit": "s/solution"})
     return rows
 
@@ -156,65 +164,109 @@ def _rotating_rows(p):
     return rows
 
 
-def _chain_rows(p):
-    from wavefamily.chain import simulate
-    from wavefamily.filament import rotating_filament
+def _chain_scene(p, integ, dt):
     from wavefamily.scene import Effects, Filament, Observe, Run, Scene, Steady
-    from wavefamily.units import Physical
 
     N, dim = p["chain_links"], p["chain_dim"]
+    return Scene(name=f"wp_N{N}_{integ}_{dt:g}", filament=Filament(links=N), effects=Effects(dimension=dim),
+                 run=Run(integrator=integ, dt=dt, t_max=p["chain_t_max"], sample_dt=max(0.1, dt),
+                         window=100.0, steady=Steady(rtol=1e-4)),
+                 observe=Observe(quantities=("Rc_mid", "period")))
 
-    def scene(integ, dt):
-        return Scene(name=f"wp_N{N}_{integ}_{dt:g}", filament=Filament(links=N), effects=Effects(dimension=dim),
-                     run=Run(integrator=integ, dt=dt, t_max=p["chain_t_max"], sample_dt=max(0.1, dt),
-                             window=100.0, steady=Steady(rtol=1e-4)),
-                     observe=Observe(quantities=("Rc_mid", "period")))
 
-    ref = simulate(scene("rk4", 0.001))
-    rows = [{"method": f"chain N = {N} ({dim}-D)", "setting": "rk4 dt 0.001 (paper, reference)", "error": 0.0,
-             "seconds": ref.wall_time, "unit": "s to steady state", "speedup": 1.0}]
+def _chain_reference(p) -> dict:
+    """The paper's RK4 at dt = 0.001 from the straight start to the steady state: its Rc', P' and
+    CPU seconds (the reference of the chain rows and the longest single measurement of the
+    figure, hence a unit of its own)."""
+    from wavefamily.chain import accel, simulate
+
+    ref, t = _timed(lambda: simulate(_chain_scene(p, "rk4", 0.001)))
+    return {"Rc_mid": float(ref.Rc_mid), "period": float(ref.period), "seconds": t, "t_end": float(ref.t_end),
+            "kernel": accel.requested(None)}
+
+
+def _chain_raw(p) -> list:
+    """Every other chain setting (fixed steps, simulate_to_accuracy) and the continuum BVP at the
+    same L: Rc', P' and CPU seconds of each; the errors against the reference are taken in
+    :func:`_chain_rows`."""
+    from wavefamily.chain import simulate
+    from wavefamily.chain.simulate import simulate_to_accuracy
+    from wavefamily.filament import rotating_filament
+    from wavefamily.units import Physical
+
+    out = []
     for integ, dt in p["chain_cases"]:
-        r = simulate(scene(integ, dt))
-        err = max(abs(r.Rc_mid / ref.Rc_mid - 1), abs(r.period / ref.period - 1))
-        rows.append({"method": f"chain N = {N} ({dim}-D)", "setting": f"{integ} dt {dt:g}", "error": err,
-                     "seconds": r.wall_time, "unit": "s to steady state", "speedup": ref.wall_time / r.wall_time})
+        r, t = _timed(lambda: simulate(_chain_scene(p, integ, dt)))
+        out.append({"setting": f"{integ} dt {dt:g}", "Rc_mid": float(r.Rc_mid), "period": float(r.period),
+                    "seconds": t, "unit": "s to steady state"})
     # asking for an accuracy instead of a step (simulate_to_accuracy: step halving on the steady
     # observables, scripts/bench_chain_adaptive.py); its time is that of all its runs
-    from wavefamily.chain import accel
-    from wavefamily.chain.simulate import simulate_to_accuracy
-
-    kernel = accel.requested(None)
     for tol in p.get("chain_accuracies", []):
-        a, secs = _timed(lambda: simulate_to_accuracy(scene("sbdf2", 0.1), tol))
-        err = max(abs(a.result.Rc_mid / ref.Rc_mid - 1), abs(a.result.period / ref.period - 1))
-        rows.append({"method": f"chain N = {N} ({dim}-D)",
-                     "setting": f"sbdf2 simulate_to_accuracy(rtol {tol:g}): dt {' -> '.join(f'{d:.3g}' for d in a.dts)}, "
-                                f"estimate {a.error:.1e}{'' if a.ok else ' (not met)'}",
-                     "error": err, "seconds": secs, "unit": "s to steady state", "speedup": ref.wall_time / secs})
-    rows[0]["setting"] += f"; chain step: {kernel}"
+        a, t = _timed(lambda: simulate_to_accuracy(_chain_scene(p, "sbdf2", 0.1), tol))
+        out.append({"setting": f"sbdf2 simulate_to_accuracy(rtol {tol:g}): dt {' -> '.join(f'{d:.3g}' for d in a.dts)}, "
+                               f"estimate {a.error:.1e}{'' if a.ok else ' (not met)'}",
+                    "Rc_mid": float(a.result.Rc_mid), "period": float(a.result.period), "seconds": t,
+                    "unit": "s to steady state"})
     # the continuum rotating state at the same L: same observables, solved directly
-    L = N / Physical(C=20.0, f_k=2.0).rho0
+    L = p["chain_links"] / Physical(C=20.0, f_k=2.0).rho0
     bvp, t = _timed(lambda: rotating_filament(L))
-    rows.append({"method": f"chain N = {N} ({dim}-D)", "setting": f"continuum BVP at L = {L:.4g} (tol 1e-8; the 'error' is the chain's own discretisation error at b = 1)",
-                 "error": max(abs(bvp.Rc_mid / ref.Rc_mid - 1), abs(bvp.period / ref.period - 1)),
-                 "seconds": t, "unit": "s/solution", "speedup": ref.wall_time / t})
-    return rows, ref
+    out.append({"setting": f"continuum BVP at L = {L:.4g} (tol 1e-8; the 'error' is the chain's own discretisation "
+                           "error at b = 1)", "Rc_mid": float(bvp.Rc_mid), "period": float(bvp.period), "seconds": t,
+                "unit": "s/solution"})
+    return out
+
+
+def _chain_rows(p, ref: dict, raw: list) -> list:
+    """The chain table: each setting's error (max relative error of Rc', P') against the RK4
+    reference and its speedup (reference CPU seconds / its CPU seconds)."""
+    method = f"chain N = {p['chain_links']} ({p['chain_dim']}-D)"
+    rows = [{"method": method, "setting": f"rk4 dt 0.001 (paper, reference); chain step: {ref['kernel']}",
+             "error": 0.0, "seconds": ref["seconds"], "unit": "s to steady state", "speedup": 1.0}]
+    for r in raw:
+        err = max(abs(r["Rc_mid"] / ref["Rc_mid"] - 1), abs(r["period"] / ref["period"] - 1))
+        rows.append({"method": method, "setting": r["setting"], "error": err, "seconds": r["seconds"],
+                     "unit": r["unit"], "speedup": ref["seconds"] / r["seconds"]})
+    return rows
+
+
+#: the sections measured by the "methods" unit, in table order (the chain's reference is the
+#: other unit, see :func:`compute`)
+STEPS = ("closed form alpha(e)", "travelling-wave BVP", "continuation", "rotating-state BVP", "bead chain")
+
+
+def _unit(name: str, p: dict):
+    """One unit of :func:`compute` (top level, so that a process pool can run it): "reference"
+    (the RK4 run) or "methods" (every other measurement, in one process)."""
+    if name == "reference":
+        return _chain_reference(p)
+    rng = np.random.default_rng(2026)
+    fns = (lambda: _alpha_rows(p, rng), lambda: _bvp_rows(p), lambda: _branch_rows(p), lambda: _rotating_rows(p),
+           lambda: _chain_raw(p))
+    return {title: fn() for title, fn in zip(STEPS, fns)}
 
 
 def compute(p: dict, ctx) -> FigureData:
-    rng = np.random.default_rng(2026)
-    sections = {}
-    steps = [("closed form alpha(e)", lambda: _alpha_rows(p, rng)), ("travelling-wave BVP", lambda: _bvp_rows(p)),
-             ("continuation", lambda: _branch_rows(p)), ("rotating-state BVP", lambda: _rotating_rows(p))]
-    for i, (title, fn) in enumerate(steps):
-        ctx.progress(title, i, len(steps) + 1)
-        sections[title] = fn()
-    ctx.progress("bead chain (RK4 reference first)", len(steps), len(steps) + 1)
-    sections["bead chain"], ref = _chain_rows(p)
+    from wavefamily.chain.sweep import map_points
+
+    got = {}
+
+    def done(name, value):
+        got[name] = value
+        ctx.progress(f"{name} measured", len(got), 2)
+
+    # two units, in parallel where reproduce gives --jobs processes (map_points; serially in this
+    # process otherwise): the RK4 reference (about 3/4 of the figure's time) and the rest.
+    # Every time is the CPU time of the process that measured it (_timed), so the neighbour on
+    # the other core does not enter it.
+    ctx.progress("the chain's RK4 reference (dt 0.001) and every other method, as two units", 0, 2)
+    map_points(_unit, [("reference", ("reference", p)), ("methods", ("methods", p))], done)
+    ref = got["reference"]
+    sections = {title: got["methods"][title] for title in STEPS}
+    sections["bead chain"] = _chain_rows(p, ref, sections["bead chain"])
     table = {k: [] for k in ("section", "method", "setting", "error", "seconds")}
     md = []
     for title, rows in sections.items():
-        md += [f"**{title}**", "", "| method | setting | error | time | |", "|---|---|---|---|---|"]
+        md += [f"**{title}**", "", "| method | setting | error | CPU time | |", "|---|---|---|---|---|"]
         for r in rows:
             extra = f"{r['speedup']:.1f}x faster than RK4 dt 0.001" if "speedup" in r else ""
             md.append(f"| {r['method']} | {r['setting']} | {r['error']:.2e} | {r['seconds']:.3g} {r['unit']} | {extra} |")
@@ -241,9 +293,10 @@ def compute(p: dict, ctx) -> FigureData:
     return FigureData(
         tables={"rows": {k: np.asarray(v) for k, v in table.items()}},
         meta={"report_markdown": "\n".join(md), "report_section": "costs", "verdict_numbers": num,
-              "summary": ("Error against wall time for every method, all measured in this one run "
-                          f"(chain reference: RK4 dt 0.001, Rc' = {ref.Rc_mid:.6f}, P' = {ref.period:.6f}, "
-                          f"{ref.wall_time:.1f} s). Times are on a shared 2-core machine: compare ratios."),
+              "summary": ("Error against CPU time (process time of the measuring process) for every method, "
+                          "all measured in this one run, in two processes (the RK4 reference, the rest) "
+                          f"(chain reference: RK4 dt 0.001, Rc' = {ref['Rc_mid']:.6f}, P' = {ref['period']:.6f}, "
+                          f"{ref['seconds']:.1f} CPU s). Times are on a shared 2-core machine: compare ratios."),
               "level_note": (f"chain of {p['chain_links']} links in {p['chain_dim']}-D (full: 64 links, 3-D); "
                              f"{p['alpha_points']} alpha evaluations (full: 10^6); branch {p['branch']}; "
                              "BVP tol down to 1e-9 (full: 1e-10, where solve_bvp hits its node limit)")},
@@ -281,7 +334,7 @@ def plot(data: FigureData, stem) -> None:
         if sec == "bead chain":
             ax.axhline(5e-3, color="k", ls="--", lw=0.8, label="0.5% target")
         ax.set_title(sec, fontsize=11)
-        ax.set_xlabel("wall time [s]" + (" per evaluation" if sec.startswith("closed") else ""))
+        ax.set_xlabel("CPU time [s]" + (" per evaluation" if sec.startswith("closed") else ""))
         ax.set_ylabel("relative error")
         ax.grid(True, which="both", alpha=0.3)
         ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels collide on short decades

@@ -300,8 +300,11 @@ def _base_3d(result: RotatingResult, n: int):
 
     def rhs(xx, e):
         y = state(xx)[:, 0]
-        tp = np.cross(y[6:9], y[3:6]) * L  # dt/dx = L m x t (Eq. R3)
-        return -(e @ tp) * y[3:6]
+        # dt/dx = L m x t (Eq. R3); the cross product written out (np.cross's axis handling
+        # cost ~20x the arithmetic on 3-vectors, and this runs ~1500 times per state)
+        (m0, m1, m2), (t0_, t1_, t2_) = y[6:9], y[3:6]
+        e_tp = L * (e[0] * (m1 * t2_ - m2 * t1_) + e[1] * (m2 * t0_ - m0 * t2_) + e[2] * (m0 * t1_ - m1 * t0_))
+        return -e_tp * y[3:6]
 
     sol = solve_ivp(rhs, (0.0, 1.0), e0, method="DOP853", rtol=1e-12, atol=1e-13, dense_output=True)
     if not sol.success:  # pragma: no cover - a smooth linear ODE on a converged state
