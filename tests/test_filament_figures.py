@@ -69,3 +69,30 @@ def test_helical_branch_figure_quick_level(tmp_path):
     d = _run(helical_branch, helical_branch.params("quick"), tmp_path)
     assert d.meta["links128"]["status"] == "CONVERGED"
     assert d.meta["rel_diff_64_128_P_h_le_0.7"] < 1e-3
+
+
+def test_helical_branch_runs_each_length_once_longest_first_and_resumes(tmp_path, monkeypatch):
+    # the figure's driver with a stand-in branch (synthetic numbers: the driver, not the BVP, is
+    # under test): the missing lengths run most links first, each is stored as it finishes, and
+    # a second compute serves both from the store and gives the same tables
+    calls = []
+
+    def fake(links, h_end, tol, ds_max, shape_h, stability=False):
+        calls.append(links)
+        h = np.linspace(0.0, h_end, 10)
+        Rc = 2.0 + 0.01 * h * links / 64
+        return {"L": links / helical_branch.RHO0, "h": h.tolist(), "omega": (1 / Rc).tolist(),
+                "period": (2 * np.pi * Rc * np.sqrt(1 - h**2)).tolist(), "Rc_mid": Rc.tolist(),
+                "alpha_mid": h.tolist(), "n_nodes": [100] * 10, "status": "CONVERGED", "folds": [],
+                "max_nodes_used": 100, "h_last": float(h[-1]), "shapes": {}}
+
+    monkeypatch.setattr(helical_branch, "_helix", fake)
+    p = {"links": [64, 128], "h_end": 0.9, "tol": 1e-6, "ds_max": 0.06, "shape_h": [], "stability": False}
+    a = helical_branch.compute(p, fw.Context(helical_branch.NAME, tmp_path / "cache", stream=None, fingerprint="t"))
+    assert calls == [128, 64]
+    ctx = fw.Context(helical_branch.NAME, tmp_path / "cache", stream=None, fingerprint="t")
+    b = helical_branch.compute(p, ctx)
+    assert calls == [128, 64] and ctx.memo_hits == 2
+    for name in a.tables:
+        for col in a.tables[name]:
+            np.testing.assert_array_equal(a.tables[name][col], b.tables[name][col])

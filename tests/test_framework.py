@@ -138,3 +138,15 @@ def test_work_precision_times_cpu_not_wall():
 
     out, secs = work_precision._timed(lambda: time.sleep(0.3) or 7)
     assert out == 7 and 0.0 <= secs < 0.1
+
+
+def test_context_probe_reads_without_computing(tmp_path):
+    # probe: None where nothing is stored (and nothing is written), the memo's value once stored;
+    # under force, a record of an earlier run is not served (it would be recomputed)
+    ctx = fw.Context("p", tmp_path / "cache", stream=None, fingerprint="f1")
+    key = {"point": 1}
+    assert ctx.probe(key) is None and not (tmp_path / "cache").exists()
+    assert ctx.memo(key, lambda: {"v": [1.5]}) == {"v": [1.5]}
+    assert ctx.probe(key) == {"v": [1.5]}
+    later = fw.Context("p", tmp_path / "cache", stream=None, fingerprint="f1", force=True)
+    assert later.probe(key) is None

@@ -133,3 +133,11 @@ def test_order_prefers_the_last_runs_measured_seconds(tmp_path):
     assert measured_costs(tmp_path, "full") == {}  # another level's record is not used
     (tmp_path / "logs" / "last_run.json").write_text("{not json")
     assert measured_costs(tmp_path, "quick") == {}  # unreadable: ignored, never an error
+
+
+def test_figure_workers_leave_room_for_the_figures_waiting_on_their_points():
+    # two figure workers per core (the longest figures wait on point processes of their own),
+    # never more than there are tasks, at least one
+    from wavefamily.figures.reproduce import figure_workers
+
+    assert figure_workers(2, 16) == 4 and figure_workers(2, 3) == 3 and figure_workers(1, 0) == 1

@@ -225,6 +225,17 @@ def _order(tasks: list[list[str]], level: str, measured: dict | None = None) -> 
     return sorted(tasks, key=lambda t: sum(one(m) for m in t), reverse=True)
 
 
+def figure_workers(jobs: int, tasks: int) -> int:
+    """Worker processes for ``tasks`` independent figure tasks on ``jobs`` cores: 2 jobs (at most
+    one per task).  The longest figures (helical_branch, work_precision, the chain sweeps) run
+    their independent points in processes of their own (:func:`wavefamily.chain.sweep.map_points`,
+    ``jobs`` of them) and wait for them without using a core; with only ``jobs`` figure workers
+    the two longest would hold both workers while their points run and every short figure would
+    wait behind them.  The operating system shares the cores among the runnable processes, so
+    the CPU total is unchanged and the cores stay busy."""
+    return max(1, min(2 * jobs, tasks))
+
+
 def _run_task(task: list[str], level: str, out_dir: str, force: bool, run_id: str, quiet: bool) -> list[dict]:
     return [_run_isolated(m, level, out_dir, force, run_id, quiet) for m in task]
 
@@ -306,10 +317,11 @@ def _run_figures(modules, level, out_dir, force, stream, jobs, executor) -> list
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         own = executor is None
-        ex = ProcessPoolExecutor(max_workers=min(jobs, len(pooled))) if own else executor
+        workers = figure_workers(jobs, len(pooled))
+        ex = ProcessPoolExecutor(max_workers=workers) if own else executor
         try:
             _say(stream, f"=== {sum(map(len, pooled))} figures in {len(pooled)} independent tasks on "
-                 f"{min(jobs, len(pooled)) if own else 'the given executor'} workers"
+                 f"{workers if own else 'the given executor'} workers"
                  + (f", then {', '.join(short_name(m) for t in alone for m in t)} alone" if alone else ""))
             futures = {ex.submit(_run_task, t, level, str(out_dir), force, run_id, stream is None): t
                        for t in _order(pooled, level, measured_costs(out_dir, level))}
