@@ -84,6 +84,11 @@ def test_one_failure_keeps_the_others(tmp_path, monkeypatch):
     assert [r["status"] for r in res] == ["failed", "computed"]
     assert "boom" in (tmp_path / "logs" / "bad.err").read_text()
     assert (tmp_path / "good.png").exists() and json.loads((tmp_path / "data" / "good.json").read_text())["level"] == "quick"
+    # the CPU seconds are recorded beside the wall seconds (a process cannot use more CPU than
+    # wall time with one thread; 0.5 s of slack for the resolution of the two clocks)
+    rec = json.loads((tmp_path / "data" / "good.json").read_text())
+    assert 0.0 <= rec["compute_cpu_seconds"] <= rec["compute_seconds"] + 0.5
+    assert 0.0 <= res[1]["cpu_seconds"] <= res[1]["seconds"] + 0.5
     # a second run reuses the cached data rather than recomputing it
     res2 = reproduce.run_figures([good], "quick", tmp_path, stream=None)
     assert res2[0]["status"] == "reused"

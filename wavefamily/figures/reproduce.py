@@ -63,6 +63,7 @@ def run_one(module_name: str, level: str, out_dir: Path, force: bool = False, st
 
     name = short_name(module_name)
     t0 = time.perf_counter()
+    cpu0 = _cpu_seconds()
     run_id = run_id or store.new_run_id()
     try:
         mod = importlib.import_module(module_name)
@@ -101,6 +102,9 @@ def run_one(module_name: str, level: str, out_dir: Path, force: bool = False, st
             "computed_at": store.utc_now(),
             "run": run_id,
             "compute_seconds": time.perf_counter() - t0,
+            # this process and its finished point processes (map_points' pools are reaped when
+            # they return): the figure's CPU, which a loaded machine inflates far less than wall
+            "compute_cpu_seconds": _cpu_seconds() - cpu0,
             "memo_hits": ctx.memo_hits,
             "memo_misses": ctx.memo_misses,
         }
@@ -120,7 +124,7 @@ def run_one(module_name: str, level: str, out_dir: Path, force: bool = False, st
     if missing:
         raise RuntimeError(f"plot() did not write {missing}")
     out = {"name": name, "status": status, "files": [str(f) for f in files],
-           "seconds": time.perf_counter() - t0, "run": run_id}
+           "seconds": time.perf_counter() - t0, "cpu_seconds": _cpu_seconds() - cpu0, "run": run_id}
     if written_to is not None:
         out["fallback"] = str(written_to)
     return out
