@@ -151,7 +151,7 @@ def compute(p: dict, ctx) -> FigureData:
     # each chain length is an independent point: stored ones are read back, the others run through
     # the package's point driver (map_points: reproduce's --jobs processes, else serially), the
     # longest (most links) first, each stored as it finishes
-    found = {n: ctx.probe(keys[n]) for n in p["links"]}
+    found: dict = {n: ctx.probe(keys[n]) for n in p["links"]}
     todo = sorted((n for n in p["links"] if found[n] is None), reverse=True)
     for n in todo:
         ctx.progress(f"helix branch, {n} links (L = {n / RHO0:.4f}) to h = {p['h_end']}")
@@ -161,7 +161,7 @@ def compute(p: dict, ctx) -> FigureData:
         ctx.progress(f"helix branch, {n} links: {len(value['h'])} states, {value['status']}")
 
     map_points(_helix, [(n, (n, p["h_end"], p["tol"], p["ds_max"], p["shape_h"], stab)) for n in todo], done)
-    runs = {n: found[n] for n in p["links"]}
+    runs: dict = {n: found[n] for n in p["links"]}
     tables = {}
     meta = {"level_note": ("quick: tol 1e-6, h up to 0.9, steps <= 0.06; full: tol 1e-8, h up to 0.995 "
                            "(or the end of the helix), steps <= 0.02"), "rho0": RHO0}

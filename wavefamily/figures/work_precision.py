@@ -248,7 +248,7 @@ def _unit(name: str, p: dict):
 def compute(p: dict, ctx) -> FigureData:
     from wavefamily.chain.sweep import map_points
 
-    got = {}
+    got: dict = {}
 
     def done(name, value):
         got[name] = value
