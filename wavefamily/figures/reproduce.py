@@ -257,10 +257,10 @@ def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = Fal
     """Run figures; failures are caught, logged and returned, never raised.
 
     ``jobs`` > 1 (or an ``executor``, any ``concurrent.futures.Executor``) runs independent
-    figures in parallel worker processes, longest first, and the independent simulation points
+    figures in parallel worker processes (:func:`figure_workers`: two per core), longest first, and the independent simulation points
     inside a chain figure on ``jobs`` processes too (:func:`wavefamily.chain.studies.run_points`); a figure whose source imports another
     of the list runs after it in the same worker (it reuses its points); figures in
-    :data:`EXCLUSIVE` (they time methods) run alone afterwards.  Progress lines go to stderr,
+    :data:`EXCLUSIVE` (figures that time wall seconds; none today) run alone afterwards.  Progress lines go to stderr,
     each prefixed by the figure's name.  Results come back in the order of ``modules``.
     """
     level = choice("level", level, LEVELS)
