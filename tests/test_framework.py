@@ -84,6 +84,11 @@ def test_one_failure_keeps_the_others(tmp_path, monkeypatch):
     assert [r["status"] for r in res] == ["failed", "computed"]
     assert "boom" in (tmp_path / "logs" / "bad.err").read_text()
     assert (tmp_path / "good.png").exists() and json.loads((tmp_path / "data" / "good.json").read_text())["level"] == "quick"
+    # the CPU seconds are recorded beside the wall seconds (a process cannot use more CPU than
+    # wall time with one thread; 0.5 s of slack for the resolution of the two clocks)
+    rec = json.loads((tmp_path / "data" / "good.json").read_text())
+    assert 0.0 <= rec["compute_cpu_seconds"] <= rec["compute_seconds"] + 0.5
+    assert 0.0 <= res[1]["cpu_seconds"] <= res[1]["seconds"] + 0.5
     # a second run reuses the cached data rather than recomputing it
     res2 = reproduce.run_figures([good], "quick", tmp_path, stream=None)
     assert res2[0]["status"] == "reused"
@@ -125,4 +130,28 @@ def test_figures_sharing_points_run_in_one_task_and_timers_run_alone():
     tasks = [[short_name(m) for m in t] for t in reproduce._tasks(FIGURES)]
     assert ["rad_curv_vs_h", "period_vs_h"] in tasks  # period_vs_h reuses rad_curv_vs_h's points
     assert sorted(n for t in tasks for n in t) == sorted(short_name(m) for m in FIGURES)
-    assert "work_precision" in reproduce.EXCLUSIVE  # it times methods: no neighbour on the other core
+    # work_precision times methods in CPU time, so it may share the machine: it is pooled
+    assert "work_precision" not in reproduce.EXCLUSIVE
+
+
+def test_work_precision_times_cpu_not_wall():
+    # its timer counts this process's CPU: a 0.3 s sleep costs (almost) none of it, a wall-time
+    # clock would report >= 0.3 s (the bound 0.1 s leaves room for a loaded machine's overhead)
+    import time
+
+    from wavefamily.figures import work_precision
+
+    out, secs = work_precision._timed(lambda: time.sleep(0.3) or 7)
+    assert out == 7 and 0.0 <= secs < 0.1
+
+
+def test_context_probe_reads_without_computing(tmp_path):
+    # probe: None where nothing is stored (and nothing is written), the memo's value once stored;
+    # under force, a record of an earlier run is not served (it would be recomputed)
+    ctx = fw.Context("p", tmp_path / "cache", stream=None, fingerprint="f1")
+    key = {"point": 1}
+    assert ctx.probe(key) is None and not (tmp_path / "cache").exists()
+    assert ctx.memo(key, lambda: {"v": [1.5]}) == {"v": [1.5]}
+    assert ctx.probe(key) == {"v": [1.5]}
+    later = fw.Context("p", tmp_path / "cache", stream=None, fingerprint="f1", force=True)
+    assert later.probe(key) is None

@@ -63,6 +63,7 @@ def run_one(module_name: str, level: str, out_dir: Path, force: bool = False, st
 
     name = short_name(module_name)
     t0 = time.perf_counter()
+    cpu0 = _cpu_seconds()
     run_id = run_id or store.new_run_id()
     try:
         mod = importlib.import_module(module_name)
@@ -101,6 +102,9 @@ def run_one(module_name: str, level: str, out_dir: Path, force: bool = False, st
             "computed_at": store.utc_now(),
             "run": run_id,
             "compute_seconds": time.perf_counter() - t0,
+            # this process and its finished point processes (map_points' pools are reaped when
+            # they return): the figure's CPU, which a loaded machine inflates far less than wall
+            "compute_cpu_seconds": _cpu_seconds() - cpu0,
             "memo_hits": ctx.memo_hits,
             "memo_misses": ctx.memo_misses,
         }
@@ -120,7 +124,7 @@ def run_one(module_name: str, level: str, out_dir: Path, force: bool = False, st
     if missing:
         raise RuntimeError(f"plot() did not write {missing}")
     out = {"name": name, "status": status, "files": [str(f) for f in files],
-           "seconds": time.perf_counter() - t0, "run": run_id}
+           "seconds": time.perf_counter() - t0, "cpu_seconds": _cpu_seconds() - cpu0, "run": run_id}
     if written_to is not None:
         out["fallback"] = str(written_to)
     return out
@@ -180,17 +184,21 @@ def _tasks(modules: list[str]) -> list[list[str]]:
     return tasks
 
 
-# Seconds each figure took from scratch at the quick level (reproduce --quick --force --jobs 2 on
-# this 2-core machine, 2026-12-16, chain points in parallel and the compiled chain step, under a
-# load average of ~20: the absolute values are ~10x a quiet machine's, the order is what counts;
-# helical_branch from the run before, scaled).  Used only when the output folder holds no
-# record of a previous run at the level (:func:`measured_costs`, which is preferred), to start the
-# longest tasks first; never a limit.  A figure not listed counts as COST_DEFAULT.
-COST_HINT = {"alpha_vs_e": 1096, "helical_branch": 1300, "r_vs_l": 303, "chain_convergence": 208,
-             "selection": 141, "wall_period_vs_h": 133, "wave_shapes": 108, "rad_curv_vs_h": 62, "onset": 41,
-             "period_vs_h": 20, "prolate": 17}
-#: figures that measure wall times: run alone, after the parallel ones
-EXCLUSIVE = {"work_precision"}
+# Seconds each figure took from scratch at the quick level (logs/last_run.json of
+# reproduce --quick --force --jobs 2 on this 2-core machine, 2026-12-16, load ~15; helical_branch
+# and work_precision as this session left them: each runs two units in parallel, and the figure
+# lasts about as long as its longest unit, the 128-link branch and the RK4 reference).  Used
+# only when the output folder holds no record of a previous run at the level
+# (:func:`measured_costs`, which is preferred), to start the longest tasks first; never a limit.
+# A figure not listed counts as COST_DEFAULT.
+COST_HINT = {"helical_branch": 150, "work_precision": 140, "obstacles_chaos": 23, "forest_states": 17,
+             "r_vs_l": 15, "forest_flow": 11, "chain_convergence": 10, "selection": 10, "alpha_vs_e": 8,
+             "wall_period_vs_h": 6, "wave_shapes": 5, "rad_curv_vs_h": 5, "wall_nearly_flat": 4,
+             "wall_multipliers": 3.4, "onset": 3, "prolate": 1.3, "period_vs_h": 1.2}
+#: figures that measure wall times: run alone, after the parallel ones.  None today:
+#: work_precision, the one figure that times methods, measures CPU time (time.process_time of the
+#: measuring process), which a neighbour on the other core does not enter, so it runs in the pool
+EXCLUSIVE: set = set()
 COST_DEFAULT = 30.0
 
 
@@ -221,6 +229,17 @@ def _order(tasks: list[list[str]], level: str, measured: dict | None = None) -> 
     return sorted(tasks, key=lambda t: sum(one(m) for m in t), reverse=True)
 
 
+def figure_workers(jobs: int, tasks: int) -> int:
+    """Worker processes for ``tasks`` independent figure tasks on ``jobs`` cores: 2 jobs (at most
+    one per task).  The longest figures (helical_branch, work_precision, the chain sweeps) run
+    their independent points in processes of their own (:func:`wavefamily.chain.sweep.map_points`,
+    ``jobs`` of them) and wait for them without using a core; with only ``jobs`` figure workers
+    the two longest would hold both workers while their points run and every short figure would
+    wait behind them.  The operating system shares the cores among the runnable processes, so
+    the CPU total is unchanged and the cores stay busy."""
+    return max(1, min(2 * jobs, tasks))
+
+
 def _run_task(task: list[str], level: str, out_dir: str, force: bool, run_id: str, quiet: bool) -> list[dict]:
     return [_run_isolated(m, level, out_dir, force, run_id, quiet) for m in task]
 
@@ -238,10 +257,10 @@ def run_figures(modules: list[str], level: str, out_dir: Path, force: bool = Fal
     """Run figures; failures are caught, logged and returned, never raised.
 
     ``jobs`` > 1 (or an ``executor``, any ``concurrent.futures.Executor``) runs independent
-    figures in parallel worker processes, longest first, and the independent simulation points
+    figures in parallel worker processes (:func:`figure_workers`: two per core), longest first, and the independent simulation points
     inside a chain figure on ``jobs`` processes too (:func:`wavefamily.chain.studies.run_points`); a figure whose source imports another
     of the list runs after it in the same worker (it reuses its points); figures in
-    :data:`EXCLUSIVE` (they time methods) run alone afterwards.  Progress lines go to stderr,
+    :data:`EXCLUSIVE` (figures that time wall seconds; none today) run alone afterwards.  Progress lines go to stderr,
     each prefixed by the figure's name.  Results come back in the order of ``modules``.
     """
     level = choice("level", level, LEVELS)
@@ -302,10 +321,11 @@ def _run_figures(modules, level, out_dir, force, stream, jobs, executor) -> list
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         own = executor is None
-        ex = ProcessPoolExecutor(max_workers=min(jobs, len(pooled))) if own else executor
+        workers = figure_workers(jobs, len(pooled))
+        ex = ProcessPoolExecutor(max_workers=workers) if own else executor
         try:
             _say(stream, f"=== {sum(map(len, pooled))} figures in {len(pooled)} independent tasks on "
-                 f"{min(jobs, len(pooled)) if own else 'the given executor'} workers"
+                 f"{workers if own else 'the given executor'} workers"
                  + (f", then {', '.join(short_name(m) for t in alone for m in t)} alone" if alone else ""))
             futures = {ex.submit(_run_task, t, level, str(out_dir), force, run_id, stream is None): t
                        for t in _order(pooled, level, measured_costs(out_dir, level))}
