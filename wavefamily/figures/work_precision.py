@@ -137,15 +137,20 @@ def _bvp_rows(p):
 
 def _branch_rows(p):
     from wavefamily.continuation import trace_alpha_branch
+    from wavefamily.continuation.waves import METHODS
     from wavefamily.pendulum import alpha
 
     fam, lo, hi = p["branch"]
     rows = []
-    for tol in p["branch_tols"]:
-        br, t = _timed(lambda: trace_alpha_branch(fam, lo, hi, tol=tol))
-        err = np.abs(np.asarray(br.alpha) / alpha(np.asarray(br.energy_ratio)) - 1)
-        rows.append({"method": f"trace_alpha_branch ({fam}, E/g {lo:g}..{hi:g})", "setting": f"tol {tol:g}",
-                     "error": float(err.max()), "seconds": t, "unit": "s/branch", "points": int(len(br.alpha))})
+    # both correctors of the one core: Fourier collocation (the default; spectrally accurate, so
+    # its error sits near rounding at every tol) and solve_bvp (error tracks tol)
+    for method in METHODS:
+        for tol in p["branch_tols"]:
+            br, t = _timed(lambda: trace_alpha_branch(fam, lo, hi, tol=tol, method=method))
+            err = np.abs(np.asarray(br.alpha) / alpha(np.asarray(br.energy_ratio)) - 1)
+            rows.append({"method": f"trace_alpha_branch ({method}; {fam}, E/g {lo:g}..{hi:g})",
+                         "setting": f"tol {tol:g}", "error": float(err.max()), "seconds": t, "unit": "s/branch",
+                         "points": int(len(br.alpha))})
     return rows
 
 
