@@ -11,6 +11,14 @@ trivial multiplier is off by more than 1e-6), see wavefamily.orbits.wall.BRANCHE
 * ``up``    the out-of-plane orbit from the straight start at h = 0.40, continued up to 0.45;
 * ``down``  the same orbit continued down to 0.30.
 
+(--start / --stop override them.)  Each branch is traced by wavefamily.orbits.wall.trace_branch
+(pseudo-arclength by the continuation core, through folds and back along the unstable side, at most
+--max-points points); every fold is checked by halving the time step (fold_step_check).
+At 128 links (the study committed as wavefamily/orbits/wall_study_N128.json):
+
+    PYTHONPATH=$PWD python3 scripts/wall_bifurcations.py --links 128 --branches flat,up,down \
+        --start 0.30 0.40 0.40 --stop 0.45 0.45 0.25 --max-points 22 --commit
+
 Every step and every location solve is a memo in OUT/N{links}/memo (wavefamily.store): a killed
 run resumes where it stopped (branches may run in separate processes on the same OUT).  The
 summary (points without state vectors, transitions) is written to OUT/N{links}/study.json (sealed,
@@ -39,6 +47,11 @@ def main(argv=None):
     ap.add_argument("--max-hours", type=float, default=2.0)
     ap.add_argument("--start", type=float, nargs="*", default=None,
                     help="override the start h of each branch given (same order as --branches)")
+    ap.add_argument("--stop", type=float, nargs="*", default=None,
+                    help="override the stop h of each branch given (same order as --branches)")
+    ap.add_argument("--max-points", type=int, default=24, help="points per branch (pseudo-arclength)")
+    ap.add_argument("--step-check", type=int, default=3, help="the K-th stable point before a fold shot with 2 M "
+                    "steps (the time step's shift of the fold; 0: none)")
     ap.add_argument("--commit", action="store_true", help="merge the summary into wavefamily/orbits/")
     ap.add_argument("--replay", action="store_true", help="compute nothing: the summary of what is stored")
     a = ap.parse_args(argv)
@@ -51,6 +64,7 @@ def main(argv=None):
 
     names = a.branches.split(",")
     starts = {n: h for n, h in zip(names, a.start)} if a.start else None
+    stops = {n: h for n, h in zip(names, a.stop)} if a.stop else None
 
     def save(summary):
         store.write_json(out / f"study_{'_'.join(names)}.json", {"summary": summary}, indent=1)
@@ -66,8 +80,8 @@ def main(argv=None):
                                     "made_by": "scripts/wall_bifurcations.py " + " ".join(sys.argv[1:])}, indent=1)
 
     summary = wall.wall_study(a.links, names, memo=wall.study_memo(out / "memo"), end_drag=a.end_drag, dh=a.dh, dh_min=a.dh_min,
-                              starts=starts, max_seconds=a.max_hours * 3600, progress=say, on_branch=save,
-                              replay=a.replay)
+                              starts=starts, stops=stops, max_seconds=a.max_hours * 3600, progress=say, on_branch=save,
+                              replay=a.replay, max_points=a.max_points, step_check=a.step_check or None)
     save(summary)
     print(json.dumps(summary, indent=1))
 

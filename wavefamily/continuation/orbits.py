@@ -278,7 +278,29 @@ class OrbitKindProblem:
         return float(np.sqrt(np.sum(self._W(pt.x.size) * d * d)))
 
     def solve_at(self, lam, guess):
-        """Fixed lam: :func:`wavefamily.orbits.shoot` (its own budget of flow maps)."""
+        """Fixed lam: :func:`wavefamily.orbits.shoot` (its own budget of flow maps); stored on the
+        memo like the corrector solves."""
+        if self.memo is None:
+            return self._solve_at(lam, guess)
+        guess = np.asarray(guess, dtype=float)
+
+        def fn():
+            pt = self._solve_at(lam, guess)
+            if pt is None:
+                return {"ok": False}
+            return {"ok": True, "x": pt.x.tolist(), "T": pt.T, "lam": pt.lam, "niter": pt.niter,
+                    "residual": pt.residual, "flow_maps": pt.flow_maps}
+        if self.budget is not None:
+            self.budget.tick(0)
+        rec = self.memo({"what": "solve_at", "lam": float(lam), "guess": _digest(guess), "n": guess.size - 2,
+                         **self.memo_key}, fn)
+        if not rec["ok"]:
+            return None
+        return OrbitPoint(x=np.asarray(rec["x"], dtype=float), T=float(rec["T"]), lam=float(rec["lam"]),
+                          niter=int(rec["niter"]), residual=float(rec["residual"]), multipliers=None,
+                          trivial_error=math.nan, vectors=None, flow_maps=int(rec["flow_maps"]))
+
+    def _solve_at(self, lam, guess):
         n = guess.size - 2
         x, T = guess[:n], float(guess[n])
         opts = replace_n(self.opts, 0)

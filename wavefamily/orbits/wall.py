@@ -50,12 +50,14 @@ from wavefamily.orbits.core import OrbitKind, OrbitOptions, OrbitStatus, Periodi
 
 __all__ = ["WallPoint", "Transition", "WallBranch", "wall_scene", "refine_orbit", "critical_value",
            "crossings", "fit_fold", "locate_crossing", "trace_branch", "point_record", "wall_study", "load_study",
-           "study_memo", "SOLVER_MODULES", "CROSSING_KINDS", "BRANCHES", "STUDY_FILE", "arclength_branch",
+           "study_memo", "SOLVER_MODULES", "START_MODULES", "ARCLENGTH_MODULES", "turn_index", "fold_step_check", "CROSSING_KINDS", "BRANCHES", "STUDY_FILE", "arclength_branch",
            "fold_error"]
 
-SOLVER_MODULES = ("wavefamily.orbits.chain", "wavefamily.orbits.continuation")
-#: the solvers of :func:`arclength_branch` (its memo's fingerprint)
-ARCLENGTH_MODULES = SOLVER_MODULES + ("wavefamily.continuation.orbits", "wavefamily.continuation.core")
+#: the solvers of a branch's start (periodic_orbit from the straight start, refined): its memo's fingerprint
+START_MODULES = ("wavefamily.orbits.chain", "wavefamily.orbits.continuation")
+#: the solvers of :func:`trace_branch` / :func:`arclength_branch` (the study memo's fingerprint)
+SOLVER_MODULES = START_MODULES + ("wavefamily.continuation.orbits", "wavefamily.continuation.core")
+ARCLENGTH_MODULES = SOLVER_MODULES
 CROSSING_KINDS = ("branch_point", "period_doubling", "torus")
 _REAL_TOL = 1e-9  # |Im mu| <= this * max(1, |mu|): a real multiplier (Arnoldi returns exact conjugate pairs)
 
@@ -244,8 +246,9 @@ class Transition:
     h : located parameter; error : its uncertainty (brentq: the final bracket's half width plus the
         tolerance; fold: the spread of the fits); bracket : (lo, hi)
     multiplier : the critical multiplier at the point nearest h
-    P : P' there (fold: the fitted P_f); located : error <= the requested tolerance
+    P : P' there; located : error <= the requested tolerance
     method : how it was located; branch : the branch's name; evaluations : solves used
+    step_check : for a fold, :func:`fold_step_check`'s dict (the shift of h_f when the time step is halved) or None
     """
 
     kind: str
@@ -258,17 +261,21 @@ class Transition:
     method: str
     branch: str = ""
     evaluations: int = 0
+    step_check: dict | None = None
 
     def record(self) -> dict:
-        return {"kind": self.kind, "h": self.h, "error": self.error, "bracket": list(self.bracket),
-                "multiplier": [self.multiplier.real, self.multiplier.imag], "P": self.P, "located": self.located,
-                "method": self.method, "branch": self.branch, "evaluations": self.evaluations}
+        out = {"kind": self.kind, "h": self.h, "error": self.error, "bracket": list(self.bracket),
+               "multiplier": [self.multiplier.real, self.multiplier.imag], "P": self.P, "located": self.located,
+               "method": self.method, "branch": self.branch, "evaluations": self.evaluations}
+        if self.step_check is not None:
+            out["step_check"] = dict(self.step_check)
+        return out
 
     @classmethod
     def from_record(cls, r: dict) -> "Transition":
         return cls(kind=r["kind"], h=r["h"], error=r["error"], bracket=tuple(r["bracket"]),
                    multiplier=complex(*r["multiplier"]), P=r["P"], located=r["located"], method=r["method"],
-                   branch=r.get("branch", ""), evaluations=r.get("evaluations", 0))
+                   branch=r.get("branch", ""), evaluations=r.get("evaluations", 0), step_check=r.get("step_check"))
 
 
 def fit_fold(hs, sigmas, Ps=None, *, side: float | None = None) -> dict:
@@ -440,123 +447,117 @@ def _sigma(p: WallPoint) -> float:
 
 def trace_branch(name: str, family_of_steps, start: PeriodicOrbit, h_start: float, h_stop: float, dh: float, *,
                  memo=None, key: dict | None = None, options: OrbitOptions | None = None, dh_min: float = 1.25e-4,
-                 locate_tol: float = 1e-5, trivial_tol: float = 1e-6, max_refine: int = 2,
-                 max_solves: int = 400, max_seconds: float | None = None, progress=None,
+                 locate_tol: float = 1e-5, trivial_tol: float = 1e-6, max_refine: int = 2, max_points: int = 40,
+                 fold_tol: float | None = None, max_seconds: float | None = None, progress=None,
                  replay: bool = False) -> WallBranch:
-    """Trace a branch from ``start`` (an orbit at h_start) towards h_stop in steps dh.
+    """Trace a branch from ``start`` (an orbit at h_start) towards h_stop: a thin wrapper of
+    :func:`arclength_branch` (the continuation core's pseudo-arclength, through folds), so that this
+    module has one way to trace a branch.
 
-    Each step is one call of :func:`continue_orbits` from the last point to the next grid value
-    (which halves its step down to ``dh_min`` where the corrector fails: the approach of a fold);
-    its last point is refined (:func:`refine_orbit`) and stored; crossings of the unit circle
-    between consecutive points are located by :func:`locate_crossing` to ``locate_tol``; where no
-    orbit exists beyond a point, the end is fitted by :func:`fit_fold`.
+    1. ``start`` is refined (:func:`refine_orbit`: M -> 2 M until its trivial multiplier is 1 to
+       ``trivial_tol``); the branch is traced at that M (the flow map must not change along it).
+    2. A second orbit one natural step ``dh`` towards h_stop (shooting from the first; the step
+       halved down to ``dh_min`` where it fails): the core's first secant.
+    3. :func:`arclength_branch` from the two inside [min(h_start, h_stop), max(h_start, h_stop)],
+       first and largest arclength step their W-distance (so ~dh per step where the branch is
+       straight in h), the core's fold detector (Brent on h(s) to ``fold_tol``, default ds / 100;
+       error :func:`fold_error`) and bifurcation detector (the deflated multipliers' test functions,
+       Illinois to ``locate_tol`` = 1e-5 in h).  Past a fold the branch comes back (unstable orbits)
+       until it lands on the interval's end or ``max_points`` points.
 
     family_of_steps : callable (h, steps) -> FlowSystem
-    memo : a :class:`wavefamily.store.Memo` (or None: nothing stored); key : the study's inputs
+    memo : a :class:`wavefamily.store.Memo` (or None: nothing stored): the refined start, the second
+        orbit, every corrector solve and multiplier computation of the core; key : the study's inputs
         (added to every memo key).
-    max_solves, max_seconds : the budget (orbit solves; a BudgetExceeded ends with status "budget").
+    max_points : points of the branch (the core's max_steps); max_seconds : wall-time budget.
     progress : callable(str) or None
-    replay : only read the memo (compute nothing): the branch as far as it was stored, status "budget"
-        at the first step not stored.
+    replay : only read the memo (compute nothing): the branch as far as it was stored, status
+        "budget" at the first solve not stored.
 
     Returns
     -------
     WallBranch
+        points in branch order (beyond a fold: the unstable side); transitions: the core's special
+        points (fold, branch_point, period_doubling, torus; see :class:`Transition`); status "done"
+        (landed on h_stop, no fold), "ended" (a fold was passed: ``end`` is it; or the corrector
+        failed: ``end`` of kind "none"), "budget" (max_points, max_seconds or replay).
     """
-    from wavefamily.orbits.continuation import continue_orbits
-
     dh = real("dh", dh, 0.0, lo_open=True)
     dh_min = real("dh_min", dh_min, 0.0, dh)
+    max_points = integer("max_points", max_points, 3, 10_000)
     say = progress or (lambda m: None)
-    budget = Budget(max_units=max_solves, max_seconds=max_seconds, unit="orbit solves").start()
     key = dict(key or {})
     key.update({"branch": name, "dh": dh, "dh_min": dh_min, "trivial_tol": trivial_tol})
     direction = 1.0 if h_stop >= h_start else -1.0
     opts = options if options is not None else OrbitOptions()
+    omega0 = start.info.get("omega0")
+    store_ = _ReplayMemo(memo) if (replay and memo is not None) else memo
 
     def memo_(k, fn):
-        if memo is None:
-            return fn()
-        if replay and not memo.path(k).exists():  # replay: stored results only, stop at the first missing one
-            raise BudgetExceeded("replay (stored results only)", 0, 1)
-        return memo(k, fn)
+        return store_(k, fn) if store_ is not None else fn()
 
-    def solve_at(h, near: WallPoint):
-        """One refined shooting solve at h from a stored point (for the location)."""
-        def fn():
-            budget.tick()
-            o0 = _orbit_from_record(near._rec)
-            br = continue_orbits(lambda lam: family_of_steps(lam, near.steps), o0, near.h, h, abs(h - near.h),
-                                 options=opts, locate_tol=abs(h - near.h) * 2 + 1e-12, max_points=4)
-            if br.status != "done":
-                return {"ok": False}
-            o = refine_orbit(family_of_steps, h, br.orbits[-1], options=opts, trivial_tol=trivial_tol,
-                             max_refine=max_refine)
-            return {"ok": _usable(o), "point": point_record(h, o, omega0)}
-        rec = memo_({**key, "what": "locate", "h": round(float(h), 12), "from": round(near.h, 12),
-                     "steps": near.steps}, fn)
-        if not rec.get("ok"):
-            return None
-        return _point(rec["point"])
-
-    omega0 = start.info.get("omega0")
-    first = _point(point_record(h_start, start, omega0))
-    points = [first]
-    transitions = []
-    status, message, end = "done", "reached h_stop", None
-    h = h_start
-    n_grid = int(math.floor(abs(h_stop - h_start) / dh + 1e-9))
-    grid = [h_start + direction * dh * (i + 1) for i in range(n_grid)]
-    if not grid or abs(grid[-1] - h_stop) > 1e-12:
-        grid.append(h_stop)
-    t0 = time.perf_counter()
+    lo_h, hi_h = sorted((float(h_start), float(h_stop)))
     try:
-        for h_next in grid:
-            prev = points[-1]
+        rec0 = memo_({**key, "what": "trace_start", "h": round(float(h_start), 12), "steps": start.steps,
+                      "T": float(start.info.get("T_shoot", start.period)), "x": _digest(start.vector)},
+                     lambda: point_record(h_start, refine_orbit(family_of_steps, h_start, start, options=opts,
+                                                                trivial_tol=trivial_tol, max_refine=max_refine),
+                                          omega0))
+        o_a = _orbit_from_record(rec0)
+        M = o_a.steps
+        fam = lambda h: family_of_steps(h, M)  # noqa: E731
 
-            def step_fn(prev=prev, h_next=h_next):
-                budget.tick()
-                o0 = _orbit_from_record(prev._rec)
-                fam = lambda lam: family_of_steps(lam, prev.steps)  # noqa: E731
-                width = abs(h_next - prev.h)
-                # one step, no location inside continue_orbits (locate_tol = the step: crossings are
-                # located here by brentq); where it fails, again with the step halving down to dh_min
-                br = continue_orbits(fam, o0, prev.h, h_next, width, options=opts, locate_tol=width, max_points=3)
-                if br.status != "done":
-                    br = continue_orbits(fam, o0, prev.h, h_next, width, options=opts, locate_tol=dh_min,
-                                         max_points=int(4 * math.log2(max(2.0, dh / dh_min)) + 12))
-                recs = [point_record(l_, o_, omega0) for l_, o_ in zip(br.lams[1:], br.orbits[1:])]
-                if br.status == "done":
-                    o = refine_orbit(family_of_steps, h_next, br.orbits[-1], options=opts,
-                                     trivial_tol=trivial_tol, max_refine=max_refine)
-                    recs[-1] = point_record(h_next, o, omega0)
-                return {"status": br.status, "message": br.message, "points": recs}
-            rec = memo_({**key, "what": "step", "from": round(prev.h, 12), "to": round(h_next, 12),
-                         "steps": prev.steps}, step_fn)
-            new = [_point(r) for r in rec["points"]]
-            for p in new:
-                q = points[-1]
-                for kind in crossings(q.mu, p.mu):
-                    say(f"  {name}: {kind} between h = {q.h:.8g} and {p.h:.8g}; locating")
-                    tr = locate_crossing(kind, solve_at, q, p, tol=locate_tol, branch=name)
-                    transitions.append(tr)
-                    say(f"  {name}: {kind} at h = {tr.h:.8g} +- {tr.error:.2g} ({tr.method})")
-                points.append(p)
-                say(f"  {name}: h = {p.h:.8g}: P' = {p.P:.8g}, |mu|max = {p.max_mu:.4g}, {p.stability}, "
-                    f"trivial {p.trivial_error:.2g}, steps {p.steps} ({time.perf_counter() - t0:.0f} s)")
-            if rec["status"] != "done":
-                status, message = "ended", rec["message"]
-                end = _end_of(name, points, direction, dh_min)
-                if end is not None:
-                    transitions.append(end)
-                    say(f"  {name}: ends at h = {end.h:.8g} +- {end.error:.2g}: {end.kind} ({end.method})")
+        def second(step):
+            h1 = float(h_start) + direction * step
+            o = shoot(fam(h1), o_a.vector, o_a.info["T_shoot"], kind=o_a.kind, options=opts, raise_on_failure=False)
+            return {"ok": o.status is OrbitStatus.CONVERGED, "point": point_record(h1, o, omega0)}
+        step, rec1 = dh, None
+        while step >= dh_min * (1 - 1e-12):
+            r = memo_({**key, "what": "trace_second", "h": round(float(h_start), 12), "step": step, "steps": M}, 
+                      lambda step=step: second(step))
+            if r["ok"]:
+                rec1 = r["point"]
                 break
+            step *= 0.5
     except BudgetExceeded as exc:
-        status = "budget"
-        message = ("replay: the stored steps end here" if replay else
-                   f"budget used up ({budget.used} orbit solves, {exc})")
-    return WallBranch(name=name, direction=direction, points=tuple(points), transitions=tuple(transitions),
-                      status=status, message=message, end=end)
+        return WallBranch(name=name, direction=direction, points=(), transitions=(), status="budget",
+                          message=f"replay: the start is not stored ({exc})")
+    p_a = _point(rec0)
+    if rec1 is None:
+        end = Transition("none", p_a.h, dh_min, tuple(sorted((p_a.h, p_a.h + direction * dh_min))),
+                         critical_value(p_a.mu, "fold")[1], p_a.P, False,
+                         f"no orbit one natural step from the start (down to {dh_min:g})", name)
+        return WallBranch(name=name, direction=direction, points=(p_a,), transitions=(end,), status="ended",
+                          message=end.method, end=end)
+    o_b = _orbit_from_record(rec1)
+    say(f"  {name}: start h = {p_a.h:.8g} (M = {M}, P' = {p_a.P:.9g}, {p_a.stability}), second h = {rec1['h']:.8g}")
+    br, trans, recs = arclength_branch(name, fam, o_a, float(h_start), o_b, rec1["h"], lo_h, hi_h, ds=None,
+                                       max_points=max_points, fold_tol=fold_tol, options=opts, memo=store_,
+                                       memo_key={**key, "steps": M}, max_seconds=max_seconds, progress=say,
+                                       omega0=omega0, locate_tol=locate_tol, first_step="full")
+    points = tuple(_point(r) for r in recs) if recs else (p_a, _point(rec1))
+    folds = [t for t in trans if t.kind == "fold"]
+    code = br.status.name
+    if folds:
+        status, end = "ended", folds[0]
+        message = f"fold at h = {end.h:.10g} +- {end.error:.2g}, then {code.lower()} on the other side"
+    elif code == "COMPLETED":
+        status, end, message = "done", None, "reached h_stop" if any(abs(p.h - h_stop) < 1e-12 for p in points) \
+            else "landed on the interval's end"
+    elif code in ("BUDGET_EXCEEDED", "MAX_STEPS"):
+        status, end = "budget", None
+        message = ("replay: the stored solves end here" if replay else f"{code.lower()}: {br.status.message}")
+    else:  # STEP_TOO_SMALL, LAND_FAILED, START_FAILED: the corrector failed without a turn
+        last = points[-1]
+        status = "ended"
+        end = Transition("none", last.h, dh_min, tuple(sorted((last.h, last.h + direction * dh_min))),
+                         critical_value(last.mu, "fold")[1], last.P, False,
+                         f"the corrector failed beyond the last point ({code}) without a fold", name)
+        message = end.method
+    for t in trans:
+        say(f"  {name}: {t.kind} at h = {t.h:.10g} +- {t.error:.2g}")
+    return WallBranch(name=name, direction=direction, points=points, transitions=tuple(trans), status=status,
+                      message=message, end=end)
 
 
 def _point(rec: dict) -> WallPoint:
@@ -565,25 +566,33 @@ def _point(rec: dict) -> WallPoint:
     return p
 
 
-def _end_of(name, points, direction, dh_min) -> Transition:
-    """How a branch ends where the corrector found no orbit beyond ``points[-1]``: a fold if the
-    critical real multiplier approaches +1 over the last points (fit of the sqrt law), else "none"."""
-    last = points[-1]
-    near = [p for p in points[-6:] if math.isfinite(_sigma(p))]
-    sig = [_sigma(p) for p in near]
-    lo, hi = sorted((last.h, last.h + direction * dh_min))
-    g_last, m_last = critical_value(last.mu, "fold")
-    # approaching +1: |sigma| T <= 0.5 at the last point and decreasing towards it
-    approaching = (len(near) >= 3 and near[-1] is last and abs(sig[-1]) * last.T <= 0.5
-                   and abs(sig[-1]) < abs(sig[0]))
-    if not approaching:
-        return Transition("none", last.h, dh_min, (lo, hi), m_last, last.P, False,
-                          "no orbit beyond the last point and no real multiplier approaching +1", name)
-    f = fit_fold([p.h for p in near], sig, [p.P for p in near])
-    return Transition("fold", f["h_f"], f["error"], (lo, hi), m_last, f["P_f"], f["error"] <= 1e-5,
-                      f"sqrt law: h(sigma) = h_f + a sigma^2 (+ b sigma^3) fitted through {len(near)} points "
-                      f"(last at {last.h:.8g}, mu_c = {m_last.real:.4g}); P_f = {f['P_f']:.6g} +- "
-                      f"{f['P_error']:.2g}", name, 0)
+class _ReplayMemo:
+    """A memo that only reads: a key not stored raises BudgetExceeded (the core then stops with
+    status BUDGET_EXCEEDED and returns the branch so far)."""
+
+    def __init__(self, memo):
+        self.memo, self.fingerprint = memo, memo.fingerprint
+
+    def path(self, key):
+        return self.memo.path(key)
+
+    def __call__(self, key, fn):
+        if not self.memo.path(key).exists():
+            raise BudgetExceeded("replay (stored results only)", 0, 1)
+        return self.memo(key, fn)
+
+
+def _digest(a) -> str:
+    from wavefamily.continuation.orbits import _digest as d
+
+    return d(a)
+
+
+def turn_index(lams, direction: float) -> int | None:
+    """The index of the first point past the first turn of a branch traced in ``direction`` (+1: h
+    increasing at first): the first i with direction * (lam[i] - lam[i-1]) < 0, or None."""
+    lams = list(lams)
+    return next((i for i in range(1, len(lams)) if direction * (lams[i] - lams[i - 1]) < 0), None)
 
 
 # ---- pseudo-arclength through a fold (the continuation core) ----------------------------------------
@@ -609,7 +618,7 @@ def arclength_branch(name: str, family, orbit_a: PeriodicOrbit, h_a: float, orbi
                      h_min: float, h_max: float, *, ds: float | None = None, max_points: int = 12,
                      fold_tol: float | None = None, options: OrbitOptions | None = None, memo=None,
                      memo_key: dict | None = None, max_seconds: float | None = 3600.0, progress=None,
-                     omega0: float | None = None):
+                     omega0: float | None = None, locate_tol: float = 1e-5, first_step: str = "half"):
     """A branch of the wall scene by the continuation core's pseudo-arclength API
     (:func:`wavefamily.continuation.orbits.continue_orbit_branch` from the two converged orbits
     ``orbit_a`` at h_a and ``orbit_b`` at h_b, same steps M), through folds: the core's fold
@@ -617,8 +626,10 @@ def arclength_branch(name: str, family, orbit_a: PeriodicOrbit, h_a: float, orbi
     detector (the deflated multipliers' test functions, Illinois to 1e-5 in h) name and locate
     every special point.
 
-    family : callable h -> FlowSystem (fixed M); ds : the first arclength step (default: half the
-    W-distance of the two orbits, also the largest step); max_points : points of the branch;
+    family : callable h -> FlowSystem (fixed M); ds : the first arclength step (default: the
+    W-distance of the two orbits times 1/2 (``first_step`` "half") or 1 ("full")); the largest step is
+    max(ds, that distance); max_points : points of the branch; locate_tol : the bifurcation
+    detector's tolerance in h (``bifurcation_tol``);
     fold_tol : default ds / 100; memo, memo_key : every corrector solve and multiplier computation
     stored (:class:`wavefamily.continuation.orbits.OrbitKindProblem`); max_seconds : the budget.
 
@@ -639,11 +650,13 @@ def arclength_branch(name: str, family, orbit_a: PeriodicOrbit, h_a: float, orbi
     pb = probe._finish(np.asarray(orbit_b.vector, float), float(orbit_b.info["T_shoot"]), float(h_b), 0, 0.0, 0,
                        multipliers=False)
     d_ab = probe.distance(pa, pb)
-    ds = 0.5 * d_ab if ds is None else real("ds", ds, 0.0, lo_open=True)
+    first_step = choice("first_step", first_step, ("half", "full"))
+    ds = (0.5 if first_step == "half" else 1.0) * d_ab if ds is None else real("ds", ds, 0.0, lo_open=True)
     fold_tol = ds / 100.0 if fold_tol is None else real("fold_tol", fold_tol, 0.0, lo_open=True)
     co = ContinuationOptions(ds=ds, ds_min=ds / 64, ds_max=max(ds, d_ab), max_steps=integer("max_points", max_points, 3),
                              easy_iterations=3, hard_iterations=6, fold_tol=fold_tol, max_seconds=max_seconds,
-                             progress=progress, raise_on_failure=False, max_corrector_distance=0.75)
+                             progress=progress, raise_on_failure=False, max_corrector_distance=0.75,
+                             bifurcation_tol=real("locate_tol", locate_tol, 0.0, lo_open=True))
     br = continue_orbit_branch(family, orbit_a, h_a, h_min, h_max, orbit_options=opts, options=co, orbit1=orbit_b,
                                lam1=h_b, memo=memo, memo_key=memo_key)
     recs = []
@@ -695,15 +708,18 @@ def study_memo(folder):
 def wall_study(links: int, branches=("flat", "up", "down"), *, memo=None, end_drag: str = "half", dh: float = 0.01,
                dh_min: float = 1.25e-4,
                starts: dict | None = None, options: OrbitOptions | None = None, max_seconds: float | None = None,
-               progress=None, on_branch=None, replay: bool = False, kernel: str | None = "auto") -> dict:
+               progress=None, on_branch=None, replay: bool = False, kernel: str | None = "auto",
+               max_points: int | dict = 24, step_check: int | None = 3, stops: dict | None = None) -> dict:
     """Trace the branches of the wall scene at ``links`` links (:data:`BRANCHES`): each from the
     orbit reached by :func:`periodic_orbit` from the straight start at its start h (simulate to
-    steady, then shooting; refined), then :func:`trace_branch` to its stop h in steps ``dh``.
+    steady, then shooting; refined), then :func:`trace_branch` (pseudo-arclength, the continuation
+    core) towards its stop h, first step ``dh``; every fold passed is checked by halving the time
+    step (:func:`fold_step_check` on the ``step_check``-th stable point before it; None: no check).
 
-    memo : a Memo (:func:`study_memo`) or None; starts : {branch: h_start} overrides;
-    options : OrbitOptions of the continuation steps (default: max_newton = 8, so that a failed
-    step past a fold costs at most 8 Newton iterations);
-    max_seconds : budget per branch; on_branch : callable(summary) after each branch (to save it);
+    memo : a Memo (:func:`study_memo`) or None; starts, stops : {branch: h} overrides of :data:`BRANCHES`;
+    options : OrbitOptions of the corrector (default: max_newton = 8);
+    max_points : points per branch (an int, or {branch: int}); max_seconds : budget per branch;
+    on_branch : callable(summary) after each branch (to save it);
     replay : build the summary from the memo only (compute nothing; see :func:`trace_branch`);
     kernel : the flow map's SBDF2 step (:class:`wavefamily.orbits.ChainSystem`; "auto": compiled where
     available, which knows the wall term; the orbits agree with numpy to rounding).
@@ -711,7 +727,8 @@ def wall_study(links: int, branches=("flat", "up", "down"), *, memo=None, end_dr
     Returns
     -------
     dict (JSON-able): links, end_drag, dh, branches: {name: {status, message, points: [...],
-    transitions: [...], end, start_simulation}} (points without their state vectors).
+    transitions: [...], end, start_simulation, last_vector}} (points without their state vectors);
+    the orbits past a branch's fold (its unstable side) under ``name + "_unstable"``.
     """
     from wavefamily.orbits.chain import ChainSystem, periodic_orbit
 
@@ -725,24 +742,32 @@ def wall_study(links: int, branches=("flat", "up", "down"), *, memo=None, end_dr
     def family_of_steps(h, M):
         return ChainSystem(wall_scene(links, h, end_drag), M, kernel=kernel)
 
+    # the starts are computed by periodic_orbit alone: keyed by its solvers' fingerprint, in the same folder
+    start_memo = (store.Memo(memo.folder, store.fingerprint(*START_MODULES)) if memo is not None
+                  and hasattr(memo, "folder") else memo)
+
     def memo_(k, fn):
-        return memo(k, fn) if memo is not None else fn()
+        return start_memo(k, fn) if start_memo is not None else fn()
 
     summary = {"links": links, "end_drag": end_drag, "dh": dh, "dh_min": dh_min, "integrator": "sbdf2",
-               "dt": wall_scene(links, 0.4, end_drag).run.dt, "branches": {}}
+               "dt": wall_scene(links, 0.4, end_drag).run.dt, "method": "pseudo-arclength (trace_branch)",
+               "branches": {}}
     for name in branches:
         h0, h1 = BRANCHES[name]
         if starts and name in starts:
             h0 = float(starts[name])
+        if stops and name in stops:
+            h1 = float(stops[name])
 
         def fn(h0=h0):
             o = periodic_orbit(wall_scene(links, h0, end_drag), raise_on_failure=False)
+            sim = o.info.get("simulation")
             o = refine_orbit(family_of_steps, h0, o)
             rec = point_record(h0, o)
-            rec["simulation"] = o.info.get("simulation")
+            rec["simulation"] = sim
             return rec
         k0 = {"what": "start", "links": links, "h": h0, "end_drag": end_drag}
-        if replay and (memo is None or not memo.path(k0).exists()):
+        if replay and (start_memo is None or not start_memo.path(k0).exists()):
             summary["branches"][name] = {"status": "no_start", "message": "replay: start not stored", "points": [],
                                          "transitions": [], "end": None, "last_vector": None}
             continue
@@ -752,13 +777,96 @@ def wall_study(links: int, branches=("flat", "up", "down"), *, memo=None, end_dr
             summary["branches"][name] = {"status": "no_start", "message": rec0["status"], "points": [],
                                          "transitions": [], "end": None}
             continue
+        mp = max_points.get(name, 24) if isinstance(max_points, dict) else max_points
         br = trace_branch(name, family_of_steps, _orbit_from_record(rec0), h0, h1, dh, memo=memo,
                           key={"links": links, "end_drag": end_drag, "h_start": h0}, options=opts, dh_min=dh_min,
-                          max_seconds=max_seconds, progress=say, replay=replay)
-        summary["branches"][name] = _branch_summary(br, rec0)
+                          max_points=mp, max_seconds=max_seconds, progress=say, replay=replay)
+        if step_check:
+            br = _with_step_checks(br, family_of_steps, step_check, memo, opts, replay, say)
+        summary["branches"].update(branch_summaries(br, rec0))
         if on_branch is not None:
             on_branch(summary)
     return summary
+
+
+def _with_step_checks(br: WallBranch, family_of_steps, k: int, memo, opts, replay, say) -> WallBranch:
+    """``br`` with every fold's Transition carrying its :func:`fold_step_check` (where it could be made)."""
+    from dataclasses import replace as _replace
+
+    out = []
+    for t in br.transitions:
+        if t.kind == "fold":
+            i = turn_index([p.h for p in br.points], br.direction)
+            stable = [p for p in (br.points[:i] if i is not None else br.points) if p.stable]
+            try:
+                chk = fold_step_check(family_of_steps, t, stable, k=k, memo=_ReplayMemo(memo) if replay and memo
+                                      is not None else memo, options=opts)
+            except BudgetExceeded:
+                chk = None
+            if chk is not None:
+                say(f"  {br.name}: step check: the fold moves by {chk['shift']:+.2e} at 2 M (to {chk['h_f_2M']:.8f}; "
+                    f"~{chk['h_f_dt0']:.8f} at dt -> 0)")
+                t = _replace(t, step_check=chk)
+        out.append(t)
+    end = next((t for t in out if t.kind == "fold"), br.end)
+    return _replace(br, transitions=tuple(out), end=end)
+
+
+def fold_step_check(family_of_steps, fold: Transition, stable_points, *, k: int = 3, memo=None,
+                    options: OrbitOptions | None = None) -> dict | None:
+    """The time step's shift of a fold located at fixed M: the k-th stable point before the fold
+    (``stable_points`` in branch order, M steps each) shot again with 2 M steps (and with M, by the
+    same method: :func:`shoot`'s undeflated multipliers), its critical real multiplier mu_c compared.
+    Near the fold h_f - h = c (1 - mu_c)^2 (the square-root law) with c from the M point, so the
+    fold moves by dh_f = c [(1 - mu_2M)^2 - (1 - mu_M)^2]; SBDF2 is second order, so dt -> 0 lies a
+    further dh_f / 3 on (Richardson).  Returns a dict (h, M, mu_M, mu_2M, P_M, P_2M, c, shift,
+    h_f_2M, h_f_dt0, status_2M, residual_2M) or None (fewer than k stable points, no real positive
+    multiplier, or a solve failed)."""
+    pts = [p for p in stable_points if p.steps]
+    if len(pts) < k or not math.isfinite(fold.h):
+        return None
+    p = pts[-k]
+    M, M2 = p.steps, 2 * p.steps
+    opts = options if options is not None else OrbitOptions(max_newton=12)
+
+    def shot(steps):
+        s1 = family_of_steps(p.h, M)
+        sysk = family_of_steps(p.h, steps)
+        x = p.vector if steps == M else sysk.start_vector(s1.physical(p.vector), p.T / steps)
+        o = shoot(sysk, x, p.T, options=opts, raise_on_failure=False)
+        return point_record(p.h, o, p.P / p.T if p.T else None)
+
+    def get(steps):
+        k_ = {"what": "fold_step_check", "h": round(p.h, 12), "steps": steps, "x": _digest(p.vector), "T": p.T}
+        return memo(k_, lambda: shot(steps)) if memo is not None else shot(steps)
+
+    r1, r2 = get(M), get(M2)
+    if r1["status"] not in ("converged", "trivial_multiplier_off") or r2["status"] not in ("converged",
+                                                                                        "trivial_multiplier_off"):
+        return None
+    mu1 = critical_value(np.array([complex(*z) for z in r1["mu"]]), "fold")[1].real
+    mu2 = critical_value(np.array([complex(*z) for z in r2["mu"]]), "fold")[1].real
+    if not (math.isfinite(mu1) and math.isfinite(mu2)) or mu1 >= 1:
+        return None
+    c = (fold.h - p.h) / (1 - mu1) ** 2
+    dh = c * ((1 - mu2) ** 2 - (1 - mu1) ** 2)
+    return {"h": p.h, "M": M, "M2": M2, "mu_M": mu1, "mu_2M": mu2, "P_M": r1["P"], "P_2M": r2["P"], "c": c,
+            "shift": dh, "h_f_2M": fold.h + dh, "h_f_dt0": fold.h + dh * 4 / 3, "status_2M": r2["status"],
+            "residual_2M": r2["residual"]}
+
+
+def branch_summaries(br: WallBranch, rec0) -> dict:
+    """The study's summaries of a traced branch: {name: the points up to its first fold, name +
+    "_unstable": the points past it (if any)}; see :func:`wall_study`."""
+    i = turn_index([p.h for p in br.points], br.direction) if br.end is not None and br.end.kind == "fold" else None
+    if i is None:
+        return {br.name: _branch_summary(br, rec0)}
+    from dataclasses import replace as _replace
+
+    before = _replace(br, points=br.points[:i])
+    after = _replace(br, name=br.name + "_unstable", points=br.points[i:], transitions=(), end=None,
+                     status="arclength", message=f"the orbits beyond the fold of {br.name!r} (pseudo-arclength)")
+    return {br.name: _branch_summary(before, rec0), after.name: _branch_summary(after, {"simulation": None})}
 
 
 def _branch_summary(br: WallBranch, rec0) -> dict:
