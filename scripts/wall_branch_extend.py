@@ -6,9 +6,9 @@
 BRANCH is a branch of wavefamily/orbits/wall_study_N{links}.json (flat, up, down).  Its last point's
 flow-map state is shot again at its h and steps (SBDF2, the compiled step where available; this
 checks the stored orbit: the residual must come out at the tolerance), then
-:func:`wavefamily.orbits.wall.trace_branch` continues it to H_STOP in steps --dh: crossings of the
-unit circle located by brentq on the critical multiplier (to 1e-5), an end (no orbit beyond a point)
-fitted to the fold's square-root law.  Every step is a memo in OUT/N{links}/memo (wavefamily.store,
+:func:`wavefamily.orbits.wall.trace_branch` continues it towards H_STOP (pseudo-arclength by the
+continuation core, first step --dh): crossings of the unit circle located by the core's bifurcation
+detector (to 1e-5), a fold by its fold detector, the orbits past a fold stored as BRANCH_unstable.  Every step is a memo in OUT/N{links}/memo (wavefamily.store,
 the study's memo: a killed run resumes).  The branch (old points, then the new ones) is written to
 OUT/N{links}/extend_{BRANCH}.json; with --commit it replaces the branch in the committed study
 (wavefamily/orbits/wall_study_N{links}.json, sealed, with the solver fingerprint).
@@ -78,7 +78,8 @@ def main(argv=None):
     br = wall.trace_branch(a.branch, family_of_steps, o0, last["h"], a.h_stop, a.dh, memo=memo,
                            key={"links": a.links, "end_drag": a.end_drag, "h_start": last["h"], "extend": True},
                            options=opts, dh_min=a.dh_min, max_seconds=a.max_hours * 3600, progress=say)
-    new = wall._branch_summary(br, {"simulation": old.get("start_simulation")})
+    parts = wall.branch_summaries(br, {"simulation": old.get("start_simulation")})
+    new = parts[a.branch]
     merged = dict(new)
     merged["points"] = old["points"] + new["points"][1:]
     merged["transitions"] = old.get("transitions", []) + new["transitions"]
@@ -87,7 +88,8 @@ def main(argv=None):
     print(json.dumps({k: v for k, v in merged.items() if k not in ("last_vector",)}, indent=1))
     if a.commit:
         summ = dict(committed["summary"])
-        summ["branches"] = {**summ["branches"], a.branch: merged}
+        summ["branches"] = {**summ["branches"], a.branch: merged,
+                            **{k: v for k, v in parts.items() if k != a.branch}}  # the side past a fold
         store.write_json(path, {"summary": summ, "created": store.utc_now(), "environment": store.environment(),
                                 "solver_fingerprint": store.fingerprint(*wall.SOLVER_MODULES),
                                 "made_by": (committed.get("made_by", "") + "; scripts/wall_branch_extend.py "

@@ -136,41 +136,26 @@ def main(argv=None):
 
 
 def step_check(a, recs, trans, memo, key, omega0, opts):
-    """The step's shift of the fold: the K-th stable point before the fold shot again with 2 M steps.
-    Near the fold h_f - h = c (1 - mu_c)^2 (the square-root law); c from the M branch at that point, so
-    the change of the critical multiplier mu_c moves the fold by dh_f = c [(1 - mu_2M)^2 - (1 - mu_M)^2];
-    SBDF2 is second order, so dt -> 0 lies a further dh_f / 3 on (Richardson)."""
+    """The step's shift of the fold: :func:`wavefamily.orbits.wall.fold_step_check` on the K-th stable
+    point before the fold (shot again with 2 M steps; the square-root law turns the change of the
+    critical multiplier into a shift of h_f; SBDF2 second order: dt -> 0 a further shift / 3 on)."""
     folds = [t for t in trans if t.kind == "fold"]
     if not folds:
         print("step check: no fold")
         return
-    h_f = folds[0].h
-    stable = [r for r in recs if r["stability"] == "stable"]
-    r = stable[-a.step_check]
-    mu_M = wall.critical_value(np.array([complex(*z) for z in r["mu"]]), "fold")[1].real
-    M2 = 2 * a.steps
-    s1 = ChainSystem(wall.wall_scene(a.links, r["h"], a.end_drag), a.steps, kernel=a.kernel)
-    s2 = ChainSystem(wall.wall_scene(a.links, r["h"], a.end_drag), M2, kernel=a.kernel)
+    stable = [wall._point(r) for r in recs if r["stability"] == "stable"]
 
-    def fn():
-        x = s2.start_vector(s1.physical(np.asarray(r["vector"])), r["T"] / M2)
-        o = shoot(s2, x, r["T"], options=OrbitOptions(max_newton=12), raise_on_failure=False)
-        return wall.point_record(r["h"], o, omega0)
-    rec2 = memo({"what": "step_check", "h": r["h"], "steps2": M2, **key}, fn)
-    mu_2M = wall.critical_value(np.array([complex(*z) for z in rec2["mu"]]), "fold")[1].real
-
-    def fn1():  # the same multiplier computation (shoot's, undeflated) at M, from the branch point
-        o = shoot(s1, np.asarray(r["vector"]), r["T"], options=OrbitOptions(max_newton=12), raise_on_failure=False)
-        return wall.point_record(r["h"], o, omega0)
-    rec1 = memo({"what": "step_check", "h": r["h"], "steps1": a.steps, **key}, fn1)
-    print(f"  (the branch's deflated mu_c at M: {mu_M:.8f}; shoot's undeflated at M: ", end="")
-    mu_M = wall.critical_value(np.array([complex(*z) for z in rec1["mu"]]), "fold")[1].real
-    print(f"{mu_M:.8f}: their difference is the multipliers' own error)")
-    c = (h_f - r["h"]) / (1 - mu_M) ** 2
-    dh = c * ((1 - mu_2M) ** 2 - (1 - mu_M) ** 2)
-    print(f"step check at h = {r['h']:.10f}: mu_c = {mu_M:.8f} (M = {a.steps}), {mu_2M:.8f} (M = {M2}, "
-          f"{rec2['status']}, residual {rec2['residual']:.2e}, P' {r['P']:.9f} -> {rec2['P']:.9f}); "
-          f"c = {c:.5g}: the fold moves by {dh:+.2e} to {h_f + dh:.8f} at 2 M, ~{h_f + dh * 4 / 3:.8f} at dt -> 0")
+    def family_of_steps(h, M):
+        return ChainSystem(wall.wall_scene(a.links, h, a.end_drag), M, kernel=a.kernel)
+    chk = wall.fold_step_check(family_of_steps, folds[0], stable, k=a.step_check, memo=memo,
+                               options=OrbitOptions(max_newton=12))
+    if chk is None:
+        print("step check: not possible (too few stable points or a failed solve)")
+        return
+    print(f"step check at h = {chk['h']:.10f}: mu_c = {chk['mu_M']:.8f} (M = {chk['M']}), {chk['mu_2M']:.8f} "
+          f"(M = {chk['M2']}, {chk['status_2M']}, residual {chk['residual_2M']:.2e}, P' {chk['P_M']:.9f} -> "
+          f"{chk['P_2M']:.9f}); c = {chk['c']:.5g}: the fold moves by {chk['shift']:+.2e} to {chk['h_f_2M']:.8f} "
+          f"at 2 M, ~{chk['h_f_dt0']:.8f} at dt -> 0")
 
 
 def commit(a, recs, trans, br):

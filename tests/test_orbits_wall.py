@@ -12,8 +12,9 @@ from _orbit_toys import mobius, transverse
 from wavefamily import store
 from wavefamily._validate import ValidationError
 from wavefamily.orbits import ODESystem, OrbitOptions, shoot
-from wavefamily.orbits.wall import (Transition, WallPoint, critical_value, crossings, fit_fold, locate_crossing,
-                                    point_record, refine_orbit, trace_branch)
+from wavefamily.orbits.wall import (Transition, WallBranch, WallPoint, branch_summaries, critical_value, crossings,
+                                    fit_fold, fold_step_check, locate_crossing, point_record, refine_orbit,
+                                    trace_branch, turn_index)
 
 
 def _transverse(mu, kind, steps=100):
@@ -93,43 +94,100 @@ def test_refine_orbit_until_trivial_multiplier_is_one():
 
 @pytest.mark.parametrize("kind", ["branch_point", pytest.param("torus", marks=pytest.mark.slow),
                                   pytest.param("period_doubling", marks=pytest.mark.slow)])
-def test_trace_branch_locates_crossing_by_brentq(kind):
-    """Traced from mu = 0.8 to 1.3 in steps 0.25, the crossing at mu = 1 (exact: |exp(2 pi (mu - 1))| = 1)
-    is found, named and located by brentq to the requested 1e-5, its stated error bounding the true one."""
+def test_trace_branch_locates_crossing(kind, tmp_path):
+    """Traced from mu = 0.8 to 1.3 (first step 0.25) by the continuation core (trace_branch wraps
+    arclength_branch), the crossing at mu = 1 (exact: |exp(2 pi (mu - 1))| = 1) is found, named and
+    located by the core's bifurcation detector to the requested 1e-5, its stated error bounding the
+    true one.  A replay from the memo (compute nothing) gives the same branch."""
     fam = lambda mu, M: _transverse(mu, kind, M)  # noqa: E731
     x0 = [1.05, 0.0, 0.0] + ([0.0] if kind != "branch_point" else [])
     o0 = shoot(fam(0.8, 100), x0, 6.0)
-    br = trace_branch("test", fam, o0, 0.8, 1.3, 0.25, locate_tol=1e-5)
-    assert br.status == "done"
+    memo = store.Memo(tmp_path, "test")
+    br = trace_branch("test", fam, o0, 0.8, 1.3, 0.25, locate_tol=1e-5, memo=memo)
+    assert br.status == "done" and br.end is None
     assert [t.kind for t in br.transitions] == [kind]
     t = br.transitions[0]
     assert t.located and t.error <= 1e-5
     assert abs(t.h - 1.0) <= t.error + 1e-9 and abs(t.h - 1.0) <= 1e-5
     assert abs(abs(t.multiplier) - 1.0) <= 1e-3  # at the nearest evaluated point, within ~1e-5 * 2 pi of the circle
     assert list(br.stable) == [p.h < 1.0 for p in br.points]
+    assert br.points[0].h == 0.8 and abs(br.points[-1].h - 1.3) <= 1e-12  # landed on h_stop
+    memo2 = store.Memo(tmp_path, "test")
+    br2 = trace_branch("test", fam, o0, 0.8, 1.3, 0.25, locate_tol=1e-5, memo=memo2, replay=True)
+    assert memo2.misses == 0 and list(br2.hs) == list(br.hs) and br2.transitions[0].h == t.h
+    empty = trace_branch("test", fam, o0, 0.8, 1.3, 0.25, memo=store.Memo(tmp_path / "none", "test"), replay=True)
+    assert empty.status == "budget" and empty.points == ()  # replay of nothing computes nothing
 
 
 @pytest.mark.slow
-def test_trace_branch_fold_by_sqrt_law_and_resume(tmp_path):
-    """The outer cycle continued down in mu ends at the fold mu = -1 (no orbit beyond): the end is
-    named a fold and fitted to the sqrt law within its stated error; P_f = pi (exact).  A second run
-    on the same memo folder recomputes nothing and gives the same numbers (the study resumes)."""
+def test_trace_branch_through_fold_and_resume(tmp_path):
+    """The outer cycle r^2 = 1 + e continued down in mu passes the fold mu = -1 (the core's fold
+    detector; error fold_error) and comes back along the inner cycle r^2 = 1 - e, unstable with
+    multiplier exp(4 e (1 - e) T) > 1; P_f = pi (exact).  A second run on the same memo folder
+    recomputes nothing and gives the same numbers (the study resumes)."""
     fam = lambda mu, M: _fold_family(mu, M)  # noqa: E731
     mu0 = -0.96
     s0 = 1 + math.sqrt(1 + mu0)
     o0 = shoot(fam(mu0, 100), [math.sqrt(s0), 0.0], 2 * math.pi / (1 + s0))
     memo = store.Memo(tmp_path, "test")
     opts = OrbitOptions(max_newton=8)
-    br = trace_branch("outer", fam, o0, mu0, -1.1, 0.02, memo=memo, options=opts, dh_min=1e-4)
+    br = trace_branch("outer", fam, o0, mu0, -1.1, 0.02, memo=memo, options=opts, dh_min=1e-4, max_points=14)
     assert br.status == "ended" and br.end is not None and br.end.kind == "fold"
     # RK4 (100 steps) moves the cycle by ~1e-6 (test_orbits_continuation): the fold by as much
     assert abs(br.end.h + 1.0) <= br.end.error + 1e-5
-    assert abs(br.end.P - math.pi) <= 1e-2  # P = 2 pi/(2 + e) = pi - (pi/4) e + ...: 3-term fit from e >= 0.01
-    assert min(br.hs) > -1.0
+    assert abs(br.end.P - math.pi) <= 1e-2  # the period at the located point; P = pi - (pi/4) e + ...
+    assert min(br.hs) > -1.0 - 1e-5
+    i = turn_index(br.hs, -1.0)
+    assert i is not None and all(p.stable for p in br.points[:i - 1]) and not any(p.stable for p in br.points[i + 1:])
+    # the inner cycle: r^2 = 1 - e, e = sqrt(1 + mu) (exact; RK4 at 100 steps: ~1e-6)
+    for p in br.points[i + 1:]:
+        assert abs(p.vector[0] ** 2 + p.vector[1] ** 2 - (1 - math.sqrt(1 + p.h))) <= 1e-4
     memo2 = store.Memo(tmp_path, "test")
-    br2 = trace_branch("outer", fam, o0, mu0, -1.1, 0.02, memo=memo2, options=opts, dh_min=1e-4)
+    br2 = trace_branch("outer", fam, o0, mu0, -1.1, 0.02, memo=memo2, options=opts, dh_min=1e-4, max_points=14)
     assert memo2.misses == 0 and memo2.hits > 0
     assert br2.end.h == br.end.h and list(br2.hs) == list(br.hs)
+
+
+def test_fold_step_check_on_the_exact_fold():
+    """fold_step_check on the outer cycle of r' = r (mu + 2 r^2 - r^4) near its fold mu = -1 (exact):
+    the critical multiplier is exp(sigma T) with sigma = -4 e (1 + e), T = 2 pi / (2 + e); from the
+    point mu = -0.99 (e = 0.1) the square-root law h_f - h = c (1 - mu_c)^2 with the fold at its exact
+    place, then M -> 2 M: RK4 at 100 steps has the multiplier to ~1e-5, so the fold moves by
+    c * 2 (1 - mu_c) * 1e-5 ~ 3e-7 (<= 1e-6 asserted: small against the study's 1e-5 tolerance)."""
+    fam = lambda mu, M: _fold_family(mu, M)  # noqa: E731
+    pts = []
+    for mu in (-0.97, -0.98, -0.99):
+        e = math.sqrt(1 + mu)
+        o = shoot(fam(mu, 100), [math.sqrt(1 + e), 0.0], 2 * math.pi / (2 + e))
+        pts.append(WallPoint.from_record(point_record(mu, o)))
+    fold = Transition("fold", -1.0, 1e-9, (-1.0, -0.99), complex(1.0), math.pi, True, "exact")
+    chk = fold_step_check(fam, fold, pts, k=1)
+    e = 0.1
+    mu_exact = math.exp(-4 * e * (1 + e) * 2 * math.pi / (2 + e))
+    assert chk["M"] == 100 and chk["M2"] == 200 and chk["h"] == -0.99
+    # RK4 at T/100 = 0.03: the multiplier is off by ~1e-5 (measured 1.03e-5); fourth order: 2 M is ~16x closer (8x asserted)
+    err1, err2 = abs(chk["mu_M"] - mu_exact), abs(chk["mu_2M"] - mu_exact)
+    assert err1 <= 2e-5 and err2 <= err1 / 8
+    assert abs(chk["shift"]) <= 1e-6 and abs(chk["h_f_2M"] + 1.0) <= 1e-6
+    assert fold_step_check(fam, fold, pts, k=4) is None  # fewer stable points than k
+
+
+def test_branch_summaries_split_at_the_fold():
+    """A branch traced up that turns at a fold: the points up to the turn are the branch, those
+    past it ``name_unstable``; the fold is the branch's end."""
+    mk = lambda h, st: WallPoint(h=h, P=1.0, T=1.0, steps=10, mu=np.array([0.5 if st else 1.5], complex),  # noqa: E731
+                                 trivial_error=0.0, residual=0.0, status="converged",
+                                 stability="stable" if st else "unstable", flatness=0.0, vector=np.zeros(2))
+    pts = (mk(0.1, 1), mk(0.2, 1), mk(0.25, 1), mk(0.24, 0), mk(0.2, 0))
+    fold = Transition("fold", 0.251, 1e-9, (0.25, 0.251), complex(1.0), 1.0, True, "test", "b")
+    br = WallBranch("b", 1.0, pts, (fold,), "ended", "fold", fold)
+    assert turn_index([p.h for p in pts], 1.0) == 3 and turn_index([0.1, 0.2], 1.0) is None
+    out = branch_summaries(br, {"simulation": None})
+    assert sorted(out) == ["b", "b_unstable"]
+    assert [q["h"] for q in out["b"]["points"]] == [0.1, 0.2, 0.25] and out["b"]["end"]["kind"] == "fold"
+    assert [q["h"] for q in out["b_unstable"]["points"]] == [0.24, 0.2] and out["b_unstable"]["transitions"] == []
+    none = WallBranch("b", 1.0, pts[:3], (), "done", "reached", None)
+    assert list(branch_summaries(none, {})) == ["b"]
 
 
 def test_locate_crossing_without_sign_change_is_not_located():

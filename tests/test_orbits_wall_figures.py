@@ -35,7 +35,7 @@ def _summary(h_low, h_high, err=1e-5):
 def test_wall_multipliers_verdicts_from_located_numbers(monkeypatch, tmp_path, h_low, h_high, agree):
     from wavefamily.orbits import wall
 
-    monkeypatch.setattr(wall, "load_study", lambda N, folder=None: _summary(h_low, h_high))
+    monkeypatch.setattr(wall, "load_study", lambda N, folder=None: _summary(h_low, h_high) if N == 64 else None)
     data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None, fingerprint="t"))
     low, high = [c for c in data.comparisons if c.statement.startswith("h ~ ")]
     assert (low.agrees, high.agrees) == agree  # |h - paper| <= 1e-5 + H_TOL (0.01)
@@ -65,7 +65,7 @@ def test_wall_figures_render(monkeypatch, tmp_path):
     from wavefamily.figures import wall_period_vs_h as wp
     from wavefamily.orbits import wall
 
-    monkeypatch.setattr(wall, "load_study", lambda N, folder=None: _summary(0.38, 0.41))
+    monkeypatch.setattr(wall, "load_study", lambda N, folder=None: _summary(0.38, 0.41) if N == 64 else None)
     data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None, fingerprint="t"))
     wm.plot(data, tmp_path / "wm")
     assert (tmp_path / "wm.png").stat().st_size > 0

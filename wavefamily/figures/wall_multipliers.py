@@ -22,7 +22,8 @@ NAME = "wall_multipliers"
 PAPER_LABEL = None
 TITLE = "Floquet multipliers of the wall scene's orbits along h: the transitions as bifurcations"
 
-BRANCH_IDS = {"flat": 0, "up": 1, "down": 2, "up_unstable": 3, "flat_unstable": 4}  # *_unstable: beyond a fold
+BRANCH_IDS = {"flat": 0, "up": 1, "down": 2, "up_unstable": 3, "flat_unstable": 4,
+              "down_unstable": 5}  # *_unstable: beyond a fold
 KIND_IDS = {"fold": 0, "branch_point": 1, "period_doubling": 2, "torus": 3, "none": 4}
 H_TOL = 0.01  # "h ~ 0.385": the paper's h read as +- 0.01 (as in Fig. WallPeriodVSh), on top of our error
 
@@ -56,8 +57,8 @@ def verdicts(num: dict) -> dict:
 
 
 def params(level: str) -> dict:
-    if level == "quick":
-        return {"links": [64], "source": "committed"}
+    if level == "quick":  # the committed studies (a chain size without one is left out)
+        return {"links": [64, 128], "source": "committed"}
     # the study takes hours at 64 links and more at 128 on this machine: the figure reads the committed
     # studies at both levels (with their solver fingerprints checked, see meta["provenance"]); the study
     # itself runs in scripts/wall_bifurcations.py (resumable) or with source="compute" in params

@@ -53,31 +53,33 @@ def verdicts(num: dict) -> dict:
 def params(level: str) -> dict:
     if level == "quick":
         return {"links": 64, "h_up": [0.3, 0.38, 0.42, 0.5], "integrator": "sbdf2", "dt": 0.05, "t_max": 800.0,
-                "window": 100.0, "rtol": 1e-3, "seed": 0, "orbits": "committed"}
+                "window": 100.0, "rtol": 1e-3, "seed": 0, "orbits": "committed", "orbit_links": [64, 128]}
     fine = [round(0.36 + 0.005 * i, 3) for i in range(19)]  # 0.36 .. 0.45 every 0.005
     coarse = [round(0.05 * i, 2) for i in range(1, 8)] + [0.5, 0.55, 0.6]
     return {"links": 128, "h_up": sorted(set(coarse + fine)), "integrator": "sbdf2", "dt": 0.02,
             "t_max": 6000.0, "window": 150.0, "rtol": 1e-4, "seed": 0,
-            "orbits": "committed"}  # the orbit study takes hours: scripts/wall_bifurcations.py (Fig. wall_multipliers)
+            "orbits": "committed", "orbit_links": [64, 128]}  # the orbit study takes hours: scripts/wall_bifurcations.py (Fig. wall_multipliers)
 
 
 def _orbit_tables(p: dict, ctx) -> dict:
-    """The branches of the wall scene's orbits at p["links"] (wall_multipliers.studies): tables
-    ``branches`` (branch id, h, P', stable, flatness) and ``bifurcations`` (branch, kind id, h, error, P')."""
+    """The branches of the wall scene's orbits at ``p["orbit_links"]`` (default [p["links"]]) links
+    (wall_multipliers.studies): tables ``branches`` (links, branch id, h, P', stable, flatness) and
+    ``bifurcations`` (links, branch, kind id, h, error, P')."""
     from wavefamily.figures import wall_multipliers as wm
 
     src = p.get("orbits", "committed")
-    st = wm.studies({"links": [p["links"]], "source": src, "dh": 0.01, "dh_min": 1.5e-5}, ctx)
-    br = {k: [] for k in ("branch", "h", "P", "stable", "flatness")}
-    bf = {k: [] for k in ("branch", "kind", "h", "error", "P")}
-    for s in st.values():
+    st = wm.studies({"links": list(p.get("orbit_links", [p["links"]])), "source": src, "dh": 0.01,
+                     "dh_min": 1.5e-5}, ctx)
+    br = {k: [] for k in ("links", "branch", "h", "P", "stable", "flatness")}
+    bf = {k: [] for k in ("links", "branch", "kind", "h", "error", "P")}
+    for N, s in st.items():
         for name, b in s["branches"].items():
             for q in b["points"]:
-                for col, val in zip(br, (wm.BRANCH_IDS[name], q["h"], q["P"], q["stability"] == "stable",
+                for col, val in zip(br, (N, wm.BRANCH_IDS[name], q["h"], q["P"], q["stability"] == "stable",
                                          q["flatness"])):
                     br[col].append(float(val))
             for t in b["transitions"]:
-                for col, val in zip(bf, (wm.BRANCH_IDS[name], wm.KIND_IDS[t["kind"]], t["h"], t["error"], t["P"])):
+                for col, val in zip(bf, (N, wm.BRANCH_IDS[name], wm.KIND_IDS[t["kind"]], t["h"], t["error"], t["P"])):
                     bf[col].append(float(val))
     return {"branches": {k: np.array(v, dtype=float) for k, v in br.items()},
             "bifurcations": {k: np.array(v, dtype=float) for k, v in bf.items()}}
@@ -170,25 +172,31 @@ def plot(data: FigureData, stem) -> None:
     fig, (a, b) = plt.subplots(2, 1, figsize=(6.5, 7), sharex=True)
     ob = data.tables.get("branches")
     names = {v: k for k, v in BRANCH_IDS.items()}
-    colours = {"flat": "green", "up": "purple", "down": "purple", "up_unstable": "purple", "flat_unstable": "green"}
+    colours = {"flat": "green", "up": "purple", "down": "purple", "up_unstable": "purple", "flat_unstable": "green",
+               "down_unstable": "purple"}
     if ob is not None and ob["h"].size:
-        for bid in sorted(set(ob["branch"].astype(int))):
-            sel = ob["branch"] == bid
+        lk = ob["links"] if "links" in ob else np.full(ob["h"].size, data.meta.get("links", 0), dtype=float)
+        for N, bid in sorted({(int(n), int(b_)) for n, b_ in zip(lk, ob["branch"])}):
+            sel = (ob["branch"] == bid) & (lk == N)
             h, P, st, fl = ob["h"][sel], ob["P"][sel], ob["stable"][sel], ob["flatness"][sel]
             o = np.argsort(h)
             h, P, st, fl = h[o], P[o], st[o], fl[o]
+            lw = 1.8 if N >= 128 else 0.9  # 128 links thick, 64 thin
             for i in range(len(h) - 1):  # solid where both ends are stable, dashed otherwise
                 ls = "-" if st[i] and st[i + 1] else "--"
-                a.plot(h[i:i + 2], P[i:i + 2], ls, color=colours[names[bid]], lw=1.4)
-                b.plot(h[i:i + 2], fl[i:i + 2], ls, color=colours[names[bid]], lw=1.0)
-            a.plot([], [], "-", color=colours[names[bid]], label=f"orbits: {names[bid]} (dashed: unstable)")
+                a.plot(h[i:i + 2], P[i:i + 2], ls, color=colours[names[bid]], lw=lw)
+                b.plot(h[i:i + 2], fl[i:i + 2], ls, color=colours[names[bid]], lw=lw * 0.7)
+            if not names[bid].endswith("_unstable"):
+                a.plot([], [], "-", color=colours[names[bid]], lw=lw,
+                       label=f"orbits, {N} links: {names[bid]} (dashed: unstable)")
         bf = data.tables["bifurcations"]
+        bl = bf["links"] if "links" in bf else np.full(bf["h"].size, data.meta.get("links", 0), dtype=float)
         kinds = {v: k for k, v in KIND_IDS.items()}
         for i in range(bf["h"].size):
             if not np.isfinite(bf["P"][i]):
                 continue
-            a.plot(bf["h"][i], bf["P"][i], "k*", ms=9)
-            a.annotate(f"{kinds[int(bf['kind'][i])].replace('_', ' ')}\nh = {bf['h'][i]:.5f}",
+            a.plot(bf["h"][i], bf["P"][i], "k*" if bl[i] >= 128 else "k^", ms=9 if bl[i] >= 128 else 6)
+            a.annotate(f"{kinds[int(bf['kind'][i])].replace('_', ' ')} ({int(bl[i])})\nh = {bf['h'][i]:.5f}",
                        (bf["h"][i], bf["P"][i]), textcoords="offset points", xytext=(5, 5), fontsize=7)
     for d, mk, col, lab in ((1, "o", "blue", "sweep h up"), (-1, "x", "red", "sweep h down")):
         sel = t["direction"] == d

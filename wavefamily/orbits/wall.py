@@ -2,33 +2,35 @@
 
 The chain of ``paper_scene(N, h, wall=True)`` (Eq. microtubule with Eq. wallforce, the wall the
 y-z plane, normal i) has periodic orbits in the lab frame.  This module traces its branches in
-h = alpha with their Floquet multipliers, by calls of the existing API only
-(:func:`wavefamily.orbits.periodic_orbit` for a start, :func:`wavefamily.orbits.continuation.continue_orbits`
-for every step in h, :func:`wavefamily.orbits.shoot` to refine a point), and locates where each
-branch ends or changes stability:
+h = alpha with their Floquet multipliers, by calls of the existing API only:
+:func:`wavefamily.orbits.periodic_orbit` for a start, and **one way to trace a branch**: the
+continuation core's pseudo-arclength (:func:`wavefamily.continuation.orbits.continue_orbit_branch`,
+called by :func:`arclength_branch`; :func:`trace_branch` is a thin wrapper of it that makes the two
+start points), which goes through folds and locates every special point with the core's detectors:
 
+* a **fold** (saddle-node of cycles: dh/ds changes sign, a real multiplier through +1 there):
+  Brent on h(s) to ``fold_tol`` in arclength, the error in h from :func:`fold_error`; checked by
+  halving the time step (:func:`fold_step_check`);
 * a **branch point** / **period doubling** / **torus** (a real multiplier through +1 with the
-  branch continuing, a real one through -1, a complex pair through the unit circle) between two
-  points of a branch is located as the scalar root of the test function
-  ``g(h) = mu_c(h) - 1`` (:func:`critical_value`) by ``scipy.optimize.brentq``, each evaluation
-  one shooting solve from the nearer end of the bracket;
-* a **fold** (the corrector finds no orbit beyond the last point, the critical real multiplier
-  going to +1) is located by fitting the approach of the critical multiplier and of P' to the
-  generic square-root law, from the points close to it (:func:`fit_fold`): with the Floquet
-  exponent sigma = log(mu_c) / T of the critical multiplier, h(sigma) = h_f + a sigma^2 + b
-  sigma^3 (smooth through the fold, where sigma = 0), and P'(h) = P_f + c sqrt(h_f - h) + d (h_f - h);
-  the stated error is the spread of h_f between fits on different point subsets and orders.
+  branch continuing, a real one through -1, a complex pair through the unit circle): a sign change
+  of the deflated multipliers' test function of that class, located by Illinois to 1e-5 in h.
 
-**The steps are refined** until the trivial multiplier is 1 to ``trivial_tol`` = 1e-6
-(:func:`refine_orbit`: M -> 2 M steps, at most ``max_refine`` times): on orbits whose beads enter
-the wall zone x < 0 Eq. wallforce switches on as x^2, and the SBDF2 map at dt = 0.02 leaves the
-trivial multiplier at 1 + 3e-6 (docs/orbits.md); at dt = 0.01 it is 1 - 3e-7.
+:func:`locate_crossing` (brentq on g(h) = mu_c(h) - 1, :func:`critical_value`) and :func:`fit_fold`
+(the square-root law fitted to the approach of a fold: h(sigma) = h_f + a sigma^2 + b sigma^3 in the
+Floquet exponent sigma = log(mu_c) / T) remain as independent tools (e.g. the comparison in
+``scripts/wall_fold_arclength.py``); no branch is traced by them.
 
-Results are stored through :mod:`wavefamily.store` (one memo per step of a branch and per
-evaluation of a location), so a killed study resumes losing at most the solve in progress.  The
-memos are keyed by the study's inputs and the source fingerprint of the solvers
-(``wavefamily.orbits.chain``, ``wavefamily.orbits.continuation`` and their closure; see
-:data:`SOLVER_MODULES`), not of this module: an edit of the analysis here does not recompute
+**The steps are refined** at a branch's start until the trivial multiplier is 1 to ``trivial_tol``
+= 1e-6 (:func:`refine_orbit`: M -> 2 M steps, at most ``max_refine`` times), and the branch is
+traced at that M: on orbits whose beads enter the wall zone x < 0 Eq. wallforce switches on as x^2,
+and the SBDF2 map at dt = 0.02 leaves the trivial multiplier at 1 + 3e-6 (docs/orbits.md); at
+dt = 0.01 it is 1 - 3e-7.
+
+Results are stored through :mod:`wavefamily.store` (the starts, and every solve and multiplier
+computation of a branch), so a killed study resumes losing at most the solve in progress.  The
+memos are keyed by the study's inputs and the source fingerprint of the solvers (the starts:
+:data:`START_MODULES`; the branches: :data:`SOLVER_MODULES`, the shooting and the continuation
+core, with their closure), not of this module: an edit of the analysis here does not recompute
 the orbits.
 
 The free-end drag model is the scene's ``filament.end_drag`` (default "half": nu b / 2 on the
@@ -50,7 +52,8 @@ from wavefamily.orbits.core import OrbitKind, OrbitOptions, OrbitStatus, Periodi
 
 __all__ = ["WallPoint", "Transition", "WallBranch", "wall_scene", "refine_orbit", "critical_value",
            "crossings", "fit_fold", "locate_crossing", "trace_branch", "point_record", "wall_study", "load_study",
-           "study_memo", "SOLVER_MODULES", "START_MODULES", "ARCLENGTH_MODULES", "turn_index", "fold_step_check", "CROSSING_KINDS", "BRANCHES", "STUDY_FILE", "arclength_branch",
+           "study_memo", "SOLVER_MODULES", "START_MODULES", "ARCLENGTH_MODULES", "turn_index", "fold_step_check",
+           "branch_summaries", "CROSSING_KINDS", "BRANCHES", "STUDY_FILE", "arclength_branch",
            "fold_error"]
 
 #: the solvers of a branch's start (periodic_orbit from the straight start, refined): its memo's fingerprint
@@ -832,7 +835,8 @@ def fold_step_check(family_of_steps, fold: Transition, stable_points, *, k: int 
     def shot(steps):
         s1 = family_of_steps(p.h, M)
         sysk = family_of_steps(p.h, steps)
-        x = p.vector if steps == M else sysk.start_vector(s1.physical(p.vector), p.T / steps)
+        x = (sysk.start_vector(s1.physical(p.vector), p.T / steps) if steps != M and hasattr(sysk, "start_vector")
+             else p.vector)
         o = shoot(sysk, x, p.T, options=opts, raise_on_failure=False)
         return point_record(p.h, o, p.P / p.T if p.T else None)
 
