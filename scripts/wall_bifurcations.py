@@ -54,6 +54,7 @@ def main(argv=None):
                     "steps (the time step's shift of the fold; 0: none)")
     ap.add_argument("--commit", action="store_true", help="merge the summary into wavefamily/orbits/")
     ap.add_argument("--replay", action="store_true", help="compute nothing: the summary of what is stored")
+    ap.add_argument("--table", action="store_true", help="print the summary as markdown tables (points, special points)")
     a = ap.parse_args(argv)
     out = Path(a.out) / f"N{a.links}"
     out.mkdir(parents=True, exist_ok=True)
@@ -83,7 +84,32 @@ def main(argv=None):
                               starts=starts, stops=stops, max_seconds=a.max_hours * 3600, progress=say, on_branch=save,
                               replay=a.replay, max_points=a.max_points, step_check=a.step_check or None)
     save(summary)
-    print(json.dumps(summary, indent=1))
+    if a.table:
+        print(markdown(summary))
+    else:
+        print(json.dumps(summary, indent=1))
+
+
+def markdown(summary) -> str:
+    """The study's points and special points as markdown tables (docs/orbits.md)."""
+    out = ["| branch | h | P' | M | leading non-trivial multipliers | stability | flatness |", "|---|---|---|---|---|---|---|"]
+    for name, b in summary["branches"].items():
+        for q in b["points"]:
+            mu = sorted((complex(*m) for m in q["mu"]), key=lambda z: -abs(z))[:2]
+            ms = ", ".join(f"{z.real:.4f}" + (f"{z.imag:+.4f}i" if abs(z.imag) > 1e-9 else "") for z in mu)
+            out.append(f"| {name} | {q['h']:.8g} | {q['P']:.8g} | {q['steps']} | {ms} | {q['stability']} | "
+                       f"{q['flatness']:.3g} |")
+    out += ["", "| branch | kind | h | error | P' | multiplier | step check (shift at 2 M; h_f at dt -> 0) |",
+            "|---|---|---|---|---|---|---|"]
+    for name, b in summary["branches"].items():
+        for t in b["transitions"]:
+            chk = t.get("step_check")
+            cs = (f"{chk['shift']:+.2e} (mu_c {chk['mu_M']:.5f} -> {chk['mu_2M']:.5f} at h = {chk['h']:.7g}); "
+                  f"{chk['h_f_dt0']:.7f}" if chk else "-")
+            m = complex(*t["multiplier"])
+            out.append(f"| {name} | {t['kind']} | {t['h']:.9f} | {t['error']:.2g} | {t['P']:.7g} | "
+                       f"{m.real:.4f}{m.imag:+.4f}i | {cs} |")
+    return "\n".join(out)
 
 
 if __name__ == "__main__":

@@ -882,7 +882,14 @@ def _branch_summary(br: WallBranch, rec0) -> dict:
             "transitions": [t.record() for t in br.transitions],
             "end": br.end.record() if br.end is not None else None,
             # the last point's flow-map state (to restart there, e.g. a time-stepping check of the end)
-            "last_vector": [float(v) for v in br.points[-1].vector] if br.points else None}
+            "last_vector": [float(v) for v in br.points[-1].vector] if br.points else None,
+            # the last stable point's (its index in points, and its state)
+            **_last_stable(br.points)}
+
+
+def _last_stable(points) -> dict:
+    i = next((j for j in range(len(points) - 1, -1, -1) if points[j].stable), None)
+    return {"last_stable_index": i, "last_stable_vector": None if i is None else [float(v) for v in points[i].vector]}
 
 
 def load_study(links: int, folder=None) -> dict | None:
