@@ -71,3 +71,27 @@ def test_wall_figures_render(monkeypatch, tmp_path):
     assert (tmp_path / "wm.png").stat().st_size > 0
     orbits = wp._orbit_tables(wp.params("quick"), Context("t", tmp_path, stream=None, fingerprint="t"))
     assert orbits["branches"]["h"].size == 7 and orbits["bifurcations"]["h"].size == 2
+
+
+def test_wall_multipliers_rows_at_two_chain_sizes(monkeypatch, tmp_path):
+    """With studies at 64 and 128 links the REPORT rows carry both, the 128-link fold's uncertainty
+    adds 4/3 of its step check's shift (SBDF2 second order: dt -> 0), and a row gives the chain
+    length's effect h_f(128) - h_f(64) from the numbers."""
+    from wavefamily.orbits import wall
+
+    def study(N):
+        s = _summary(0.3832 if N == 64 else 0.3833, 0.41)
+        s["links"] = N
+        if N == 128:
+            s["branches"]["flat"]["transitions"][0]["step_check"] = {"shift": -1.5e-6, "M": 1000, "M2": 2000}
+        return s
+    monkeypatch.setattr(wall, "load_study", lambda N, folder=None: study(N))
+    assert wm.total_error({"error": 1e-8, "step_check": {"shift": -1.5e-6}}) == pytest.approx(1e-8 + 2e-6, rel=1e-12)
+    assert wm.total_error({"error": 1e-8}) == 1e-8
+    data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None, fingerprint="t"))
+    low128 = [c for c in data.comparisons if c.statement.startswith("h ~ 0.385") and "128 links" in c.statement
+              and "against" not in c.statement][0]
+    assert low128.ours == 0.3833 and low128.uncertainty == pytest.approx(1e-5 + 2e-6, rel=1e-12)
+    rows = [c for c in data.comparisons if c.statement.endswith("128 links against 64 links")]
+    assert len(rows) == 2 and rows[0].ours == pytest.approx(1e-4, abs=1e-15)
+    assert rows[0].uncertainty == pytest.approx(2e-5 + 2e-6, rel=1e-12)

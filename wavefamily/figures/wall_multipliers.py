@@ -5,9 +5,9 @@ transitions beside the paper's h ~ 0.385 and 0.425 and the time-stepping sweeps'
 Branches (:mod:`wavefamily.orbits.wall`): the flat wave continued up from h = 0.35, the
 out-of-plane (flattened helix) orbit continued up and down from the straight start near 0.40,
 Eq. microtubule with Eq. wallforce, SBDF2 dt = 0.02 refined where the trivial multiplier is off
-by more than 1e-6.  Quick level: the committed study (``wavefamily/orbits/wall_study_N64.json``,
-written by ``scripts/wall_bifurcations.py --commit``, sealed and verified on read) -- no orbit is
-computed; full level: the study recomputed at 64 and 128 links through this figure's memos.
+by more than 1e-6.  Both levels: the committed studies (``wavefamily/orbits/wall_study_N64.json`` and
+``_N128.json``, written by ``scripts/wall_bifurcations.py --commit``, sealed and verified on read) --
+no orbit is computed; with ``source="compute"`` the study is recomputed through this figure's memos.
 """
 
 from __future__ import annotations
@@ -94,6 +94,14 @@ def located(summary: dict, branch: str):
     return None
 
 
+def total_error(t: dict) -> float:
+    """A located transition's uncertainty: its location error at fixed M plus, where the study
+    checked it (``step_check``, :func:`wavefamily.orbits.wall.fold_step_check`), the time step's
+    shift of it extrapolated to dt -> 0 (4/3 of the shift at 2 M: SBDF2 is second order)."""
+    chk = t.get("step_check")
+    return float(t["error"]) + (4.0 / 3.0 * abs(float(chk["shift"])) if chk else 0.0)
+
+
 def compute(p: dict, ctx) -> FigureData:
     st = studies(p, ctx)
     mul: dict[str, list] = {k: [] for k in ("links", "branch", "h", "re", "im", "stable")}
@@ -117,7 +125,7 @@ def compute(p: dict, ctx) -> FigureData:
                     trs[col].append(float(val))
         for key, target, branch, label in TRANSITIONS:
             t = located(s, branch)
-            num[f"{key}_{N}"] = None if t is None else [float(t["h"]), float(t["error"])]
+            num[f"{key}_{N}"] = None if t is None else [float(t["h"]), total_error(t)]
         # the hysteresis: where both the flat and the out-of-plane orbit are stable
         flat = [q["h"] for q in s["branches"].get("flat", {}).get("points", []) if q["stability"] == "stable"]
         oop = [q["h"] for nm in ("up", "down") for q in s["branches"].get(nm, {}).get("points", [])
@@ -142,8 +150,11 @@ def compute(p: dict, ctx) -> FigureData:
                                         method=f"branch {branch!r}: {s['branches'].get(branch, {}).get('message')}",
                                         agrees=v[f"{key}_{N}"]))
                 continue
+            chk = t.get("step_check")
             how = (f"{t['kind']} of the {branch!r} branch: {t['method']}; free-end drag {s['end_drag']!r}, "
-                   f"SBDF2 dt {s['dt']} refined where the trivial multiplier is off by > 1e-6")
+                   f"SBDF2 dt {s['dt']} refined where the trivial multiplier is off by > 1e-6"
+                   + (f"; +- = location error + 4/3 of the step check's shift ({chk['shift']:+.2g} at M = "
+                      f"{chk['M']} -> {chk['M2']})" if chk else "; +- = location error at fixed M"))
             comps.append(Comparison(statement=f"h ~ {target}: {label}, periodic orbits, {N} links",
                                     paper=f"h ~ {target}", ours=b[0], uncertainty=b[1], method=how,
                                     agrees=v[f"{key}_{N}"]))
@@ -164,6 +175,13 @@ def compute(p: dict, ctx) -> FigureData:
             uncertainty=None, method="stable points of the branches, bounded by the located transitions where found "
                                      "(the out-of-plane branch's lower end, the flat branch's upper end)",
             agrees=None))
+    for key, target, branch, label in TRANSITIONS:  # the chain length's effect, where both sizes are located
+        a, b = num.get(f"{key}_64"), num.get(f"{key}_128")
+        if a is not None and b is not None:
+            comps.append(Comparison(
+                statement=f"h ~ {target} ({label}): 128 links against 64 links", paper="(128 links in the paper)",
+                ours=b[0] - a[0], uncertainty=a[1] + b[1],
+                method=f"h_f(128) - h_f(64) = {b[0]:.7f} - {a[0]:.7f}, errors added", agrees=None))
     prov = {str(N): s.get("provenance") for N, s in st.items()}
     stale = [N for N, pr in prov.items() if pr is not None and not pr["current"]]
     meta = {"level_note": ((f"the committed studies at {', '.join(map(str, sorted(st)))} links (no orbit computed "
