@@ -526,6 +526,7 @@ def trace_branch(name: str, family_of_steps, start: PeriodicOrbit, h_start: floa
         return WallBranch(name=name, direction=direction, points=(), transitions=(), status="budget",
                           message=f"replay: the start is not stored ({exc})")
     p_a = _point(rec0)
+    end: Transition | None
     if rec1 is None:
         end = Transition("none", p_a.h, dh_min, tuple(sorted((p_a.h, p_a.h + direction * dh_min))),
                          critical_value(p_a.mu, "fold")[1], p_a.P, False,
