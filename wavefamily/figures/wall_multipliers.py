@@ -138,6 +138,9 @@ def compute(p: dict, ctx) -> FigureData:
             hyst[N] = (float(lo_t["h"]) if lo_t is not None else hyst[N][0],
                        float(hi_t["h"]) if hi_t is not None else hyst[N][1])
             bounded[N] = (lo_t is not None, hi_t is not None)
+        if hyst[N] is not None and hyst[N][0] > hyst[N][1]:  # the computed stable ranges do not overlap
+            hyst[N] = None
+            bounded.pop(N, None)
     v = verdicts(num)
     for N, s in sorted(st.items()):
         for key, target, branch, label in TRANSITIONS:
@@ -168,7 +171,7 @@ def compute(p: dict, ctx) -> FigureData:
         comps.append(Comparison(
             statement=f"hysteresis: h where a flat and an out-of-plane orbit are both stable, {N} links "
                       "(the paper does not say)", paper="not stated",
-            ours="none found" if hy is None else (f"[{hy[0]:.6g}, {hy[1]:.6g}] (" + (
+            ours="none among the computed points" if hy is None else (f"[{hy[0]:.6g}, {hy[1]:.6g}] (" + (
                 "computed points" if N not in bounded else
                 "lower end: " + ("located" if bounded[N][0] else "last stable point") + ", upper end: "
                 + ("located" if bounded[N][1] else "last stable point")) + ")"),
