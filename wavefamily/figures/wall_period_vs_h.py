@@ -3,9 +3,9 @@
 Redone with the periodic orbits (issue 10): P'(h) of every branch of the wall scene's orbits
 (:mod:`wavefamily.orbits.wall`: the flat wave, the out-of-plane orbit up and down), solid where
 stable and dashed where not, the located bifurcations marked and named, and the time-stepping
-sweep's points on top.  The branches come from the study at the figure's chain size: at the
-quick level the committed 64-link study (no orbit computed), at the full level computed through
-the memos shared with Fig. wall_multipliers.  The comparisons stay those of the sweep; the
+sweep's points on top.  The branches come from the committed studies at 64 and 128 links
+(``orbit_links``; thin lines and triangles 64, thick lines and stars 128; no orbit computed; with
+``orbits="compute"`` through the memos shared with Fig. wall_multipliers).  The comparisons stay those of the sweep; the
 orbits' rows beside the paper's numbers are Fig. wall_multipliers'.
 
 h is swept up and then down, every run starting from the previous run's final state, so that
@@ -197,7 +197,8 @@ def plot(data: FigureData, stem) -> None:
                 continue
             a.plot(bf["h"][i], bf["P"][i], "k*" if bl[i] >= 128 else "k^", ms=9 if bl[i] >= 128 else 6)
             a.annotate(f"{kinds[int(bf['kind'][i])].replace('_', ' ')} ({int(bl[i])})\nh = {bf['h'][i]:.5f}",
-                       (bf["h"][i], bf["P"][i]), textcoords="offset points", xytext=(5, 5), fontsize=7)
+                       (bf["h"][i], bf["P"][i]), textcoords="offset points",
+                       xytext=(5, 5) if bl[i] >= 128 else (5, -22), fontsize=7)  # 64 below, 128 above
     for d, mk, col, lab in ((1, "o", "blue", "sweep h up"), (-1, "x", "red", "sweep h down")):
         sel = t["direction"] == d
         a.errorbar(t["h"][sel], t["period"][sel], yerr=t["period_err"][sel], fmt=mk, color=col, mfc="none",
