@@ -8,7 +8,7 @@ the simulators): a kill loses at most the points in progress, a rerun serves the
 Local drag is the package's simulate() (SBDF2, the paper's model); RFT and RPY are
 simulate_hydro(method="sbdf2") (HydroSBDF2, second order, dense).
 
-    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_hydro_alpha.py [OUT] [--jobs J] [--drags a,b] [--quick] [--report]
+    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_hydro_alpha.py [OUT] [--jobs J] [--drags a,b] [--quick | --n64] [--report]
 """
 import os
 
@@ -45,7 +45,8 @@ def compute(case: dict) -> dict:
     ws = r.windows
     return dict(status=r.status, Rc_mid=r.Rc_mid, period=r.period, alpha=r.alpha, Rc_change=r.Rc_mid_change,
                 period_change=r.period_change, t_end=r.t_end, seconds=time.perf_counter() - t0,
-                windows=[{k: float(w[k]) for k in ("t_end", "Rc_mid", "period", "alpha")} for w in ws])
+                windows=[{k: float(w[k]) for k in ("t_end", "Rc_mid", "period", "alpha")} for w in ws],
+                final_state=np.asarray(r.final_state).tolist())
 
 
 def cases(quick: bool) -> list:
@@ -55,9 +56,17 @@ def cases(quick: bool) -> list:
         for drag in DRAGS:
             out.append(dict(name=f"wall_N32_h{h:g}", links=32, dimension=3, h=h, wall=True, drag=drag, dt=0.04,
                             t_max=200.0 if quick else 600.0, window=100.0, rtol=1e-3, max_seconds=3000.0))
-    if not quick:
-        out.append(dict(name="planar_N64_long", links=64, dimension=2, h=0.0, wall=False, drag="rpy", dt=0.05,
-                        t_max=2000.0, window=100.0, rtol=1e-3, max_seconds=3000.0))
+    return out
+
+
+def cases_n64() -> list:
+    """The steady N = 64 states at h = 0 (``--n64``): planar without a wall, planar with the wall of
+    Eq. wallforce (the plane of motion normal to the wall) and 3-D with the wall; RPY against local drag."""
+    out = []
+    for name, dim, wall in (("planar_N64", 2, False), ("planar_N64_wall", 2, True), ("wall3d_N64", 3, True)):
+        for drag in ("local_sbdf2", "rpy"):
+            out.append(dict(name=name, links=64, dimension=dim, h=0.0, wall=wall, drag=drag, dt=0.05,
+                            t_max=3000.0, window=100.0, rtol=1e-3, max_seconds=3000.0))
     return out
 
 
@@ -74,12 +83,13 @@ def main():
         drags = argv[i + 1].split(",")
         del argv[i:i + 2]
     quick = "--quick" in argv
+    n64 = "--n64" in argv
     args = [a for a in argv if not a.startswith("--")]
     out = args[0] if args else "forest_out/hydro_alpha"
     memo = store.Memo(out, store.fingerprint("wavefamily.hydro.filament", "wavefamily.hydro.implicit",
                                              "wavefamily.chain.simulate"))
     todo, results = [], {}
-    for c in cases(quick):
+    for c in (cases_n64() if n64 else cases(quick)):
         if drags is not None and c["drag"] not in drags:
             continue
         rec = store.read_json(memo.path(c), expect={"key": c, "fingerprint": memo.fingerprint})
@@ -87,12 +97,12 @@ def main():
             results[c["name"] + "/" + c["drag"]] = (c, rec["value"])
         else:
             todo.append(c)
-    todo.sort(key=lambda c: (c["name"] == "planar_N64_long", c["drag"] != "rpy"))  # the wall's RPY points first
+    todo.sort(key=lambda c: c["drag"] != "rpy")  # the RPY points (the longest) first
 
     def done(tag, value):
         c = next(c for c in todo if c["name"] + "/" + c["drag"] == tag)
         results[tag] = (c, memo(c, lambda: value))
-        print(json.dumps({"case": c["name"], "drag": c["drag"], **{k: v for k, v in value.items() if k != "windows"}}),
+        print(json.dumps({"case": c["name"], "drag": c["drag"], **{k: v for k, v in value.items() if k not in ("windows", "final_state")}}),
               flush=True)
 
     if "--report" in argv:  # only the table of the finished points

@@ -1,0 +1,49 @@
+"""Mixing against forest density (issue 12): the full level's points of figures/forest_flow.py, run on
+their own (``--quick``: the quick level's; ``--check``: the densest full point again at half the tracer
+step, sample_dt = 0.125, the convergence check of the midpoint tracer step).
+
+Each finished point is a wavefamily.store memo in OUT (default forest_out/mixing; keyed by the point and
+the source fingerprint of wavefamily.hydro.mixing), so a kill loses only the points in progress; the
+points run through wavefamily.chain.sweep.map_points (``--jobs J`` processes).
+
+    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_mixing.py [OUT] [--jobs J] [--quick] [--check]
+"""
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import sys
+
+from wavefamily.figures.forest_flow import mixing_markdown, mixing_specs
+from wavefamily.hydro.mixing import mixing_spec, mixing_sweep
+
+
+def main():
+    argv = list(sys.argv[1:])
+    jobs = 1
+    if "--jobs" in argv:
+        i = argv.index("--jobs")
+        jobs = int(argv[i + 1])
+        del argv[i:i + 2]
+    args = [a for a in argv if not a.startswith("--")]
+    out = args[0] if args else "forest_out/mixing"
+    specs = mixing_specs("quick" if "--quick" in argv else "full")
+    if "--check" in argv:
+        base = specs[-1]
+        f = base["forest"]
+        specs = [base, mixing_spec(spacing=f["spacing"], n_side=f["n_side"], t_warm=f["t_max"], t_track=base["t_track"],
+                                   sample_dt=base["sample_dt"] / 2, tracers=base["tracers"], blocks=base["blocks"])]
+    pts = mixing_sweep(specs, out, max_workers=jobs, progress=lambda s: print(s, flush=True))
+    done = [g for g in pts if g["status"] == "done"]
+    for g in pts:
+        print(f"spacing {g['spacing']:g} sample_dt {g['spec']['sample_dt']:g}: {g['status']}, min bead height "
+              f"{g.get('min_bead_height', float('nan')):.3f} b, lifted bead-snapshots {g.get('lifted_beads')}, "
+              f"seconds forest {g.get('seconds_forest', 0):.0f} tracers {g.get('seconds_tracers', 0):.0f}")
+    if done:
+        print()
+        print(mixing_markdown(done))
+
+
+if __name__ == "__main__":
+    main()
