@@ -24,6 +24,7 @@ FIGURES = [
     "wavefamily.figures.wall_nearly_flat",   # the wall's nearly flat states: orbits, approach, window test (10, 11)
     "wavefamily.figures.forest_flow",        # flow driven by one filament and a small forest, tracer MSD (issue 12)
     "wavefamily.figures.forest_states",      # collective states of a forest against density, animation (issue 12)
+    "wavefamily.figures.hydro_alpha",        # alpha(h), Rc', P' above the wall: local drag, RFT, RPY (issue 12)
 ]
 
 GROUPS = {

@@ -1,0 +1,76 @@
+"""The hydro_alpha figure (alpha(h), Rc', P' above the wall with local drag, RFT and RPY): its table and
+REPORT rows are the stored points' numbers, re-derived here from the JSON lines of
+scripts/forest_hydro_alpha.out by a separate parse."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from wavefamily.figures import hydro_alpha as ha
+
+
+class _Ctx:
+    """A context whose memo recomputes nothing: the quick check point is served from a fixed dict."""
+
+    def __init__(self, value):
+        self.value = value
+
+    def memo(self, key, fn):
+        return self.value
+
+    def progress(self, *a, **k):
+        pass
+
+
+def _lines():
+    out = {}
+    for line in ha.STORED.read_text().splitlines():
+        if line.startswith("{"):
+            d = json.loads(line)
+            out[(d["case"], d["drag"])] = d  # the last line of a point wins, as in the figure
+    return out
+
+
+def test_table_and_rows_are_the_stored_numbers(tmp_path):
+    if not ha.STORED.exists():
+        pytest.skip("scripts/forest_hydro_alpha.out is not beside this installation")
+    ref = _lines()
+    check = ref[("wall_N32_h0.3", "local_sbdf2")]
+    d = ha.compute(ha.params("quick"), _Ctx(dict(check)))
+    T = d.tables["points"]
+    assert T["h"].size == len(ref) == 18
+    for j in range(T["h"].size):
+        v = ref[(f"wall_N32_h{T['h'][j]:g}", ha.DRAGS[int(T["drag"][j])])]
+        # the figure's derived columns against the closed forms applied to the JSON values: rounding only
+        assert T["alpha_over_h"][j] == pytest.approx(v["alpha"] / T["h"][j], rel=1e-12)
+        assert T["beta_fit"][j] == pytest.approx(v["Rc_mid"] ** -3, rel=1e-12)
+        assert T["pvsrc"][j] == pytest.approx(v["period"] / (2 * math.pi * v["Rc_mid"] * math.sqrt(1 - v["alpha"] ** 2)),
+                                              rel=1e-12)
+        assert T["steady"][j] == (v["status"] == "steady")
+    # the check point served unchanged: the three comparisons agree (same numbers)
+    assert len(d.comparisons) == 3 and all(c.agrees for c in d.comparisons)
+    # the RPY row of the REPORT: its steady mean of alpha / h, recomputed here
+    rpy = [v["alpha"] / float(k[0].rsplit("_h", 1)[1]) for k, v in ref.items() if k[1] == "rpy" and v["status"] == "steady"]
+    assert f"| RPY, wall | {len(rpy)} of 6 | {np.mean(rpy):.3f} |" in d.meta["report_markdown"]
+
+
+def test_a_disagreeing_check_point_is_flagged():
+    # the verdict is computed: a recomputed point 1 % off the stored one fails the 2e-3 tolerance
+    if not ha.STORED.exists():
+        pytest.skip("scripts/forest_hydro_alpha.out is not beside this installation")
+    v = dict(_lines()[("wall_N32_h0.3", "local_sbdf2")])
+    v["Rc_mid"] *= 1.01
+    d = ha.compute(ha.params("quick"), _Ctx(v))
+    verdicts = {c.statement.split("'s stored ")[1].split(" (")[0]: c.agrees for c in d.comparisons}
+    assert verdicts == {"Rc'": False, "P'": True, "alpha": True}
+
+
+@pytest.mark.slow
+def test_quick_level_recomputes_its_check_point(tmp_path):
+    from wavefamily.figures._framework import Context
+
+    d = ha.compute(ha.params("quick"), Context("hydro_alpha", tmp_path, stream=None))
+    assert all(c.agrees for c in d.comparisons)
+    ha.plot(d, tmp_path / "hydro_alpha")
+    assert (tmp_path / "hydro_alpha.png").stat().st_size > 10_000
