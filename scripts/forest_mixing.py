@@ -1,12 +1,13 @@
 """Mixing against forest density (issue 12): the full level's points of figures/forest_flow.py, run on
-their own (``--quick``: the quick level's; ``--check``: the densest full point again at half the tracer
-step, sample_dt = 0.125, the convergence check of the midpoint tracer step).
+their own (``--quick``: the quick level's; ``--check``: the densest full point again at twice the tracer
+step, sample_dt = 0.5, against the full point's numbers: the error of the midpoint tracer step, which
+at the full level's 0.25 is about a quarter of that, the step being second order).
 
 Each finished point is a wavefamily.store memo in OUT (default forest_out/mixing; keyed by the point and
 the source fingerprint of wavefamily.hydro.mixing), so a kill loses only the points in progress; the
 points run through wavefamily.chain.sweep.map_points (``--jobs J`` processes).
 
-    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_mixing.py [OUT] [--jobs J] [--quick] [--check]
+    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_mixing.py [OUT] [--jobs J] [--quick] [--check] [--spacings S1,S2]
 """
 import os
 
@@ -26,14 +27,21 @@ def main():
         i = argv.index("--jobs")
         jobs = int(argv[i + 1])
         del argv[i:i + 2]
+    only = None
+    if "--spacings" in argv:  # a subset, e.g. a second process for other points: --spacings 8,16
+        i = argv.index("--spacings")
+        only = [float(x) for x in argv[i + 1].split(",")]
+        del argv[i:i + 2]
     args = [a for a in argv if not a.startswith("--")]
     out = args[0] if args else "forest_out/mixing"
     specs = mixing_specs("quick" if "--quick" in argv else "full")
+    if only is not None:
+        specs = [s for s in specs if s["forest"]["spacing"] in only]
     if "--check" in argv:
         base = specs[-1]
         f = base["forest"]
-        specs = [base, mixing_spec(spacing=f["spacing"], n_side=f["n_side"], t_warm=f["t_max"], t_track=base["t_track"],
-                                   sample_dt=base["sample_dt"] / 2, tracers=base["tracers"], blocks=base["blocks"])]
+        specs = [mixing_spec(spacing=f["spacing"], n_side=f["n_side"], t_warm=f["t_max"], t_track=base["t_track"],
+                             sample_dt=base["sample_dt"] * 2, tracers=base["tracers"], blocks=base["blocks"])]
     pts = mixing_sweep(specs, out, max_workers=jobs, progress=lambda s: print(s, flush=True))
     done = [g for g in pts if g["status"] == "done"]
     for g in pts:

@@ -109,7 +109,8 @@ def compute(p: dict, ctx) -> FigureData:
                             "tau": np.concatenate([g["tau"] for g in pts]),
                             "msd": np.concatenate([g["msd"] for g in pts]),
                             "msd_disp": np.concatenate([g["msd_disp"] for g in pts])}
-    meta["mixing"] = [{k: g[k] for k in keys + ("regime", "regime_disp", "window", "msd_end")} for g in pts]
+    mix: dict = {"mixing": [{k: g[k] for k in keys + ("regime", "regime_disp", "window", "msd_end")} for g in pts]}
+    meta.update(mix)
     meta["report_markdown"] = mixing_markdown(pts)
     meta["seconds"] = time.perf_counter() - t0
     return FigureData(tables=tables, meta=meta)

@@ -47,12 +47,12 @@ def point(case: dict) -> dict:
         r = simulate(sc.with_(**{"run.t_max": case["t_max"], "run.dt": 0.02}), raise_on_failure=False)
         return dict(status=r.status.code, Rc_mid=r.Rc_mid, period=r.period, alpha=r.alpha, Rc_change=r.Rc_mid_err,
                     period_change=r.period_err, t_end=r.t_end, seconds=time.perf_counter() - t0)
-    r = simulate_hydro(sc, drag=case["drag"], dt=case["dt"], t_max=case["t_max"], window=case["window"],
-                       rtol=case["rtol"], method="sbdf2", raise_on_failure=False, max_seconds=case["max_seconds"])
-    return dict(status=r.status, Rc_mid=r.Rc_mid, period=r.period, alpha=r.alpha, Rc_change=r.Rc_mid_change,
-                period_change=r.period_change, t_end=r.t_end, seconds=time.perf_counter() - t0,
-                windows=[{k: float(w[k]) for k in ("t_end", "Rc_mid", "period", "alpha")} for w in r.windows],
-                final_state=np.asarray(r.final_state).tolist())
+    rh = simulate_hydro(sc, drag=case["drag"], dt=case["dt"], t_max=case["t_max"], window=case["window"],
+                        rtol=case["rtol"], method="sbdf2", raise_on_failure=False, max_seconds=case["max_seconds"])
+    return dict(status=rh.status, Rc_mid=rh.Rc_mid, period=rh.period, alpha=rh.alpha, Rc_change=rh.Rc_mid_change,
+                period_change=rh.period_change, t_end=rh.t_end, seconds=time.perf_counter() - t0,
+                windows=[{k: float(w[k]) for k in ("t_end", "Rc_mid", "period", "alpha")} for w in rh.windows],
+                final_state=np.asarray(rh.final_state).tolist())
 
 
 def case(h: float, drag: str, *, t_max: float = 600.0) -> dict:
@@ -112,7 +112,7 @@ def compute(p: dict, ctx) -> FigureData:
             pts[(c["h"], c["drag"])] = v
             ctx.progress(f"h = {c['h']:g} {c['drag']}: {v['status']}, Rc' = {v['Rc_mid']}", i + 1, len(todo))
         provenance = "computed (each point a memo of this figure)"
-    cols = {k: [] for k in ("h", "drag", "steady", "Rc", "P", "alpha", "alpha_over_h", "beta_fit", "pvsrc", "t_end")}
+    cols: dict[str, list] = {k: [] for k in ("h", "drag", "steady", "Rc", "P", "alpha", "alpha_over_h", "beta_fit", "pvsrc", "t_end")}
     for (h, drag), v in sorted(pts.items(), key=lambda kv: (DRAGS.index(kv[0][1]), kv[0][0])):
         cols["h"].append(h)
         cols["drag"].append(DRAGS.index(drag))
@@ -155,7 +155,7 @@ def _rows(T) -> tuple[str, str]:
     md += ["", "Per h (`*`: not steady by t = 600; the ratios only where both points are steady):", "",
            "| h | alpha / h: local, RFT, RPY | beta_fit: local, RFT, RPY | beta_fit ratio RFT / local, RPY / local | "
            "alpha / h ratio RFT / local, RPY / local |", "|---|---|---|---|---|"]
-    paired = {"rft": [], "rpy": []}
+    paired: dict[str, list] = {"rft": [], "rpy": []}
     for h in sorted(set(T["h"].tolist())):
         row = {}
         for i, drag in enumerate(DRAGS):

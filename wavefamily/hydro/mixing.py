@@ -64,7 +64,7 @@ def mixing_spec(*, spacing: float, n_side: int = 4, links: int = 16, h: float = 
     forest = point_spec(layout="lattice", n_side=n_side, spacing=spacing, links=links, h=h, dimension=3, dt=dt,
                         t_max=real("t_warm", t_warm, 0.0, lo_open=True), sample_dt=dt, sigma=sigma,
                         strength=strength, seed=seed)
-    spec = {"forest": forest, "t_track": real("t_track", t_track, 0.0, lo_open=True),
+    spec: dict = {"forest": forest, "t_track": real("t_track", t_track, 0.0, lo_open=True),
             "sample_dt": real("sample_dt", sample_dt, dt), "tracers": integer("tracers", tracers, 2, 100000),
             "blocks": integer("blocks", blocks, 2, 1000)}
     if spec["tracers"] % spec["blocks"]:
