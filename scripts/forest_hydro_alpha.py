@@ -23,30 +23,11 @@ import numpy as np
 
 from wavefamily import store
 from wavefamily.chain.sweep import map_points
+from wavefamily.figures.hydro_alpha import case
+from wavefamily.figures.hydro_alpha import point as compute  # one point: the figure's (top level, picklable)
 
 HS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
 DRAGS = ("local_sbdf2", "rft", "rpy")
-
-
-def compute(case: dict) -> dict:
-    """One point (top level: picklable for a process pool)."""
-    import wavefamily as wf
-    from wavefamily.chain.simulate import simulate
-    from wavefamily.hydro.filament import simulate_hydro
-
-    sc = wf.paper_scene(links=case["links"], h=case["h"], wall=case["wall"], dimension=case["dimension"])
-    t0 = time.perf_counter()
-    if case["drag"] == "local_sbdf2":
-        r = simulate(sc.with_(**{"run.t_max": case["t_max"], "run.dt": 0.02}), raise_on_failure=False)
-        return dict(status=r.status.code, Rc_mid=r.Rc_mid, period=r.period, alpha=r.alpha, Rc_change=r.Rc_mid_err,
-                    period_change=r.period_err, t_end=r.t_end, seconds=time.perf_counter() - t0)
-    r = simulate_hydro(sc, drag=case["drag"], dt=case["dt"], t_max=case["t_max"], window=case["window"],
-                       rtol=case["rtol"], method="sbdf2", raise_on_failure=False, max_seconds=case["max_seconds"])
-    ws = r.windows
-    return dict(status=r.status, Rc_mid=r.Rc_mid, period=r.period, alpha=r.alpha, Rc_change=r.Rc_mid_change,
-                period_change=r.period_change, t_end=r.t_end, seconds=time.perf_counter() - t0,
-                windows=[{k: float(w[k]) for k in ("t_end", "Rc_mid", "period", "alpha")} for w in ws],
-                final_state=np.asarray(r.final_state).tolist())
 
 
 def cases(quick: bool) -> list:
@@ -54,8 +35,7 @@ def cases(quick: bool) -> list:
     out = []
     for h in hs:
         for drag in DRAGS:
-            out.append(dict(name=f"wall_N32_h{h:g}", links=32, dimension=3, h=h, wall=True, drag=drag, dt=0.04,
-                            t_max=200.0 if quick else 600.0, window=100.0, rtol=1e-3, max_seconds=3000.0))
+            out.append(case(h, drag, t_max=200.0 if quick else 600.0))
     return out
 
 
