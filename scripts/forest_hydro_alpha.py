@@ -8,7 +8,7 @@ the simulators): a kill loses at most the points in progress, a rerun serves the
 Local drag is the package's simulate() (SBDF2, the paper's model); RFT and RPY are
 simulate_hydro(method="sbdf2") (HydroSBDF2, second order, dense).
 
-    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_hydro_alpha.py [OUT] [--jobs J] [--drags a,b] [--quick | --n64] [--report]
+    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_hydro_alpha.py [OUT] [--jobs J] [--drags a,b] [--quick | --n64] [--drags a,b] [--names n1,n2] [--report]
 """
 import os
 
@@ -62,6 +62,11 @@ def main():
         i = argv.index("--drags")
         drags = argv[i + 1].split(",")
         del argv[i:i + 2]
+    names = None
+    if "--names" in argv:  # e.g. a second process for one case: --names planar_N64_wall
+        i = argv.index("--names")
+        names = argv[i + 1].split(",")
+        del argv[i:i + 2]
     quick = "--quick" in argv
     n64 = "--n64" in argv
     args = [a for a in argv if not a.startswith("--")]
@@ -70,7 +75,7 @@ def main():
                                              "wavefamily.chain.simulate"))
     todo, results = [], {}
     for c in (cases_n64() if n64 else cases(quick)):
-        if drags is not None and c["drag"] not in drags:
+        if (drags is not None and c["drag"] not in drags) or (names is not None and c["name"] not in names):
             continue
         rec = store.read_json(memo.path(c), expect={"key": c, "fingerprint": memo.fingerprint})
         if rec is not None:
