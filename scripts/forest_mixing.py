@@ -7,7 +7,7 @@ Each finished point is a wavefamily.store memo in OUT (default forest_out/mixing
 the source fingerprint of wavefamily.hydro.mixing), so a kill loses only the points in progress; the
 points run through wavefamily.chain.sweep.map_points (``--jobs J`` processes).
 
-    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_mixing.py [OUT] [--jobs J] [--quick] [--check] [--spacings S1,S2]
+    OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_mixing.py [OUT] [--jobs J] [--quick] [--check] [--spacings S1,S2] [--report]
 """
 import os
 
@@ -35,6 +35,9 @@ def main():
     args = [a for a in argv if not a.startswith("--")]
     out = args[0] if args else "forest_out/mixing"
     specs = mixing_specs("quick" if "--quick" in argv else "full")
+    if "--report" in argv:  # the table of the points stored in OUT (any source fingerprint: each is printed)
+        report(out)
+        return
     if only is not None:
         specs = [s for s in specs if s["forest"]["spacing"] in only]
     if "--check" in argv:
@@ -51,6 +54,49 @@ def main():
     if done:
         print()
         print(mixing_markdown(done))
+
+
+def report(out):
+    """Print the table of every verified point memo in OUT (checksums checked by wavefamily.store), with the
+    source fingerprint that computed it (points of several processes of one source, or of an older source)."""
+    from pathlib import Path
+
+    from wavefamily import store
+
+    pts = []
+    for path in sorted(Path(out).glob("memo-*.json")):
+        rec = store.read_json(path)
+        if rec is None or not isinstance(rec.get("value"), dict):
+            continue
+        g = dict(rec["value"], spec=rec["key"])
+        # points computed before mixing_spec required sample_dt to be a whole multiple of dt: the recorder
+        # sampled every round(sample_dt / dt) steps (0.25 / 0.02 -> 12 steps = 0.24) while tau was built on
+        # sample_dt.  The stored MSD values are right at their samples; rebuild tau on the actual interval:
+        # the MSD numbers again from the stored block curves (exact: equal blocks), the dispersion's D, the
+        # drift and the mean speed rescaled by sample_dt / actual (each is a length^2 or length over tau).
+        dt = rec["key"]["forest"]["dt"]
+        actual = round(rec["key"]["sample_dt"] / dt) * dt
+        fix = rec["key"]["sample_dt"] / actual
+        if abs(fix - 1) > 1e-9:
+            import numpy as np
+
+            from wavefamily.hydro.mixing import msd_analysis
+
+            B = np.array(g["msd_blocks"]).T
+            g.update(msd_analysis(actual * np.arange(B.shape[0]), B, blocks=B.shape[1]))
+            for k in ("D_eff_disp", "D_err_disp", "drift_speed", "mean_speed"):
+                g[k] *= fix
+            g["spec"] = dict(g["spec"], sample_dt=actual)
+            print(f"{path.name}: tau rebuilt on the recorded interval {actual:g} (spec said {rec['key']['sample_dt']:g})")
+        pts.append(g)
+        print(f"{path.name}: spacing {g['spacing']:g}, sample_dt {g['spec']['sample_dt']:g}, fingerprint "
+              f"{rec['fingerprint'][:16]}, computed {rec['created']}, min bead height {g['min_bead_height']:.3f} b, "
+              f"lifted bead-snapshots {g['lifted_beads']}, tracer heights at the end {g['final_heights']}, "
+              f"seconds forest {g['seconds_forest']:.0f} tracers {g['seconds_tracers']:.0f}")
+    for dt in sorted({g["spec"]["sample_dt"] for g in pts}):
+        sel = sorted((g for g in pts if g["spec"]["sample_dt"] == dt), key=lambda g: -g["spacing"])
+        print(f"\nsample_dt = {dt:g}:\n")
+        print(mixing_markdown(sel))
 
 
 if __name__ == "__main__":

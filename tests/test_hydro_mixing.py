@@ -90,6 +90,8 @@ def test_msd_analysis_and_spec_validation():
         mixing_spec(spacing=-1.0)
     with pytest.raises(ValidationError):
         mixing_spec(spacing=4.0, t_track=1.0, sample_dt=0.5)  # fewer than 8 samples
+    with pytest.raises(ValidationError):
+        mixing_spec(spacing=4.0, sample_dt=0.25, dt=0.02)  # not a whole number of steps: would record every 0.24
 
 
 def _tiny(**kw):

@@ -32,7 +32,7 @@ def mixing_specs(level: str) -> list:
     if level == "quick":
         return [mixing_spec(spacing=s, n_side=2, t_warm=20.0, t_track=30.0, sample_dt=0.5, tracers=16, blocks=4)
                 for s in (16.0, 4.0)]
-    return [mixing_spec(spacing=s, n_side=4, t_warm=60.0, t_track=120.0, sample_dt=0.25, tracers=64, blocks=8)
+    return [mixing_spec(spacing=s, n_side=4, t_warm=60.0, t_track=120.0, sample_dt=0.24, tracers=64, blocks=8)
             for s in (16.0, 8.0, 4.0, 2.5)]
 
 

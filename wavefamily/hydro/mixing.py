@@ -56,7 +56,8 @@ def mixing_spec(*, spacing: float, n_side: int = 4, links: int = 16, h: float = 
     (:func:`wavefamily.chain.collective.point_spec`, lattice layout, 3-D); ``t_warm``: the run before
     recording; ``t_track``: the recorded (and tracer) time, samples every ``sample_dt`` (also the
     tracers' midpoint step); ``tracers`` (a multiple of ``blocks``) start uniformly (seeded) in the
-    central lattice cell at heights z in [1, links] b; ``blocks``: groups of tracers for the error bars
+    central lattice cell at heights x + 1 in :data:`HEIGHTS` above the no-slip plane; ``sample_dt`` must be a
+    whole multiple of ``dt``; ``blocks``: groups of tracers for the error bars
     (at least 2).
     """
     from wavefamily.chain.collective import point_spec
@@ -67,6 +68,9 @@ def mixing_spec(*, spacing: float, n_side: int = 4, links: int = 16, h: float = 
     spec: dict = {"forest": forest, "t_track": real("t_track", t_track, 0.0, lo_open=True),
             "sample_dt": real("sample_dt", sample_dt, dt), "tracers": integer("tracers", tracers, 2, 100000),
             "blocks": integer("blocks", blocks, 2, 1000)}
+    ratio = spec["sample_dt"] / forest["dt"]
+    if abs(ratio - round(ratio)) > 1e-9 * ratio:  # the recorder samples every round(sample_dt / dt) steps
+        raise ValidationError("sample_dt", sample_dt, f"a whole multiple of dt = {forest['dt']}")
     if spec["tracers"] % spec["blocks"]:
         raise ValidationError("tracers", tracers, f"a multiple of blocks = {blocks}")
     if spec["t_track"] < 8 * spec["sample_dt"]:
@@ -220,14 +224,15 @@ def mixing_point(spec: dict) -> dict:
     if tr.status != "done":
         return dict(out, status=tr.status, stage="tracers")
     M = lag_msd(tr.paths)
-    tau = spec["sample_dt"] * np.arange(M.shape[0])
+    step = float(tr.times[1] - tr.times[0])  # the recorded sample interval
+    tau = step * np.arange(M.shape[0])
     an = msd_analysis(tau, M, blocks=spec["blocks"])
     Md = lag_msd(tr.paths, drift=True)
     dn = {f"{k}_disp": v for k, v in msd_analysis(tau, Md, blocks=spec["blocks"]).items() if k != "window"}
     K = M.shape[0] - 1
     drift = float(np.linalg.norm((tr.paths[K:] - tr.paths[:-K]).mean(axis=(0, 1))) / tau[-1])
     dX = np.diff(tr.paths, axis=0)
-    speed = float(np.linalg.norm(dX, axis=2).mean() / spec["sample_dt"])
+    speed = float(np.linalg.norm(dX, axis=2).mean() / step)
     return dict(out, status="done", tau=tau.tolist(), msd=M.mean(axis=1).tolist(), msd_disp=Md.mean(axis=1).tolist(),
                 drift_speed=drift, **dn,
                 msd_blocks=[b.mean(axis=1).tolist() for b in np.split(M, spec["blocks"], axis=1)],
