@@ -7,6 +7,11 @@ steric repulsion between the forest's filaments, and the fluid velocity
 is the regularised-Stokeslet sum of the bead forces (:func:`wavefamily.hydro.fluid_velocity`,
 free space), averaged over the recorded snapshots.  Tracers start on a ring around the tether
 and are advected through the recorded (time-dependent) flow (:func:`wavefamily.hydro.advect_tracers`).
+
+Bottom row: mixing against forest density (:mod:`wavefamily.hydro.mixing`, :func:`mixing_specs`): forests
+tethered above the no-slip wall at several lattice spacings, tracers in the flow of their bead forces with
+the wall's images; the time-origin-averaged MSD against lag (dispersion dotted), D_eff and the MSD
+exponent against density, with tracer-block error bars; REPORT rows from the same numbers.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ from wavefamily.figures._framework import FigureData
 
 NAME = "forest_flow"
 PAPER_LABEL = None
-TITLE = "Flow driven by a tethered filament and a small forest: time-averaged streamlines, tracer MSD"
+TITLE = "Flow driven by a tethered filament and a small forest: time-averaged streamlines, tracer MSD, mixing against density"
 
 
 def mixing_specs(level: str) -> list:
