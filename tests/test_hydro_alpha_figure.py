@@ -74,3 +74,26 @@ def test_quick_level_recomputes_its_check_point(tmp_path):
     assert all(c.agrees for c in d.comparisons)
     ha.plot(d, tmp_path / "hydro_alpha")
     assert (tmp_path / "hydro_alpha.png").stat().st_size > 10_000
+
+
+def test_full_level_asks_for_every_point_once():
+    # the full level computes each (h, drag) through one memo keyed by the script's case dict; served here
+    # from the stored lines, its table is the same as the quick level's
+    if not ha.STORED.exists():
+        pytest.skip("scripts/forest_hydro_alpha.out is not beside this installation")
+    ref = _lines()
+    asked = []
+
+    class Full(_Ctx):
+        def memo(self, key, fn):
+            c = key["case"]
+            asked.append((c["h"], c["drag"]))
+            assert c == ha.case(c["h"], c["drag"])
+            return dict(ref[(c["name"], c["drag"])])
+
+    full = ha.compute(ha.params("full"), Full(None))
+    quick = ha.compute(ha.params("quick"), _Ctx(dict(ref[("wall_N32_h0.3", "local_sbdf2")])))
+    assert sorted(asked) == sorted((h, d) for h in ha.HS for d in ha.DRAGS)
+    for k in ("h", "drag", "Rc", "P", "alpha", "steady"):
+        assert np.array_equal(full.tables["points"][k], quick.tables["points"][k])
+    assert full.comparisons == ()
