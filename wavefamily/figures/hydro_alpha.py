@@ -76,6 +76,17 @@ def stored_points() -> dict:
     return out
 
 
+#: relative tolerance of the recomputed check point against its stored value: the steadiness test's
+#: 1e-3 between windows, twice
+CHECK_RTOL = 2e-3
+
+
+def verdicts(num: dict) -> dict:
+    """The verdicts of the figure's comparisons from their numbers (``num``: ``ours`` and ``stored``, dicts of
+    Rc_mid, period, alpha): each recomputed value within CHECK_RTOL of the stored one."""
+    return {k: within(num["ours"][k], num["stored"][k], CHECK_RTOL, rel=True) for k in ("Rc_mid", "period", "alpha")}
+
+
 def params(level: str) -> dict:
     if level == "quick":
         return {"level": level, "stored": str(STORED.name), "stored_sha256": _stored_sha(), "check": [0.3, "local_sbdf2"]}
@@ -85,6 +96,7 @@ def params(level: str) -> dict:
 def compute(p: dict, ctx) -> FigureData:
     t0 = time.perf_counter()
     comparisons = []
+    num: dict | None = None
     if p["level"] == "quick":
         if p["stored_sha256"] is None:
             from wavefamily.errors import SolverError
@@ -97,12 +109,15 @@ def compute(p: dict, ctx) -> FigureData:
         h, drag = p["check"]
         got = ctx.memo({"case": case(h, drag)}, lambda: point(case(h, drag)))
         ref = pts[(h, drag)]
-        for k, lab in (("Rc_mid", "Rc'"), ("period", "P'"), ("alpha", "alpha")):
+        keys = ("Rc_mid", "period", "alpha")
+        num = {"ours": {k: float(got[k]) for k in keys}, "stored": {k: float(ref[k]) for k in keys}}
+        v = verdicts(num)
+        for k, lab in zip(keys, ("Rc'", "P'", "alpha")):
             comparisons.append(Comparison(
                 statement=f"hydro_alpha's stored {lab} (local drag, N = 32, wall, h = {h:g}) recomputed in this run",
-                paper=f"{ref[k]:.6g} (stored)", ours=float(got[k]), uncertainty=2e-3 * abs(ref[k]),
-                method="simulate() SBDF2 dt 0.02, the same point; tolerance 2e-3 relative (the steadiness test's 1e-3 "
-                       "between windows, twice)", agrees=within(got[k], ref[k], 2e-3, rel=True)))
+                paper=f"{ref[k]:.6g} (stored)", ours=num["ours"][k], uncertainty=CHECK_RTOL * abs(ref[k]),
+                method=f"simulate() SBDF2 dt 0.02, the same point; tolerance {CHECK_RTOL:g} relative (the steadiness "
+                       "test's 1e-3 between windows, twice)", agrees=v[k]))
     else:
         todo = [case(h, d) for h in p["hs"] for d in p["drags"]]
         todo.sort(key=lambda c: c["drag"] == "rpy")  # the cheap points first: a cut-off run keeps most of them
@@ -126,7 +141,7 @@ def compute(p: dict, ctx) -> FigureData:
         cols["t_end"].append(v["t_end"])
     T = {k: np.array(v, dtype=float) for k, v in cols.items()}
     rows, summary = _rows(T)
-    meta = {"provenance": provenance, "drags": list(DRAGS), "summary": summary, "report_markdown": rows,
+    meta = {"verdict_numbers": num if comparisons else None, "provenance": provenance, "drags": list(DRAGS), "summary": summary, "report_markdown": rows,
             "level_note": "quick: the stored N = 32 points (scripts/forest_hydro_alpha.out) with one recomputed; "
                           "full: every point computed", "seconds": time.perf_counter() - t0}
     return FigureData(tables={"points": T}, meta=meta, comparisons=tuple(comparisons))
