@@ -92,3 +92,52 @@ def test_simulate_hydro_method_choice():
     with pytest.raises(SolverError) as exc:
         simulate_hydro(sc, drag="rpy", dt=0.05, t_max=1e6, window=4e5, max_seconds=0.2, method="sbdf2")
     assert exc.value.result.status == "budget" and exc.value.result.method == "sbdf2"
+
+
+def _dense_reference_step(H, state):
+    """HydroEuler's step as it was written before the sparse products (dense M from rpy_blocks, dense
+    M @ K and M @ G^T), kept here as the reference of the faster step: same scheme, other code path."""
+    import math
+
+    import scipy.linalg as sla
+
+    from wavefamily.hydro.filament import _embed
+    from wavefamily.hydro.rpy import rpy_blocks
+
+    r, lam = state["r"], state["lam"]
+    n, d = r.shape
+    x = _embed(H.world(r))
+    B = rpy_blocks(x, x, H.a, wall=H.wall, normal=0, self_pairs=np.eye(n, dtype=bool))[:, :, H._cols][:, :, :, H._cols]
+    M = B.transpose(0, 2, 1, 3).reshape(n * d, n * d) / (6.0 * math.pi * H.eta * H.a)
+    Gt = H._tension_columns(H.links(r))
+    rhs = r.ravel() + H.dt * (M @ (H.forces(r).ravel() + Gt @ lam))
+    rhs.reshape(n, d)[:, -1] += H.dt * H._v_s
+    r_star = sla.solve(np.eye(n * d) + H.dt * (M @ H._K), rhs).reshape(n, d)
+    rr, mu = H._project(r_star, (H.dt * (M @ Gt)).reshape(n, d, n), 20, 1e-12)
+    return {"r": rr, "lam": lam + mu}
+
+
+@pytest.mark.parametrize("dim, wall", [(2, False), (3, False), (3, True)])
+def test_sparse_product_step_is_the_dense_step(dim, wall):
+    # the dense step's M K and M G^T as sparse-dense products and the free-space mobility written straight
+    # into the bead-major matrix (HydroEuler._dense_operators, rpy.free_mobility_matrix) against the dense
+    # formulas written out above, 3 filaments (touching at spacing 3 b), 20 steps of dt = 0.02: measured
+    # 3e-14 of the extent (positions) and 1e-12 (multipliers) -- rounding of reordered sums; bound 1e-11
+    from wavefamily.chain.forest import straight_state
+    from wavefamily.hydro.filament import HydroEuler
+
+    m = model_of(wf.paper_scene(links=10, dimension=dim, h=0.0 if dim == 2 else 0.3, wall=wall))
+    if dim == 2:
+        anc, u = np.array([[0.0, 0], [3.0, 0], [6.0, 0]]), [0.0, 1.0]
+    else:
+        anc, u = np.array([[0.0, 0, 0], [0.0, 3.0, 0], [0.0, 0.0, 3.0]]), [0.0, 0.0, 1.0]
+        if wall:
+            anc = np.array([[0.0, 0, 0], [0.0, 3.0, 0], [0.0, 6.0, 0]])
+    H = HydroEuler([m] * 3, 0.02, drag="rpy", anchors=anc)
+    s = s_ref = H.start(straight_state([m] * 3, [u] * 3, amplitude=0.1, seed=4))
+    for _ in range(20):
+        s = H.step(s)
+        s_ref = _dense_reference_step(H, s_ref)
+    scale = np.abs(s_ref["r"]).max()
+    assert np.abs(s["r"] - s_ref["r"]).max() <= 1e-11 * scale
+    assert np.abs(s["lam"] - s_ref["lam"]).max() <= 1e-11 * max(1.0, np.abs(s_ref["lam"]).max())

@@ -44,7 +44,7 @@ from wavefamily._validate import Budget, BudgetExceeded, ValidationError, choice
 from wavefamily.chain.forest import _Stack
 from wavefamily.chain.model import ProjectionFailed
 from wavefamily.errors import SolverError
-from wavefamily.hydro.rpy import rpy_blocks
+from wavefamily.hydro.rpy import free_mobility_matrix, rpy_blocks
 
 __all__ = ["DRAGS", "HydroEuler", "simulate_hydro", "HydroResult", "bead_forces"]
 
@@ -145,6 +145,8 @@ class HydroEuler(_Stack):
             M[np.arange(n), :, np.arange(n), :] = blocks
             return M.reshape(n * d, n * d)
         x = _embed(self.world(r))
+        if self.wall is None:  # free space: written straight into the bead-major matrix
+            return free_mobility_matrix(x, self.a, self._cols) / (6.0 * math.pi * self.eta * self.a)
         B = rpy_blocks(x, x, self.a, wall=self.wall, normal=0, self_pairs=np.eye(n, dtype=bool))
         B = B[:, :, self._cols][:, :, :, self._cols]
         return B.transpose(0, 2, 1, 3).reshape(n * d, n * d) / (6.0 * math.pi * self.eta * self.a)
@@ -167,6 +169,43 @@ class HydroEuler(_Stack):
         nxt = idx[:-1][self._not_start[1:]]
         Gt[nxt, :, nxt + 1] = e[nxt + 1]  # bead at the start of link i+1 (same filament)
         return Gt.reshape(n * d, n)
+
+    def _tension_sparse(self, e: np.ndarray):
+        """G(e)^T as a sparse CSR (n d, n) matrix: the columns of :meth:`_tension_columns`, 2 d non-zeros each."""
+        import scipy.sparse as sp
+
+        n, d = e.shape
+        idx = np.arange(n)
+        rows = [(idx[:, None] * d + np.arange(d)).ravel()]
+        cols = [np.repeat(idx, d)]
+        vals = [(-e).ravel()]
+        nxt = idx[:-1][self._not_start[1:]]
+        rows.append((nxt[:, None] * d + np.arange(d)).ravel())
+        cols.append(np.repeat(nxt + 1, d))
+        vals.append(e[nxt + 1].ravel())
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n * d, n))
+
+    @functools.cached_property
+    def _Ks(self):
+        """:meth:`K_sparse`, built once."""
+        return self.K_sparse()
+
+    def _dense_operators(self, M: np.ndarray, e: np.ndarray, c: float):
+        """The two dense operators of an implicit step with the frozen mobility M (n d, n d): the LU
+        factor of ``I + c M K`` and ``P = c M G(e)^T`` reshaped (n, d, n) (displacement of each bead per
+        unit multiplier).  K is banded and G^T has 2 d non-zeros per column, so both products are taken
+        as sparse-dense products: ``M K = (K M)^T`` (M is symmetric, to rounding) and ``M G^T`` with a
+        sparse G^T (O((n d)^2) work each, instead of the dense products' 2 (n d)^3 and 2 (n d)^2 n
+        flops); the LU (2/3 (n d)^3) is then the only cubic part of the step.  The same sums in another
+        order: trajectories agree with the dense products to rounding (tests/test_hydro_sbdf2.py)."""
+        n, d = e.shape
+        A = self._Ks @ M  # K M = (M K)^T for symmetric M
+        A = c * A.T
+        A.flat[:: n * d + 1] += 1.0
+        lu = sla.lu_factor(A, check_finite=False)
+        Gs = self._tension_sparse(e)
+        P = (c * (M @ Gs)).reshape(n, d, n)
+        return lu, P, Gs
 
     def _project(self, r_star: np.ndarray, P: np.ndarray, max_newton: int, tol: float):
         """The dense-mobility constraint projection every dense step shares (this one, HydroSBDF2):
@@ -206,13 +245,11 @@ class HydroEuler(_Stack):
         n, d = r.shape
         M = self.mobility(r)
         e = self.links(r)
-        Gt = self._tension_columns(e)
-        F = self.forces(r).ravel() + Gt @ lam
+        lu, P, Gs = self._dense_operators(M, e, dt)  # P: displacement of each bead per unit mu_i
+        F = self.forces(r).ravel() + Gs @ lam
         rhs = r.ravel() + dt * (M @ F)
         rhs.reshape(n, d)[:, -1] += dt * self._v_s
-        lu = sla.lu_factor(np.eye(n * d) + dt * (M @ self._K), check_finite=False)
         r_star = sla.lu_solve(lu, rhs, check_finite=False).reshape(n, d)
-        P = (dt * (M @ Gt)).reshape(n, d, n)  # displacement of each bead per unit mu_i
         rr, mu = self._project(r_star, P, max_newton, tol)
         self.n_steps += 1
         return {"r": rr, "lam": lam + mu}

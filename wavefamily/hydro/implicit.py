@@ -82,14 +82,12 @@ class HydroSBDF2(HydroEuler):
         M = self.mobility(2.0 * r - r_old)
         e_hat = 2.0 * d_n - state["d_old"]
         lam_hat = 2.0 * lam - state["lam_old"]
-        Gt = self._tension_columns(e_hat)
-        force = (2.0 * F - state["F_old"]).ravel() + Gt @ lam_hat
+        c = 2.0 * dt / 3.0
+        lu, P, Gs = self._dense_operators(M, e_hat, c)
+        force = (2.0 * F - state["F_old"]).ravel() + Gs @ lam_hat
         rhs = (4.0 * r - r_old).ravel() + 2.0 * dt * (M @ force)
         rhs.reshape(n, d)[:, -1] += 2.0 * dt * self._v_s
-        c = 2.0 * dt / 3.0
-        lu = sla.lu_factor(np.eye(n * d) + c * (M @ self._K), check_finite=False)
         r_star = sla.lu_solve(lu, rhs / 3.0, check_finite=False).reshape(n, d)
-        P = (c * (M @ Gt)).reshape(n, d, n)
         rr, mu = self._project(r_star, P, max_newton, tol)
         self.n_steps += 1
         return {"r": rr, "lam": lam_hat + mu, "r_old": r, "lam_old": lam, "F_old": F, "d_old": d_n}
@@ -143,7 +141,6 @@ class HydroKrylov(HydroEuler):
         self.max_newton = integer("max_newton", max_newton, 1)
         self._b2 = np.repeat([m.b ** 2 for m in self.models], [m.N for m in self.models])
         self.mu0 = 1.0 / (6.0 * math.pi * self.eta * self.a)
-        self._Ks = self.K_sparse()
         self.n_products = self.n_gmres = 0
 
     # ---- the operator -------------------------------------------------------------------------
@@ -160,21 +157,6 @@ class HydroKrylov(HydroEuler):
             U = mobility_times(x3, f, self.a, self.eta, wall=self.wall, normal=0)
         self.n_products += 1
         return U[:, self._cols].ravel()
-
-    def _tension_sparse(self, e: np.ndarray):
-        """G(e)^T as a sparse (n d, n) matrix (the columns of HydroEuler._tension_columns)."""
-        import scipy.sparse as sp
-
-        n, d = e.shape
-        idx = np.arange(n)
-        rows = [(idx[:, None] * d + np.arange(d)).ravel()]
-        cols = [np.repeat(idx, d)]
-        vals = [(-e).ravel()]
-        nxt = idx[:-1][self._not_start[1:]]
-        rows.append((nxt[:, None] * d + np.arange(d)).ravel())
-        cols.append(np.repeat(nxt + 1, d))
-        vals.append(e[nxt + 1].ravel())
-        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n * d, n))
 
     def _links_sparse(self):
         """The link operator L: (n d,) positions -> (n d,) link vectors (each anchor fixed), sparse."""

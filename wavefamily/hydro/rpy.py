@@ -42,7 +42,7 @@ import numpy as np
 
 from wavefamily._validate import ValidationError, array_real, integer, real
 
-__all__ = ["mobility", "mobility_times", "self_mobility_wall", "rpy_blocks", "check_positions"]
+__all__ = ["mobility", "mobility_times", "self_mobility_wall", "rpy_blocks", "check_positions", "free_mobility_matrix"]
 
 
 def check_positions(name: str, x, *, wall: float | None = None, normal: int = 0) -> np.ndarray:
@@ -106,6 +106,45 @@ def rpy_blocks(xi: np.ndarray, xj: np.ndarray, a: float, *, wall: float | None =
         yj = _to_wall_frame(xj, wall, normal)
         B += _from_wall_frame_blocks(_wall_correction(yi, yj, a), normal)
     return B
+
+
+def free_mobility_matrix(x: np.ndarray, a: float, cols=(0, 1, 2)) -> np.ndarray:
+    """The free-space blocks M_ij / mu0 of :func:`rpy_blocks` (self pairs: I), written straight into the
+    dense bead-major matrix: shape (n c, n c), row c i + k = velocity component cols[k] of bead i, for the
+    force components ``cols`` (e.g. (0, 2) for the (x, z) plane of a planar chain).
+
+    The same numbers as ``rpy_blocks(x, x, a, self_pairs=eye)[:, :, cols][:, :, :, cols]`` transposed to
+    (n, c, n, c), to rounding (the rr term as c2 / r^2 * r_k r_l instead of c2 e_k e_l), without the
+    (n, n, 3, 3) intermediate and its two copies: one (n, c, n, c) array filled column pair by column pair.
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    cols = list(cols)
+    c = len(cols)
+    rij = x[:, None, :] - x[None, :, :]
+    r2 = np.einsum("mnk,mnk->mn", rij, rij)
+    r = np.sqrt(r2)
+    s = r / a
+    far = s >= 2.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_safe = np.where(far, s, 2.0)
+        c1 = np.where(far, 0.75 / s_safe * (1.0 + 2.0 / (3.0 * s_safe**2)), 1.0 - 9.0 * s / 32.0)
+        c2 = np.where(far, 0.75 / s_safe * (1.0 - 2.0 / s_safe**2), 3.0 * s / 32.0) / np.where(r > 0, r2, 1.0)
+    c2[r == 0] = 0.0  # coincident beads and the self pairs: the overlap form's limit I
+    idx = np.arange(n)
+    c1[idx, idx] = 1.0
+    c2[idx, idx] = 0.0
+    out = np.empty((n, c, n, c))
+    for p, k in enumerate(cols):
+        ck = c2 * rij[..., k]
+        for q, l in enumerate(cols):
+            if q < p:
+                out[:, p, :, q] = out[:, q, :, p]
+                continue
+            np.multiply(ck, rij[..., l], out=out[:, p, :, q])
+            if p == q:
+                out[:, p, :, q] += c1
+    return out.reshape(n * c, n * c)
 
 
 def _wall_correction(yi: np.ndarray, yj: np.ndarray, a: float) -> np.ndarray:
