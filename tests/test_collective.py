@@ -102,3 +102,60 @@ def test_small_real_sweep_stores_and_resumes(tmp_path):
         assert a["omega"] == b["omega"] and a["coherence"] == b["coherence"]
     assert first[0]["rate_ratio"] == 1.0 and first[1]["F"] == 4 and first[0]["density"] == 0.0
     assert len(first[1]["series"]["t"]) == 9  # samples at 0, 0.5, ..., 4
+
+
+# ---- phase_sync: synthetic phases with closed-form answers --------------------------------------------
+
+def _phases(offsets, omega=1.0, decay=None, t_max=100.0, S=2001):
+    """phi_j(t) = omega t + offsets_j (1 + decay_j-envelope): offsets relax as exp(-t / tau) when decay = tau."""
+    t = np.linspace(0.0, t_max, S)
+    off = np.asarray(offsets, dtype=float)
+    env = 1.0 if decay is None else np.exp(-t / decay)[:, None]
+    return t, omega * t[:, None] + off[None, :] * env
+
+
+def test_phase_sync_in_phase_with_known_locking_time():
+    from wavefamily.chain.collective import SYNC_TOLERANCES, phase_sync
+
+    # offsets (0, 1, -1.5) relaxing as exp(-t/10): the largest pair difference is 2.5 exp(-t/10), below the
+    # settle tolerance 0.2 from t* = 10 ln(2.5 / 0.2) = 25.26; the sampling step 0.05 bounds the error
+    t, ph = _phases([0.0, 1.0, -1.5], decay=10.0)
+    out = phase_sync(t, ph)
+    assert out["pattern"] == "in phase" and out["locked"]
+    t_star = 10.0 * math.log(2.5 / SYNC_TOLERANCES["settle"])
+    assert abs(out["locking_time"] - t_star) <= 0.05 + 1e-9
+    # Kuramoto R = 1 once in phase (late window: offsets below 2.5 e^-8 = 8e-4, so 1 - R < 1e-6)
+    assert out["R_late"] > 1 - 1e-6
+    assert np.allclose(out["omega"], 1.0, atol=1e-4)  # slopes of omega t + O(e^-8) offsets
+
+
+def test_phase_sync_antiphase_splay_and_drifting():
+    from wavefamily.chain.collective import phase_sync
+
+    # two antiphase pairs: constant differences 0 and pi; R = |1 - 1 + 1 - 1| / 4 = 0
+    t, ph = _phases([0.0, np.pi, 0.0, np.pi])
+    out = phase_sync(t, ph)
+    assert out["pattern"] == "antiphase" and out["locking_time"] == 0.0
+    assert np.abs(out["kuramoto"]).max() < 1e-12
+    # an even splay of 4 (a travelling wave): R = 0 (sum of the 4th roots of unity), pattern "splay"
+    t, ph = _phases([0.0, np.pi / 2, np.pi, 3 * np.pi / 2])
+    out = phase_sync(t, ph)
+    assert out["pattern"] == "splay" and np.abs(out["kuramoto"]).max() < 1e-12
+    # constant but uneven offsets: "locked" (another pattern), R = |1 + e^{0.7 i} + e^{2 i}| / 3
+    t, ph = _phases([0.0, 0.7, 2.0])
+    out = phase_sync(t, ph)
+    assert out["pattern"] == "locked"
+    assert abs(out["R_late"] - abs(1 + np.exp(0.7j) + np.exp(2j)) / 3) < 1e-12
+    # different rates 1 and 1.3 over the window t in [80, 100] (401 samples, step h = 0.3 * 0.05 in dphi):
+    # |<e^{i dphi}>| = |sin(401 h / 2) / (401 sin(h / 2))| = 0.0446 (the discrete Dirichlet kernel; the
+    # continuous |sin 3| / 3 = 0.047) < 0.95: drifting, no locking time
+    t = np.linspace(0.0, 100.0, 2001)
+    out = phase_sync(t, np.column_stack([t, 1.3 * t]))
+    assert out["pattern"] == "drifting" and out["locking_time"] is None
+    h = 0.3 * 0.05
+    assert abs(out["lock"][0] - abs(math.sin(401 * h / 2) / (401 * math.sin(h / 2)))) < 1e-12
+    # barely turning phases (rate 0.01 of a free 1.0): jammed whatever the phases
+    t, ph = _phases([0.0, 0.5], omega=0.01)
+    assert phase_sync(t, ph, omega_free=1.0)["pattern"] == "jammed"
+    with pytest.raises(ValidationError):
+        phase_sync(t, ph[:, :1])

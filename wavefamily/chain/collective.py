@@ -42,7 +42,7 @@ import numpy as np
 from wavefamily import store
 from wavefamily._validate import Budget, BudgetExceeded, ValidationError, choice, integer, real
 
-__all__ = ["order_parameters", "classify", "THRESHOLDS", "point_spec", "run_point", "collective_sweep",
+__all__ = ["order_parameters", "classify", "THRESHOLDS", "phase_sync", "SYNC_TOLERANCES", "point_spec", "run_point", "collective_sweep",
            "free_rate", "point_file"]
 
 #: thresholds of :func:`classify` (``floor`` = max(2 / sqrt(F), ordered) is above the noise of a mean of F phases)
@@ -146,6 +146,91 @@ def classify(op: dict) -> dict:
             why["disordered"] = (f"no order above {floor:.3f}; rate_ratio {rr if rr is None else round(rr, 3)}, "
                                  f"contacts {op['contacts']:.3f}")
     return {"patterns": list(why), "floor": floor, "why": why}
+
+
+# ---- synchronisation of a few filaments ---------------------------------------------------------------
+
+#: tolerances of :func:`phase_sync`: a pair is locked when |<exp(i dphi)>| over the window exceeds ``lock``
+#: (a phase difference whose spread is below ~0.3 rad); a locked pattern's mean differences are matched to
+#: 0 / pi / an even splay within ``pattern`` rad; the locking time is when every pair stays within ``settle``
+#: rad of its final difference
+SYNC_TOLERANCES = {"lock": 0.95, "pattern": 0.3, "settle": 0.2}
+
+
+def _wrap(x):
+    return (np.asarray(x) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def phase_sync(times, phases, *, t_from: float | None = None, omega_free: float | None = None) -> dict:
+    """Synchronisation of F >= 2 rotating filaments from their unwrapped phases (issue 12).
+
+    Parameters
+    ----------
+    times : array (S,);  phases : array (S, F) (e.g. ``ForestResult.phases``: the angle of each
+        filament's middle tangent, :func:`wavefamily.chain.forest.tangent_phase`)
+    t_from : start of the window of the verdicts (default: the last 20 % of the run)
+    omega_free : the rate of one free filament (for ``rate_ratio`` and the "jammed" verdict)
+
+    Returns
+    -------
+    dict with
+      ``pairs`` [(i, j)], ``dphi`` (S, P) wrapped phi_i - phi_j of every pair i < j;
+      ``kuramoto`` (S,) R(t) = |<exp(i phi_j)>_j| (1: all in phase; 0: balanced, e.g. splay or antiphase pairs);
+      ``lock`` (P,) |<exp(i dphi)>| over the window (1: constant difference); ``dphi_late`` (P,) its angle;
+      ``locked`` (all pairs' lock > SYNC_TOLERANCES["lock"]); ``R_late``: mean R over the window;
+      ``omega`` (F,) rotation rates over the window (slopes), ``rate_ratio`` <|omega|> / |omega_free|;
+      ``pattern``: "in phase" (every late difference within tol of 0), "antiphase" (every difference
+      0 or pi, some pi), "splay" (F >= 3: the late phases, sorted, step by 2 pi / F within tol: a
+      travelling wave), "locked" (another constant pattern), "drifting" (not locked); "jammed" when
+      rate_ratio < 0.5 (phases that barely move are trivially constant) whatever the phases do;
+      ``locking_time``: for a locked run, the first sample time after which every pair stays within
+      SYNC_TOLERANCES["settle"] of its late difference (None if not locked).
+    """
+    t = np.asarray(times, dtype=float)
+    ph = np.asarray(phases, dtype=float)
+    if ph.ndim != 2 or ph.shape[0] != t.size or ph.shape[1] < 2:
+        raise ValidationError("phases", f"<array of shape {ph.shape}>", f"an array (S, F) with S = {t.size}, F >= 2")
+    S, F = ph.shape
+    if S < 4:
+        raise ValidationError("times", f"<{S} samples>", "at least 4 samples")
+    t_from = t[0] + 0.8 * (t[-1] - t[0]) if t_from is None else real("t_from", t_from, t[0], t[-2])
+    win = t >= t_from
+    tol = SYNC_TOLERANCES
+    pairs = [(i, j) for i in range(F) for j in range(i + 1, F)]
+    dphi = np.stack([_wrap(ph[:, i] - ph[:, j]) for i, j in pairs], axis=1)
+    zl = np.exp(1j * dphi[win]).mean(axis=0)
+    lock = np.abs(zl)
+    late = np.angle(zl)
+    R = np.abs(np.exp(1j * ph).mean(axis=1))
+    tw = t[win]
+    omega = np.atleast_1d(np.polyfit(tw - tw[0], ph[win], 1)[0])
+    rate_ratio = None if omega_free is None else float(np.mean(np.abs(omega)) / abs(float(omega_free)))
+    locked = bool(np.all(lock > tol["lock"]))
+    pattern = "drifting"
+    if locked:
+        off = _wrap(np.array([0.0] + [late[pairs.index((0, j))] for j in range(1, F)]) * -1.0)  # phi_j - phi_0
+        near0 = np.abs(_wrap(late)) <= tol["pattern"]
+        nearpi = np.abs(_wrap(late - np.pi)) <= tol["pattern"]
+        srt = np.sort(np.mod(off, 2 * np.pi))
+        gaps = np.diff(np.concatenate([srt, [srt[0] + 2 * np.pi]]))
+        if np.all(near0):
+            pattern = "in phase"
+        elif np.all(near0 | nearpi):
+            pattern = "antiphase"
+        elif F >= 3 and np.all(np.abs(gaps - 2 * np.pi / F) <= tol["pattern"]):
+            pattern = "splay"
+        else:
+            pattern = "locked"
+    if rate_ratio is not None and rate_ratio < THRESHOLDS["jammed_rate"]:
+        pattern = "jammed"
+    locking_time = None
+    if locked:
+        far = np.any(np.abs(_wrap(dphi - late[None, :])) > tol["settle"], axis=1)
+        idx = np.nonzero(far)[0]
+        locking_time = float(t[0]) if idx.size == 0 else (float(t[idx[-1] + 1]) if idx[-1] + 1 < S else None)
+    return {"F": int(F), "pairs": pairs, "dphi": dphi, "kuramoto": R, "lock": lock, "dphi_late": late,
+            "locked": locked, "R_late": float(R[win].mean()), "omega": omega, "rate_ratio": rate_ratio,
+            "pattern": pattern, "locking_time": locking_time, "t_from": float(t_from)}
 
 
 # ---- points and sweeps ------------------------------------------------------------------------------
