@@ -170,20 +170,12 @@ class HydroEuler(_Stack):
         Gt[nxt, :, nxt + 1] = e[nxt + 1]  # bead at the start of link i+1 (same filament)
         return Gt.reshape(n * d, n)
 
-    def _tension_sparse(self, e: np.ndarray):
-        """G(e)^T as a sparse CSR (n d, n) matrix: the columns of :meth:`_tension_columns`, 2 d non-zeros each."""
-        import scipy.sparse as sp
-
-        n, d = e.shape
-        idx = np.arange(n)
-        rows = [(idx[:, None] * d + np.arange(d)).ravel()]
-        cols = [np.repeat(idx, d)]
-        vals = [(-e).ravel()]
-        nxt = idx[:-1][self._not_start[1:]]
-        rows.append((nxt[:, None] * d + np.arange(d)).ravel())
-        cols.append(np.repeat(nxt + 1, d))
-        vals.append(e[nxt + 1].ravel())
-        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n * d, n))
+    def _tension_force(self, e: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """G(e)^T lam, the bead forces (n d,) of the multipliers lam (n,) on the links e (n, d), in O(n)."""
+        t = lam[:, None] * e
+        f = -t
+        f[:-1] += t[1:] * self._not_start[1:, None]  # bead i starts link i + 1 of its own filament
+        return f.ravel()
 
     @functools.cached_property
     def _Ks(self):
@@ -194,8 +186,8 @@ class HydroEuler(_Stack):
         """The two dense operators of an implicit step with the frozen mobility M (n d, n d): the LU
         factor of ``I + c M K`` and ``P = c M G(e)^T`` reshaped (n, d, n) (displacement of each bead per
         unit multiplier).  K is banded and G^T has 2 d non-zeros per column, so both products are taken
-        as sparse-dense products: ``M K = (K M)^T`` (M is symmetric, to rounding) and ``M G^T`` with a
-        sparse G^T (O((n d)^2) work each, instead of the dense products' 2 (n d)^3 and 2 (n d)^2 n
+        as cheap products: ``M K = (K M)^T`` (M is symmetric, to rounding; K sparse) and ``M G^T`` as
+        two column sums of M's blocks against the links (O((n d)^2) work each, instead of the dense products' 2 (n d)^3 and 2 (n d)^2 n
         flops); the LU (2/3 (n d)^3) is then the only cubic part of the step.  The same sums in another
         order: trajectories agree with the dense products to rounding (tests/test_hydro_sbdf2.py)."""
         n, d = e.shape
@@ -203,9 +195,12 @@ class HydroEuler(_Stack):
         A = c * A.T
         A.flat[:: n * d + 1] += 1.0
         lu = sla.lu_factor(A, check_finite=False)
-        Gs = self._tension_sparse(e)
-        P = (c * (M @ Gs)).reshape(n, d, n)
-        return lu, P, Gs
+        # column i of M G^T: -M[:, bead i] e_i + M[:, bead i-1] e_i (bead i-1 of the same filament)
+        M3 = M.reshape(n * d, n, d)
+        P = -np.einsum("anj,nj->an", M3, e)
+        P[:, 1:] += np.einsum("anj,nj->an", M3[:, :-1], e[1:]) * self._not_start[1:]
+        P *= c
+        return lu, P.reshape(n, d, n)
 
     def _project(self, r_star: np.ndarray, P: np.ndarray, max_newton: int, tol: float):
         """The dense-mobility constraint projection every dense step shares (this one, HydroSBDF2):
@@ -245,8 +240,8 @@ class HydroEuler(_Stack):
         n, d = r.shape
         M = self.mobility(r)
         e = self.links(r)
-        lu, P, Gs = self._dense_operators(M, e, dt)  # P: displacement of each bead per unit mu_i
-        F = self.forces(r).ravel() + Gs @ lam
+        lu, P = self._dense_operators(M, e, dt)  # P: displacement of each bead per unit mu_i
+        F = self.forces(r).ravel() + self._tension_force(e, lam)
         rhs = r.ravel() + dt * (M @ F)
         rhs.reshape(n, d)[:, -1] += dt * self._v_s
         r_star = sla.lu_solve(lu, rhs, check_finite=False).reshape(n, d)

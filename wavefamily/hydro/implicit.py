@@ -83,8 +83,8 @@ class HydroSBDF2(HydroEuler):
         e_hat = 2.0 * d_n - state["d_old"]
         lam_hat = 2.0 * lam - state["lam_old"]
         c = 2.0 * dt / 3.0
-        lu, P, Gs = self._dense_operators(M, e_hat, c)
-        force = (2.0 * F - state["F_old"]).ravel() + Gs @ lam_hat
+        lu, P = self._dense_operators(M, e_hat, c)
+        force = (2.0 * F - state["F_old"]).ravel() + self._tension_force(e_hat, lam_hat)
         rhs = (4.0 * r - r_old).ravel() + 2.0 * dt * (M @ force)
         rhs.reshape(n, d)[:, -1] += 2.0 * dt * self._v_s
         r_star = sla.lu_solve(lu, rhs / 3.0, check_finite=False).reshape(n, d)
@@ -157,6 +157,21 @@ class HydroKrylov(HydroEuler):
             U = mobility_times(x3, f, self.a, self.eta, wall=self.wall, normal=0)
         self.n_products += 1
         return U[:, self._cols].ravel()
+
+    def _tension_sparse(self, e: np.ndarray):
+        """G(e)^T as a sparse CSR (n d, n) matrix: the columns of HydroEuler._tension_columns."""
+        import scipy.sparse as sp
+
+        n, d = e.shape
+        idx = np.arange(n)
+        rows = [(idx[:, None] * d + np.arange(d)).ravel()]
+        cols = [np.repeat(idx, d)]
+        vals = [(-e).ravel()]
+        nxt = idx[:-1][self._not_start[1:]]
+        rows.append((nxt[:, None] * d + np.arange(d)).ravel())
+        cols.append(np.repeat(nxt + 1, d))
+        vals.append(e[nxt + 1].ravel())
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n * d, n))
 
     def _links_sparse(self):
         """The link operator L: (n d,) positions -> (n d,) link vectors (each anchor fixed), sparse."""
