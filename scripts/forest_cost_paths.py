@@ -11,7 +11,7 @@
 3-D forests of 16-link paper filaments (C = 20, f_k = 2, h = 0.3) on a square lattice of spacing 3 b,
 straight along z with a seeded perturbation (0.01, as scripts/forest_cost_local.py), steric sigma = b, k = 20, dt = 0.02.  Timings:
 medians of repeated steps after one warm-up step (fewer repeats for the slow ones, stated in the
-output), the paths interleaved at each size so that they see the same load.  Fitted power laws over the
+output), the paths' steps alternated one by one at each size so that they see the same load.  Fitted power laws over the
 largest sizes of each path, and from them the largest forest each path runs 5000 steps of in ten
 minutes (0.12 s per step), extrapolated; ``--check`` then runs simulate_forest at the predicted size
 (local, dense) for CHECK_STEPS steps and compares its measured seconds per step with the law.  Each
@@ -118,16 +118,23 @@ if not fmm.available():
 rows = []
 for k, reps in PLAN.items():
     def measure():
-        out = {}
-        for p in paths:
-            if reps.get(p, 0) == 0 or (p == "krylov_fmm" and not fmm.available()):
-                continue
-            integ, r0 = make(p, k)
-            s = integ.step(integ.start(r0))  # warm-up step (imports, first factorisations)
-            n0 = getattr(integ, "n_products", 0)
-            sec, s = median_step(integ, s, reps[p])
-            out[p] = {"seconds": sec, "reps": reps[p],
-                      "products_per_step": (getattr(integ, "n_products", 0) - n0) / reps[p] if p.startswith("krylov") else None}
+        # one warm-up step each, then the paths' steps alternated one by one (A B C A B C ...), so that every
+        # path sees the same load; the median of each path's steps
+        run = [p for p in paths if reps.get(p, 0) > 0 and not (p == "krylov_fmm" and not fmm.available())]
+        integ, state, ts, n0 = {}, {}, {p: [] for p in run}, {}
+        for p in run:
+            integ[p], r0 = make(p, k)
+            state[p] = integ[p].step(integ[p].start(r0))  # warm-up step (imports, first factorisations)
+            n0[p] = getattr(integ[p], "n_products", 0)
+        for i in range(max(reps[p] for p in run)):
+            for p in run:
+                if i < reps[p]:
+                    t = time.perf_counter()
+                    state[p] = integ[p].step(state[p])
+                    ts[p].append(time.perf_counter() - t)
+        out = {p: {"seconds": float(np.median(ts[p])), "reps": reps[p],
+                   "products_per_step": (integ[p].n_products - n0[p]) / reps[p] if p.startswith("krylov") else None}
+               for p in run}
         return {"n": LINKS * k * k, "F": k * k, "paths": out, "load": os.getloadavg()[0]}
 
     v = memo({"k": k, "reps": reps, "links": LINKS, "spacing": SPACING}, measure)
@@ -162,7 +169,12 @@ for r in rows:
           f"{g('krylov_direct')} | {pps} | {r['load']:.1f} |")
 print()
 for p, f in fits.items():
-    if f:
+    if f and f["n_max_10min"] < f["over"][0]:
+        smallest = min((r["paths"][p]["seconds"], r["n"]) for r in rows if p in r["paths"])
+        print(f"fit {p}: seconds/step = {f['coef']:.3g} n^{f['exponent']:.2f} over n = {f['over'][0]}..{f['over'][1]}; "
+              f"5000 steps in 10 min: no forest -- the smallest measured (n = {smallest[1]}) already costs "
+              f"{smallest[0]:.3g} s per step, {smallest[0] / BUDGET:.0f}x the 0.12 s budget", flush=True)
+    elif f:
         print(f"fit {p}: seconds/step = {f['coef']:.3g} n^{f['exponent']:.2f} over n = {f['over'][0]}..{f['over'][1]}; "
               f"5000 steps in 10 min (0.12 s/step) up to n ~ {f['n_max_10min']:.0f} beads "
               f"(~{f['n_max_10min'] / LINKS:.0f} filaments of {LINKS} links), extrapolated", flush=True)
@@ -200,6 +212,8 @@ print("wrote", png)
 if CHECK:
     for p in ("local", "dense"):
         f = fits[p]
+        if not f:
+            continue
         k = max(1, int(round(math.sqrt(f["n_max_10min"] / LINKS))))
 
         def check():

@@ -177,14 +177,20 @@ def phase_sync(times, phases, *, t_from: float | None = None, omega_free: float 
       ``pairs`` [(i, j)], ``dphi`` (S, P) wrapped phi_i - phi_j of every pair i < j;
       ``kuramoto`` (S,) R(t) = |<exp(i phi_j)>_j| (1: all in phase; 0: balanced, e.g. splay or antiphase pairs);
       ``lock`` (P,) |<exp(i dphi)>| over the window (1: constant difference); ``dphi_late`` (P,) its angle;
-      ``locked`` (all pairs' lock > SYNC_TOLERANCES["lock"]); ``R_late``: mean R over the window;
       ``omega`` (F,) rotation rates over the window (slopes), ``rate_ratio`` <|omega|> / |omega_free|;
-      ``pattern``: "in phase" (every late difference within tol of 0), "antiphase" (every difference
-      0 or pi, some pi), "splay" (F >= 3: the late phases, sorted, step by 2 pi / F within tol: a
-      travelling wave), "locked" (another constant pattern), "drifting" (not locked); "jammed" when
-      rate_ratio < 0.5 (phases that barely move are trivially constant) whatever the phases do;
-      ``locking_time``: for a locked run, the first sample time after which every pair stays within
-      SYNC_TOLERANCES["settle"] of its late difference (None if not locked).
+      ``drift`` = (max omega - min omega) x window length, and ``frequency_locked`` (drift <= settle: no
+      pair's difference drifts by more than SYNC_TOLERANCES["settle"] over the window);
+      ``locked`` (phase-locked: frequency-locked and every pair's lock > SYNC_TOLERANCES["lock"]);
+      ``R_late``: mean R over the window;
+      ``pattern`` of a frequency-locked run, from the late mean differences: "in phase" (every late
+      difference within tol of 0), "antiphase" (every difference 0 or pi, some pi), "splay" (F >= 3:
+      the late phases, sorted, step by 2 pi / F within tol: a travelling wave), "locked" (another
+      constant pattern), each with " (loose)" appended when some pair's lock is <= SYNC_TOLERANCES["lock"]
+      (the mean pattern holds, the differences fluctuate about it); "drifting" (not frequency-locked);
+      "jammed" when rate_ratio < 0.5 (phases that barely move are trivially constant) whatever the phases do;
+      ``locking_time``: for a phase-locked run, the first sample time after which every pair stays within
+      SYNC_TOLERANCES["settle"] of its late difference (None if not locked, or if the differences still
+      wander by more than that at the end).
     """
     t = np.asarray(times, dtype=float)
     ph = np.asarray(phases, dtype=float)
@@ -205,9 +211,12 @@ def phase_sync(times, phases, *, t_from: float | None = None, omega_free: float 
     tw = t[win]
     omega = np.atleast_1d(np.polyfit(tw - tw[0], ph[win], 1)[0])
     rate_ratio = None if omega_free is None else float(np.mean(np.abs(omega)) / abs(float(omega_free)))
-    locked = bool(np.all(lock > tol["lock"]))
+    span = float(tw[-1] - tw[0]) if tw.size else 0.0
+    drift = float((omega.max() - omega.min()) * span)  # how far the fastest pair's difference drifts over the window
+    frequency_locked = drift <= tol["settle"]
+    locked = bool(frequency_locked and np.all(lock > tol["lock"]))
     pattern = "drifting"
-    if locked:
+    if frequency_locked:
         off = _wrap(np.array([0.0] + [late[pairs.index((0, j))] for j in range(1, F)]) * -1.0)  # phi_j - phi_0
         near0 = np.abs(_wrap(late)) <= tol["pattern"]
         nearpi = np.abs(_wrap(late - np.pi)) <= tol["pattern"]
@@ -221,6 +230,8 @@ def phase_sync(times, phases, *, t_from: float | None = None, omega_free: float 
             pattern = "splay"
         else:
             pattern = "locked"
+        if not locked:
+            pattern += " (loose)"
     if rate_ratio is not None and rate_ratio < THRESHOLDS["jammed_rate"]:
         pattern = "jammed"
     locking_time = None
@@ -229,7 +240,7 @@ def phase_sync(times, phases, *, t_from: float | None = None, omega_free: float 
         idx = np.nonzero(far)[0]
         locking_time = float(t[0]) if idx.size == 0 else (float(t[idx[-1] + 1]) if idx[-1] + 1 < S else None)
     return {"F": int(F), "pairs": pairs, "dphi": dphi, "kuramoto": R, "lock": lock, "dphi_late": late,
-            "locked": locked, "R_late": float(R[win].mean()), "omega": omega, "rate_ratio": rate_ratio,
+            "locked": locked, "frequency_locked": bool(frequency_locked), "drift": drift, "R_late": float(R[win].mean()), "omega": omega, "rate_ratio": rate_ratio,
             "pattern": pattern, "locking_time": locking_time, "t_from": float(t_from)}
 
 
