@@ -47,7 +47,7 @@ OUT = args[0] if args else "forest_out/cost_paths"
 CHECK = "--check" in sys.argv
 LINKS, SPACING, DT = 16, 3.0, 0.02
 BUDGET = 600.0 / 5000  # seconds per step for 5000 steps in ten minutes
-CHECK_STEPS = 1000
+CHECK_STEPS = 300
 m = model_of(wf.paper_scene(links=LINKS, dimension=3, h=0.3))
 memo = store.Memo(OUT, store.fingerprint("wavefamily.chain.forest", "wavefamily.hydro.filament", "wavefamily.hydro.implicit",
                                          "wavefamily.hydro.rpy", "wavefamily.hydro.fmm", "wavefamily.chain.steric"))
@@ -107,7 +107,7 @@ PLAN = {  # lattice side k (F = k^2 filaments, n = 16 k^2 beads): repeats per pa
     3: {"local": 30, "dense": 10, "dense_old": 10, "krylov_fmm": 0, "krylov_direct": 0},
     4: {"local": 30, "dense": 6, "dense_old": 6, "krylov_fmm": 1, "krylov_direct": 1},
     6: {"local": 20, "dense": 3, "dense_old": 3, "krylov_fmm": 0, "krylov_direct": 0},
-    8: {"local": 20, "dense": 2, "dense_old": 2, "krylov_fmm": 1, "krylov_direct": 1},
+    8: {"local": 20},
     16: {"local": 10},
     32: {"local": 6},
     64: {"local": 4},
@@ -152,7 +152,7 @@ def fit(path, n_min):
             "n_max_10min": float((BUDGET / math.exp(c)) ** (1.0 / p))}
 
 
-fits = {"local": fit("local", 1024), "dense": fit("dense", 256), "dense_old": fit("dense_old", 256),
+fits = {"local": fit("local", 1024), "dense": fit("dense", 144), "dense_old": fit("dense_old", 144),
         "krylov_fmm": fit("krylov_fmm", 64), "krylov_direct": fit("krylov_direct", 64)}
 print("\n| n | F | local + steric (s) | dense RPY, HydroEuler (s) | dense, before (s) | before / now | "
       "Krylov FMM (s) | Krylov direct (s) | products / step (FMM) | load |")
@@ -169,8 +169,8 @@ for r in rows:
           f"{g('krylov_direct')} | {pps} | {r['load']:.1f} |")
 print()
 for p, f in fits.items():
-    if f and f["n_max_10min"] < f["over"][0]:
-        smallest = min((r["paths"][p]["seconds"], r["n"]) for r in rows if p in r["paths"])
+    smallest = min(((r["paths"][p]["seconds"], r["n"]) for r in rows if p in r["paths"]), default=None, key=lambda x: x[1])
+    if f and smallest[0] > BUDGET and f["n_max_10min"] < smallest[1]:
         print(f"fit {p}: seconds/step = {f['coef']:.3g} n^{f['exponent']:.2f} over n = {f['over'][0]}..{f['over'][1]}; "
               f"5000 steps in 10 min: no forest -- the smallest measured (n = {smallest[1]}) already costs "
               f"{smallest[0]:.3g} s per step, {smallest[0] / BUDGET:.0f}x the 0.12 s budget", flush=True)

@@ -157,9 +157,9 @@ def test_phase_sync_antiphase_splay_and_drifting():
     # barely turning phases (rate 0.01 of a free 1.0): jammed whatever the phases
     t, ph = _phases([0.0, 0.5], omega=0.01)
     assert phase_sync(t, ph, omega_free=1.0)["pattern"] == "jammed"
-    # equal rates, in phase on average but with a difference fluctuating as 0.8 sin(t): |<e^{i dphi}>| =
+    # equal rates, in phase on average but with a difference fluctuating as 0.8 sin(5 t): |<e^{i dphi}>| =
     # J0(0.8) = 0.846 < 0.95 over many periods (0.8 sin(5 t): 16 periods in the window [80, 100], J0 to ~1e-2;
-    # the fitted rates differ by ~1e-3, drift ~0.02 << 0.2): "in phase (loose)"
+    # the fitted rates differ by 3e-3, drift 0.07 < 0.2): "in phase (loose)"
     t = np.linspace(0.0, 100.0, 2001)
     out = phase_sync(t, np.column_stack([t, t + 0.8 * np.sin(5 * t)]))
     assert out["pattern"] == "in phase (loose)" and out["frequency_locked"] and not out["locked"]
