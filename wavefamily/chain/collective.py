@@ -23,6 +23,10 @@ the window ``t >= t_from`` (default: the second half of the run), to
 names (:data:`THRESHOLDS`); the noise floor of the F-filament means is 2 / sqrt(F) (independent phases give
 ~0.886 / sqrt(F) with a spread ~0.46 / sqrt(F)).
 
+:func:`phase_sync` is the few-filament view of the same phases: pairwise differences, the Kuramoto
+order parameter R(t), frequency and phase locking, the locked pattern (in phase, antiphase, splay, ...)
+and the locking time (scripts/forest_sync_many.py).
+
 :func:`collective_sweep` runs points (lattice spacings or random densities, seeds) through
 :func:`wavefamily.chain.sweep.map_points` (any ``concurrent.futures.Executor``: a process pool,
 dask's ``Client.get_executor()``, ``mpi4py.futures.MPIPoolExecutor``); the calling process writes
