@@ -3,8 +3,9 @@
 parameters of wavefamily.chain.collective (order_parameters, classify) over the second half of a short run.
 
 Paper filaments (C = 20, f_k = 2, nu = 1, b = 1), 3-D, the wall of Eq. wallforce (no-slip plane x = -1),
-flow h = 0.3 along z; tethers on the wall's plane x = 0 at (0, D i, D j), i, j = 0..3 (rows along y,
-columns along the flow z), started straight along z (seeded perturbation 0.01), steric sigma = b,
+flow h = 0.3 along z; tethers on the wall's plane x = 0 at (0, D i, Z j), i, j = 0..3: D the cross-stream
+spacing (the density), Z = 20 b > L along the flow (a filament started straight along z would otherwise run
+through the tethers downstream of it), started straight along z (seeded perturbation 0.01), steric sigma = b,
 k = 20, dt = 0.02.  The free rate omega_free (for rate_ratio) is one filament's of the same drag above
 the same wall (second half of a run of T_FREE).  Each run is a wavefamily.store memo, with a budget.
 
@@ -39,13 +40,18 @@ OUT = args[0] if args else "forest_out/collective_rpy"
 memo = store.Memo(OUT, store.fingerprint("wavefamily.chain.forest", "wavefamily.hydro.filament", "wavefamily.hydro.rpy",
                                          "wavefamily.chain.steric", "wavefamily.chain.collective"))
 LINKS, H, DT, T_FREE = 16, 0.3, 0.02, 60.0
-SPACINGS = [8.0, 16.0]
+SPACINGS = [4.0, 8.0]
+ZS = 20.0
+if "--spacing" in argv:
+    i = argv.index("--spacing")
+    SPACINGS = [float(argv[i + 1])]
+    del argv[i:i + 2]
 m = model_of(wf.paper_scene(links=LINKS, dimension=3, h=H, wall=True))
 Z = [0.0, 0.0, 1.0]
 
 
 def anchors(D):
-    return np.array([(0.0, D * i, D * j) for i in range(4) for j in range(4)])
+    return np.array([(0.0, D * i, ZS * j) for i in range(4) for j in range(4)])
 
 
 def free(drag):
@@ -70,6 +76,9 @@ for D in SPACINGS:
             t0 = time.perf_counter()
             res = simulate_forest([m] * F, anc, [Z] * F, drag=drag, steric=st, dt=DT, t_max=T, sample_dt=0.5, seed=0,
                                   amplitude=0.01, snapshot_every=10 ** 9, raise_on_failure=False, max_seconds=2400.0)
+            if len(res.times) < 4:
+                return {"status": res.status, "t_end": float(res.times[-1]), "steps": res.steps, "op": None,
+                        "patterns": [], "why": {}, "seconds": time.perf_counter() - t0, "series": None}
             op = order_parameters(res, omega_free=wfree)
             cl = classify(op)
             keep = {k: v for k, v in op.items() if k != "series"}
@@ -78,10 +87,13 @@ for D in SPACINGS:
                     "patterns": cl["patterns"], "why": cl["why"], "seconds": time.perf_counter() - t0,
                     "series": {k: np.asarray(v).tolist() for k, v in op["series"].items()}}
 
-        v = memo({"D": D, "drag": drag, "links": LINKS, "h": H, "dt": DT, "T": T, "steric": [1.0, 20.0], "seed": 0}, run)
+        v = memo({"D": D, "Z": ZS, "drag": drag, "links": LINKS, "h": H, "dt": DT, "T": T, "steric": [1.0, 20.0], "seed": 0}, run)
         op = v["op"]
+        if op is None:
+            print(json.dumps({"D": D, "drag": drag, "status": v["status"], "t_end": v["t_end"]}), flush=True)
+            continue
         row = dict(D=D, drag=drag, status=v["status"], t_end=v["t_end"], omega_free=wfree,
-                   density=16 / (3 * D) ** 2 * LINKS ** 2, **{k: op[k] for k in ("coherence", "polar", "nematic", "swirl",
+                   density=LINKS ** 2 / (D * ZS), **{k: op[k] for k in ("coherence", "polar", "nematic", "swirl",
                                                                                  "spin", "contacts", "rate_ratio")},
                    patterns=v["patterns"], seconds=v["seconds"])
         rows.append(row)
