@@ -59,6 +59,8 @@ def test_forest_scene_budget_is_exit_1_with_the_partial_result(tmp_path, capsys)
     ("[forest]\nrandom = { count = 50, extent = 2.0, min_distance = 1.0 }\n", "forest.random"),
     ("[forest]\nsteric = 3\n", "forest.steric"),
     ("[forest]\nlattice = { nx = 2, ny = 2, spacing = 3.0 }\n[flux]\n", "flux"),
+    # the error-controlled step is the single filament's: a forest scene must refuse it, not ignore it
+    ("rtol = 1e-4\n[forest]\nlattice = { nx = 2, ny = 2, spacing = 3.0 }\n", "run.rtol"),
 ])
 def test_bad_forest_files_are_refused_cleanly(tmp_path, capsys, extra, needle):
     p = _write(tmp_path, extra)

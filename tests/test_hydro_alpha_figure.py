@@ -1,6 +1,6 @@
 """The hydro_alpha figure (alpha(h), Rc', P' above the wall with local drag, RFT and RPY): its table and
 REPORT rows are the stored points' numbers, re-derived here from the JSON lines of
-scripts/forest_hydro_alpha.out by a separate parse."""
+wavefamily/figures/forest_hydro_alpha.out by a separate parse."""
 import json
 import math
 
@@ -34,7 +34,7 @@ def _lines():
 
 def test_table_and_rows_are_the_stored_numbers(tmp_path):
     if not ha.STORED.exists():
-        pytest.skip("scripts/forest_hydro_alpha.out is not beside this installation")
+        pytest.skip("the stored table wavefamily/figures/forest_hydro_alpha.out is missing")
     ref = _lines()
     check = ref[("wall_N32_h0.3", "local_sbdf2")]
     d = ha.compute(ha.params("quick"), _Ctx(dict(check)))
@@ -58,7 +58,7 @@ def test_table_and_rows_are_the_stored_numbers(tmp_path):
 def test_a_disagreeing_check_point_is_flagged():
     # the verdict is computed: a recomputed point 1 % off the stored one fails the 2e-3 tolerance
     if not ha.STORED.exists():
-        pytest.skip("scripts/forest_hydro_alpha.out is not beside this installation")
+        pytest.skip("the stored table wavefamily/figures/forest_hydro_alpha.out is missing")
     v = dict(_lines()[("wall_N32_h0.3", "local_sbdf2")])
     v["Rc_mid"] *= 1.01
     d = ha.compute(ha.params("quick"), _Ctx(v))
@@ -80,7 +80,7 @@ def test_full_level_asks_for_every_point_once():
     # the full level computes each (h, drag) through one memo keyed by the script's case dict; served here
     # from the stored lines, its table is the same as the quick level's
     if not ha.STORED.exists():
-        pytest.skip("scripts/forest_hydro_alpha.out is not beside this installation")
+        pytest.skip("the stored table wavefamily/figures/forest_hydro_alpha.out is missing")
     ref = _lines()
     asked = []
 

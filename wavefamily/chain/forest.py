@@ -503,6 +503,10 @@ class ForestScene:
         def bad(name, value, valid):
             return SceneError(f"{name} must be {valid}, got {value!r}", name=name, value=value, valid=valid)
 
+        for key in ("rtol", "atol"):  # the forest step is fixed-step: refuse the single filament's error control
+            if getattr(scene.run, key, None) is not None:
+                raise bad(f"run.{key}", getattr(scene.run, key), "unset for a forest scene (its step is fixed: run.dt)")
+
         if not isinstance(fil, list):
             raise bad("filaments", fil, "an array of tables ([[filaments]])")
         specs = []

@@ -8,8 +8,8 @@ two windows agree to 1e-3 (else status "max_time" at t_max = 600: plotted as ope
 Rc' = Rc / rho0, P' = omega0 P (rho0, omega0 built on the local drag nu); beta_fit = Rc'^-3 is the beta
 one would read off Rc' with Eq. R.
 
-quick: the stored points of ``scripts/forest_hydro_alpha.py`` (its output ``scripts/forest_hydro_alpha.out``,
-read with its SHA-256 as provenance; not recomputed) and one point recomputed here (local drag, h = 0.3)
+quick: the stored points of ``scripts/forest_hydro_alpha.py`` (its output, committed as the package
+data ``wavefamily/figures/forest_hydro_alpha.out``, read with its SHA-256 as provenance; not recomputed) and one point recomputed here (local drag, h = 0.3)
 against its stored value; full: every point computed (each a memo: a kill loses one point).
 """
 
@@ -32,7 +32,7 @@ TITLE = "alpha(h), Rc' and P' above the wall: local drag (the paper's), RFT and 
 HS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
 DRAGS = ("local_sbdf2", "rft", "rpy")
 LABEL = {"local_sbdf2": "local drag (paper)", "rft": "RFT", "rpy": "RPY, wall"}
-STORED = Path(__file__).resolve().parents[2] / "scripts" / "forest_hydro_alpha.out"
+STORED = Path(__file__).resolve().parent / "forest_hydro_alpha.out"  # package data: a wheel ships it
 
 
 def point(case: dict) -> dict:
@@ -66,7 +66,7 @@ def _stored_sha() -> str | None:
 
 
 def stored_points() -> dict:
-    """(h, drag) -> the last JSON line of ``scripts/forest_hydro_alpha.out`` for that point."""
+    """(h, drag) -> the last JSON line of ``wavefamily/figures/forest_hydro_alpha.out`` for that point."""
     out = {}
     for line in STORED.read_text().splitlines():
         if line.startswith("{"):
@@ -142,7 +142,7 @@ def compute(p: dict, ctx) -> FigureData:
     T = {k: np.array(v, dtype=float) for k, v in cols.items()}
     rows, summary = _rows(T)
     meta = {"verdict_numbers": num if comparisons else None, "provenance": provenance, "drags": list(DRAGS), "summary": summary, "report_markdown": rows,
-            "level_note": "quick: the stored N = 32 points (scripts/forest_hydro_alpha.out) with one recomputed; "
+            "level_note": "quick: the stored N = 32 points (wavefamily/figures/forest_hydro_alpha.out) with one recomputed; "
                           "full: every point computed", "seconds": time.perf_counter() - t0}
     return FigureData(tables={"points": T}, meta=meta, comparisons=tuple(comparisons))
 

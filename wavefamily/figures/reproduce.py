@@ -192,7 +192,7 @@ def _tasks(modules: list[str]) -> list[list[str]]:
 # (:func:`measured_costs`, which is preferred), to start the longest tasks first; never a limit.
 # A figure not listed counts as COST_DEFAULT.
 COST_HINT = {"helical_branch": 150, "work_precision": 140, "obstacles_chaos": 23, "forest_states": 17,
-             "r_vs_l": 15, "forest_flow": 11, "chain_convergence": 10, "selection": 10, "alpha_vs_e": 8,
+             "r_vs_l": 15, "forest_flow": 24, "hydro_alpha": 7, "chain_convergence": 10, "selection": 10, "alpha_vs_e": 8,
              "wall_period_vs_h": 6, "wave_shapes": 5, "rad_curv_vs_h": 5, "wall_nearly_flat": 4,
              "wall_multipliers": 3.4, "onset": 3, "prolate": 1.3, "period_vs_h": 1.2}
 #: figures that measure wall times: run alone, after the parallel ones.  None today:
