@@ -294,6 +294,7 @@ class SBDF2(_Base):
         :meth:`step` (numpy, which raises its own error or is rescued)."""
         rows64 = np.ascontiguousarray(rows, dtype=np.int64)
         buf = out if out.flags.c_contiguous else np.empty(out.shape)
+        assert self._cstep is not None, "run_samples needs the compiled step (can_run)"
         new, done, partial, steps, newton = self._cstep.run(state, n, per_sample, rows64, buf)
         self.n_steps += steps
         self.n_rhs += steps
@@ -524,6 +525,7 @@ class AdaptiveSBDF2:
         the last sample ends a window (the state's t is set to it).  (new state, steps, samples)."""
         rows64 = np.ascontiguousarray(rows, dtype=np.int64)
         buf = out if out.flags.c_contiguous else np.empty(out.shape)
+        assert self._cad is not None, "sample needs the compiled loop (can_sample)"
         new, k, code, dt_fail, done = self._cad.sample(self, state, i0, sample_dt, n, t_stop, slack, snap_last,
                                                        rows64, buf)
         self._c_raise(new, code, dt_fail)

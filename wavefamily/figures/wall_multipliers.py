@@ -76,6 +76,7 @@ def studies(p: dict, ctx) -> dict:
         if p["source"] == "committed":
             s = wall.load_study(N)
         else:  # memos shared with Fig. WallPeriodVSh (cache/wall_orbits), keyed by the solvers' source
+            assert shared is not None
             s = wall.wall_study(N, memo=shared.memo, dh=p["dh"], dh_min=p["dh_min"], progress=ctx.progress)
         if s is not None:
             out[N] = s
@@ -130,17 +131,17 @@ def compute(p: dict, ctx) -> FigureData:
         flat = [q["h"] for q in s["branches"].get("flat", {}).get("points", []) if q["stability"] == "stable"]
         oop = [q["h"] for nm in ("up", "down") for q in s["branches"].get(nm, {}).get("points", [])
                if q["stability"] == "stable"]
-        hyst[N] = (max(min(flat), min(oop)), min(max(flat), max(oop))) if flat and oop else None
+        hy = (max(min(flat), min(oop)), min(max(flat), max(oop))) if flat and oop else None
         # bounded by the located ends where the study has them: the out-of-plane branch's lower end
         # (the 'down' branch's transition) and the flat branch's upper end
         lo_t, hi_t = located(s, "down"), located(s, "flat")
-        if hyst[N] is not None and (lo_t is not None or hi_t is not None):
-            hyst[N] = (float(lo_t["h"]) if lo_t is not None else hyst[N][0],
-                       float(hi_t["h"]) if hi_t is not None else hyst[N][1])
+        if hy is not None and (lo_t is not None or hi_t is not None):
+            hy = (float(lo_t["h"]) if lo_t is not None else hy[0], float(hi_t["h"]) if hi_t is not None else hy[1])
             bounded[N] = (lo_t is not None, hi_t is not None)
-        if hyst[N] is not None and hyst[N][0] > hyst[N][1]:  # the computed stable ranges do not overlap
-            hyst[N] = None
+        if hy is not None and hy[0] > hy[1]:  # the computed stable ranges do not overlap
+            hy = None
             bounded.pop(N, None)
+        hyst[N] = hy
     v = verdicts(num)
     for N, s in sorted(st.items()):
         for key, target, branch, label in TRANSITIONS:
