@@ -68,29 +68,13 @@ static void pbtrs(int n, int D, const double *ab, double *z)
     }
 }
 
-int sbdf2_step(int N, int D,
-               const double *r, const double *r_old, const double *d, const double *d_old,
-               const double *lam, const double *lam_old, const double *u_old,
-               const double *w, const double *chol, double two_dt, double flow_coef, double neg_half_fk,
-               int has_wall, double wall_A, double wall_l,
-               const double *neg_diag_w, const double *off_w, const double *c_w, double b2, double lim,
-               int max_iter,
-               double *work, /* 5 N D + 5 N doubles */
-               double *r_new, double *lam_new, double *u, double *d_new, int *iters)
+/* u (N, D) holds -f_k/2 d_i per link on entry: the motor force on bead i is the half-links on
+ * both sides of it (u_i + u_{i+1}, the last bead one half-link); then the wall force of
+ * Eq. wallforce on the normal (first) coordinate.  2 if a bead reached the wall singularity,
+ * else 0.  Shared by both steps. */
+static int motor_and_wall(int N, int D, const double *r, int has_wall, double wall_A, double wall_l, double *u)
 {
-    const int ND = N * D;
-    double *e = work, *rs = work + ND, *E0 = work + 2 * ND, *E1 = work + 3 * ND, *E2 = work + 4 * ND;
-    double *lam_hat = work + 5 * ND, *g = lam_hat + N, *dl = g + N, *dg = dl + N, *du = dg + N;
-    int i, k, it;
-
-    /* lam_hat = 2 lam - lam_old, e_hat = 2 d - d_old, u = motor (+ wall) force */
-    for (i = 0; i < N; i++) {
-        lam_hat[i] = lam[i] + lam[i] - lam_old[i];
-        for (k = 0; k < D; k++) {
-            e[i * D + k] = d[i * D + k] + d[i * D + k] - d_old[i * D + k];
-            u[i * D + k] = d[i * D + k] * neg_half_fk;
-        }
-    }
+    int i, k;
     for (i = 0; i < N - 1; i++)
         for (k = 0; k < D; k++) u[i * D + k] += u[(i + 1) * D + k];
     if (has_wall) {
@@ -101,29 +85,27 @@ int sbdf2_step(int N, int D,
             u[i * D] += wall_A * (in * in) / ((in + 1.0) * (in + 1.0));
         }
     }
-    /* W r_star = 2 dt (2 u - u_old - G(e)^T lam_hat) + 4 W r - W r_old (+ 2 dt v_s W k) */
-    for (i = 0; i < N; i++) {
-        for (k = 0; k < D; k++) {
-            double f = lam_hat[i] * e[i * D + k];
-            double s = u[i * D + k] + u[i * D + k];
-            s -= u_old[i * D + k];
-            s -= f;
-            if (i + 1 < N) s += lam_hat[i + 1] * e[(i + 1) * D + k];
-            s *= two_dt;
-            s += (4.0 * w[i]) * r[i * D + k];
-            s -= w[i] * r_old[i * D + k];
-            rs[i * D + k] = s;
-        }
-        if (flow_coef != 0.0) rs[i * D + D - 1] += flow_coef * w[i];
-    }
-    pbtrs(N, D, chol, rs);
+    return 0;
+}
 
-    /* projection onto |d_i| = b along the links e (ChainModel._project) */
+/* The projection onto |d_i| = b along the links e (ChainModel._project), shared by both steps:
+ * Newton on the link lengths from r_new = rs with the tridiagonal Jacobian whose bands are the
+ * links e scaled by ndw (diagonal) and offw (off-diagonal) -- the inverse drags times the step
+ * factor -- and the position update scaled by cw.  lam_new returns lam_hat + the correction.
+ * Work: E0, E1, E2 (N, D); g, dl, dg, du (N).  0 on success (*iters Newton iterations), 1 if
+ * it failed (singular system, a non-finite value, or no convergence in max_iter). */
+static int project(int N, int D, const double *e, const double *rs, const double *ndw, const double *offw,
+                   const double *cw, const double *lam_hat, double b2, double lim, int max_iter,
+                   double *E0, double *E1, double *E2, double *g, double *dl, double *dg, double *du,
+                   double *r_new, double *d_new, double *lam_new, int *iters)
+{
+    const int ND = N * D;
+    int i, k, it;
     for (i = 0; i < N; i++) {
         for (k = 0; k < D; k++) {
-            E0[i * D + k] = e[i * D + k] * neg_diag_w[i];
-            E1[i * D + k] = i + 1 < N ? e[(i + 1) * D + k] * off_w[i] : 0.0;
-            E2[i * D + k] = i >= 1 ? e[(i - 1) * D + k] * off_w[i - 1] : 0.0;
+            E0[i * D + k] = e[i * D + k] * ndw[i];
+            E1[i * D + k] = i + 1 < N ? e[(i + 1) * D + k] * offw[i] : 0.0;
+            E2[i * D + k] = i >= 1 ? e[(i - 1) * D + k] * offw[i - 1] : 0.0;
         }
         lam_new[i] = 0.0;
     }
@@ -140,6 +122,7 @@ int sbdf2_step(int N, int D,
             g[i] = s - b2;
             if (fabs(g[i]) > gmax) gmax = fabs(g[i]);
         }
+        if (!(gmax == gmax)) return 1; /* NaN */
         if (it > 1 && gmax <= lim) {
             *iters = it - 1;
             for (i = 0; i < N; i++) lam_new[i] += lam_hat[i];
@@ -167,12 +150,58 @@ int sbdf2_step(int N, int D,
             for (k = 0; k < D; k++) {
                 double s = -(lam_new[i] * e[i * D + k]);
                 if (i + 1 < N) s += lam_new[i + 1] * e[(i + 1) * D + k];
-                s *= c_w[i];
+                s *= cw[i];
                 r_new[i * D + k] = rs[i * D + k] + s;
             }
         }
     }
     return 1;
+}
+
+int sbdf2_step(int N, int D,
+               const double *r, const double *r_old, const double *d, const double *d_old,
+               const double *lam, const double *lam_old, const double *u_old,
+               const double *w, const double *chol, double two_dt, double flow_coef, double neg_half_fk,
+               int has_wall, double wall_A, double wall_l,
+               const double *neg_diag_w, const double *off_w, const double *c_w, double b2, double lim,
+               int max_iter,
+               double *work, /* 5 N D + 5 N doubles */
+               double *r_new, double *lam_new, double *u, double *d_new, int *iters)
+{
+    const int ND = N * D;
+    double *e = work, *rs = work + ND, *E0 = work + 2 * ND, *E1 = work + 3 * ND, *E2 = work + 4 * ND;
+    double *lam_hat = work + 5 * ND, *g = lam_hat + N, *dl = g + N, *dg = dl + N, *du = dg + N;
+    int i, k;
+
+    /* lam_hat = 2 lam - lam_old, e_hat = 2 d - d_old, u = motor (+ wall) force */
+    for (i = 0; i < N; i++) {
+        lam_hat[i] = lam[i] + lam[i] - lam_old[i];
+        for (k = 0; k < D; k++) {
+            e[i * D + k] = d[i * D + k] + d[i * D + k] - d_old[i * D + k];
+            u[i * D + k] = d[i * D + k] * neg_half_fk;
+        }
+    }
+    if (motor_and_wall(N, D, r, has_wall, wall_A, wall_l, u)) return 2;
+    /* W r_star = 2 dt (2 u - u_old - G(e)^T lam_hat) + 4 W r - W r_old (+ 2 dt v_s W k) */
+    for (i = 0; i < N; i++) {
+        for (k = 0; k < D; k++) {
+            double f = lam_hat[i] * e[i * D + k];
+            double s = u[i * D + k] + u[i * D + k];
+            s -= u_old[i * D + k];
+            s -= f;
+            if (i + 1 < N) s += lam_hat[i + 1] * e[(i + 1) * D + k];
+            s *= two_dt;
+            s += (4.0 * w[i]) * r[i * D + k];
+            s -= w[i] * r_old[i * D + k];
+            rs[i * D + k] = s;
+        }
+        if (flow_coef != 0.0) rs[i * D + D - 1] += flow_coef * w[i];
+    }
+    pbtrs(N, D, chol, rs);
+
+    /* projection onto |d_i| = b along the links e (ChainModel._project) */
+    return project(N, D, e, rs, neg_diag_w, off_w, c_w, lam_hat, b2, lim, max_iter, E0, E1, E2, g, dl, dg, du,
+                   r_new, d_new, lam_new, iters);
 }
 
 /* ---- the error-controlled (variable-step) SBDF2 of AdaptiveSBDF2, its estimate and controller ----
@@ -229,7 +258,7 @@ static int vattempt(const vmodel *m, double a0, double a1, double a2, double e1,
     double *lam_hat = work + 5 * ND, *g = lam_hat + N, *dl = g + N, *dg = dl + N, *du = dg + N;
     double *ab = du + N; /* 3 N */
     double *ndw = ab + 3 * N, *offw = ndw + N, *cw = offw + N;
-    int i, k, it;
+    int i, k;
 
     for (i = 0; i < N; i++) {
         lam_hat[i] = e1 * lam[i] - e2 * lam_old[i];
@@ -238,16 +267,7 @@ static int vattempt(const vmodel *m, double a0, double a1, double a2, double e1,
             u[i * D + k] = d[i * D + k] * m->neg_half_fk;
         }
     }
-    for (i = 0; i < N - 1; i++)
-        for (k = 0; k < D; k++) u[i * D + k] += u[(i + 1) * D + k];
-    if (m->has_wall) {
-        for (i = 0; i < N; i++) {
-            double y = r[i * D] / m->wall_l;
-            if (y <= -1.0) return 2;
-            double in = y < 0.0 ? y : 0.0;
-            u[i * D] += m->wall_A * (in * in) / ((in + 1.0) * (in + 1.0));
-        }
-    }
+    if (motor_and_wall(N, D, r, m->has_wall, m->wall_A, m->wall_l, u)) return 2;
     /* W r* rhs = dt (e1 u_n - e2 u_{n-1} - G(e_hat)^T lam_hat) + W (a1 r_n - a2 r_{n-1}) (+ dt v_s W k) */
     for (i = 0; i < N; i++) {
         for (k = 0; k < D; k++) {
@@ -278,61 +298,8 @@ static int vattempt(const vmodel *m, double a0, double a1, double a2, double e1,
         offw[i] = (2.0 * c) * iw[i];
         cw[i] = c * iw[i];
     }
-    for (i = 0; i < N; i++) {
-        for (k = 0; k < D; k++) {
-            E0[i * D + k] = e[i * D + k] * ndw[i];
-            E1[i * D + k] = i + 1 < N ? e[(i + 1) * D + k] * offw[i] : 0.0;
-            E2[i * D + k] = i >= 1 ? e[(i - 1) * D + k] * offw[i - 1] : 0.0;
-        }
-        lam_new[i] = 0.0;
-    }
-    memcpy(r_new, rs, sizeof(double) * ND);
-    for (it = 1; it <= m->max_iter + 1; it++) {
-        double gmax = 0.0;
-        for (i = 0; i < N; i++) {
-            double s = 0.0;
-            for (k = 0; k < D; k++) {
-                double v = i == 0 ? r_new[k] : r_new[i * D + k] - r_new[(i - 1) * D + k];
-                d_new[i * D + k] = v;
-                s += v * v;
-            }
-            g[i] = s - m->b2;
-            if (fabs(g[i]) > gmax) gmax = fabs(g[i]);
-        }
-        if (!(gmax == gmax)) return 1; /* NaN */
-        if (it > 1 && gmax <= m->lim) {
-            *iters = it - 1;
-            for (i = 0; i < N; i++) lam_new[i] += lam_hat[i];
-            return 0;
-        }
-        if (it > m->max_iter) break;
-        for (i = 0; i < N; i++) {
-            double s0 = 0.0, s1 = 0.0, s2 = 0.0;
-            for (k = 0; k < D; k++) {
-                s0 += d_new[i * D + k] * E0[i * D + k];
-                s1 += d_new[i * D + k] * E1[i * D + k];
-                s2 += d_new[i * D + k] * E2[i * D + k];
-            }
-            dg[i] = s0;
-            if (i + 1 < N) du[i] = s1;
-            if (i >= 1) dl[i - 1] = s2;
-            g[i] = -g[i];
-        }
-        if (gtsv(N, dl, dg, du, g)) return 1;
-        for (i = 0; i < N; i++) {
-            if (!isfinite(g[i])) return 1;
-            lam_new[i] += g[i];
-        }
-        for (i = 0; i < N; i++) {
-            for (k = 0; k < D; k++) {
-                double s = -(lam_new[i] * e[i * D + k]);
-                if (i + 1 < N) s += lam_new[i + 1] * e[(i + 1) * D + k];
-                s *= cw[i];
-                r_new[i * D + k] = rs[i * D + k] + s;
-            }
-        }
-    }
-    return 1;
+    return project(N, D, e, rs, ndw, offw, cw, lam_hat, m->b2, m->lim, m->max_iter, E0, E1, E2, g, dl, dg, du,
+                   r_new, d_new, lam_new, iters);
 }
 
 /* AdaptiveSBDF2._grid */
