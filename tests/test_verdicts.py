@@ -358,6 +358,17 @@ WRONG_SIM = [
     ("wall_multipliers", "helix_to_flat_64", "helix_to_flat_64", [0.419, 1e-5]),    # within 0.01 of 0.425, still inside (0.38, 0.42)
     ("wall_multipliers", "flat_to_helix_64_in_sweep", "flat_to_helix_64", [0.378, 1e-5]),  # inside (0.30, 0.38), still within 0.01
     ("wall_multipliers", "helix_to_flat_64_in_sweep", "helix_to_flat_64", [0.44, 1e-5]),   # outside (0.38, 0.42), still 0.015 off
+    # the committed 128-link study: the flat fold at 0.383210 (within 0.01 of 0.385 and inside the
+    # sweep's (0.380, 0.385): both yes), the out-of-plane fold at 0.409972 (0.015 below 0.425: no;
+    # inside (0.405, 0.410): yes). Inside (0.380, 0.385) implies within 0.01 of 0.385, and inside
+    # (0.405, 0.410) implies more than 0.01 from 0.425, so no value flips either paper verdict alone:
+    # those rows flip the pair, named as a tuple.
+    ("wall_multipliers", ("flat_to_helix_128", "flat_to_helix_128_in_sweep"), "flat_to_helix_128",
+     [0.40, 1e-5]),                                                                 # 0.015 off and outside
+    ("wall_multipliers", "flat_to_helix_128_in_sweep", "flat_to_helix_128", [0.379, 1e-5]),  # outside, still within 0.01
+    ("wall_multipliers", ("helix_to_flat_128", "helix_to_flat_128_in_sweep"), "helix_to_flat_128",
+     [0.418, 1e-5]),                                                                 # within 0.01 of 0.425 and outside
+    ("wall_multipliers", "helix_to_flat_128_in_sweep", "helix_to_flat_128", [0.411, 1e-5]),  # outside (0.405, 0.410), still 0.014 off
     ("selection", "R_inf", "R_inf", 2.73),                      # 0.016 above 2.7144 +- 0.009
     ("selection", "R_inf", "R_inf", 2.70),                      # 0.014 below
 ]
@@ -375,14 +386,19 @@ def test_a_wrong_number_flips_its_verdict_simulation_figures(fig, verdict, numbe
     good = f(num)
     num[number] = wrong
     bad = f(num)
-    assert bad[verdict] is (not good[verdict])
-    assert {k: x for k, x in bad.items() if k != verdict} == {k: x for k, x in good.items() if k != verdict}
+    flips = set(verdict) if isinstance(verdict, tuple) else {verdict}  # a tuple: verdicts one implies
+    assert all(bad[v] is (not good[v]) for v in flips)
+    assert {k: x for k, x in bad.items() if k not in flips} == {k: x for k, x in good.items() if k not in flips}
 
 
 def test_every_verdict_of_the_simulation_figures_has_a_wrong_number():
     for fig in [*SIM, "selection"]:
         f = selection.verdicts if fig == "selection" else SIM[fig][0].verdicts
-        assert set(f(_numbers(fig))) == {v for g, v, _, _ in WRONG_SIM if g == fig}, fig
+        named = set()
+        for g, v, _, _ in WRONG_SIM:
+            if g == fig:
+                named |= set(v) if isinstance(v, tuple) else {v}
+        assert set(f(_numbers(fig))) == named, fig
 
 
 def test_selection_verdict_of_the_tether_scale():
