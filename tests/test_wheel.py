@@ -56,6 +56,11 @@ def test_wheel_and_sdist_contents(dist):
     # the package, its PEP 561 marker and entry point; no tests, docs or data of the checkout
     assert "wavefamily/py.typed" in names
     assert "wavefamily/cli.py" in names and "wavefamily/chain/simulate.py" in names
+    # the committed data the figures read at the quick level, so that reproduce runs from a wheel
+    for data in ("wavefamily/orbits/wall_study_N64.json", "wavefamily/orbits/wall_study_N128.json",
+                 "wavefamily/dynamics/nearly_flat_N64.json", "wavefamily/figures/forest_hydro_alpha.out",
+                 "wavefamily/chain/_sbdf2_kernel.c"):
+        assert data in names, f"{data} missing from the wheel"
     assert not [n for n in names if n.startswith(("tests/", "docs/", "paper_figures/", "examples/"))]
     entry = [n for n in names if n.endswith("entry_points.txt")][0]
     assert "wavefamily = wavefamily.cli:main" in zipfile.ZipFile(wheel).read(entry).decode()
