@@ -445,6 +445,19 @@ def test_sphere_and_pendulum_forms_agree(planar, key):
     assert abs(s9.beta) < 1e-9 and s4.beta == 0.0
 
 
+def _bc_jac_matches_differences(bc, jacs, ya, yb, p, h, tol, label=()):
+    """Each column of the boundary Jacobians (dbc/dya, dbc/dyb, dbc/dp) = ``jacs`` against central
+    differences of ``bc`` with step ``h``, to ``tol``."""
+    for which, M in enumerate(jacs):
+        for i in range(M.shape[1]):
+            args = [ya.copy(), yb.copy(), p.copy()]
+            args[which][i] += h
+            up = bc(*args)
+            args[which][i] -= 2 * h
+            dn = bc(*args)
+            assert np.max(np.abs((up - dn) / (2 * h) - M[:, i])) < tol, (*label, which, i)
+
+
 def test_planar_jacobians_against_finite_differences():
     # analytic fun_jac / bc_jac of the pendulum form against central differences (step 1e-6:
     # truncation ~1e-12, rounding ~1e-10 on O(10) entries)
@@ -470,15 +483,7 @@ def test_planar_jacobians_against_finite_differences():
         for par in ("alpha", "energy_ratio"):
             bc, bcj = planar_bc(kind, par)
             ya, yb = rng.normal(size=4), rng.normal(size=4)
-            A, B, P = bcj(ya, yb, p)
-            for M, which in ((A, 0), (B, 1), (P, 2)):
-                for i in range(M.shape[1]):
-                    args = [ya.copy(), yb.copy(), p.copy()]
-                    args[which][i] += h
-                    up = bc(*args)
-                    args[which][i] -= 2 * h
-                    dn = bc(*args)
-                    assert np.max(np.abs((up - dn) / (2 * h) - M[:, i])) < 1e-8
+            _bc_jac_matches_differences(bc, bcj(ya, yb, p), ya, yb, p, h, 1e-8)
 
 
 @pytest.mark.parametrize("unfold", [False, True])
@@ -515,11 +520,4 @@ def test_sphere_jacobians_against_finite_differences(unfold):
             ya, yb = rng.normal(size=9), rng.normal(size=9)
             A, B, P = bcj(ya, yb, p)
             assert A.shape == B.shape == (8 + k, 9) and P.shape == (8 + k, k)
-            for M, which in ((A, 0), (B, 1), (P, 2)):
-                for i in range(M.shape[1]):
-                    args = [ya.copy(), yb.copy(), p.copy()]
-                    args[which][i] += h
-                    up = bc(*args)
-                    args[which][i] -= 2 * h
-                    dn = bc(*args)
-                    assert np.max(np.abs((up - dn) / (2 * h) - M[:, i])) < 1e-7, (name, par, which, i)
+            _bc_jac_matches_differences(bc, (A, B, P), ya, yb, p, h, 1e-7, (name, par))
