@@ -81,6 +81,18 @@ def _from_wall_frame_blocks(B: np.ndarray, normal: int) -> np.ndarray:
     return B[..., inv, :][..., :, inv]
 
 
+def _coefficients(s: np.ndarray):
+    """The RPY free-space coefficients (c1, c2) of M_ij / mu0 = c1 I + c2 e e^T at s = r / a, shape
+    of s: the far form for s >= 2, the overlapping form below (which gives c1 = 1, c2 = 0 at s = 0).
+    The one copy :func:`rpy_blocks` and :func:`free_mobility_matrix` both use."""
+    far = s >= 2.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_safe = np.where(far, s, 2.0)
+        c1 = np.where(far, 0.75 / s_safe * (1.0 + 2.0 / (3.0 * s_safe**2)), 1.0 - 9.0 * s / 32.0)
+        c2 = np.where(far, 0.75 / s_safe * (1.0 - 2.0 / s_safe**2), 3.0 * s / 32.0)
+    return c1, c2
+
+
 def rpy_blocks(xi: np.ndarray, xj: np.ndarray, a: float, *, wall: float | None = None, normal: int = 0,
                self_pairs: np.ndarray | None = None) -> np.ndarray:
     """Blocks M_ij / mu0 (dimensionless) for rows ``xi`` (m, 3) and columns ``xj`` (n, 3): shape (m, n, 3, 3).
@@ -92,12 +104,7 @@ def rpy_blocks(xi: np.ndarray, xj: np.ndarray, a: float, *, wall: float | None =
     r = np.sqrt(np.einsum("mnk,mnk->mn", rij, rij))
     with np.errstate(divide="ignore", invalid="ignore"):
         e = np.where(r[..., None] > 0, rij / np.where(r > 0, r, 1.0)[..., None], 0.0)
-    s = r / a
-    far = s >= 2.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_safe = np.where(far, s, 2.0)
-        c1 = np.where(far, 0.75 / s_safe * (1.0 + 2.0 / (3.0 * s_safe**2)), 1.0 - 9.0 * s / 32.0)
-        c2 = np.where(far, 0.75 / s_safe * (1.0 - 2.0 / s_safe**2), 3.0 * s / 32.0)
+    c1, c2 = _coefficients(r / a)
     B = c1[..., None, None] * np.eye(3) + c2[..., None, None] * e[..., :, None] * e[..., None, :]
     if self_pairs is not None:
         B[self_pairs] = np.eye(3)
@@ -124,12 +131,8 @@ def free_mobility_matrix(x: np.ndarray, a: float, cols=(0, 1, 2)) -> np.ndarray:
     rij = x[:, None, :] - x[None, :, :]
     r2 = np.einsum("mnk,mnk->mn", rij, rij)
     r = np.sqrt(r2)
-    s = r / a
-    far = s >= 2.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_safe = np.where(far, s, 2.0)
-        c1 = np.where(far, 0.75 / s_safe * (1.0 + 2.0 / (3.0 * s_safe**2)), 1.0 - 9.0 * s / 32.0)
-        c2 = np.where(far, 0.75 / s_safe * (1.0 - 2.0 / s_safe**2), 3.0 * s / 32.0) / np.where(r > 0, r2, 1.0)
+    c1, c2 = _coefficients(r / a)
+    c2 = c2 / np.where(r > 0, r2, 1.0)
     c2[r == 0] = 0.0  # coincident beads and the self pairs: the overlap form's limit I
     idx = np.arange(n)
     c1[idx, idx] = 1.0
