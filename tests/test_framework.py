@@ -92,6 +92,11 @@ def test_one_failure_keeps_the_others(tmp_path, monkeypatch):
     # a second run reuses the cached data rather than recomputing it
     res2 = reproduce.run_figures([good], "quick", tmp_path, stream=None)
     assert res2[0]["status"] == "reused"
+    # a failure log left by an earlier run of a figure that now succeeds is removed (it would
+    # describe a state the folder is no longer in); the failing figure's log stays
+    (tmp_path / "logs" / "good.err").write_text("stale")
+    reproduce.run_figures([bad, good], "quick", tmp_path, stream=None)
+    assert not (tmp_path / "logs" / "good.err").exists() and (tmp_path / "logs" / "bad.err").exists()
 
 
 def test_report_lists_comparisons_failures_and_errata(tmp_path, monkeypatch):

@@ -162,6 +162,13 @@ def _run_isolated(module_name: str, level: str, out_dir: str, force: bool, run_i
             log = Path(tempfile.mkstemp(prefix=f"wavefamily-{name}-", suffix=".err")[1])
             log.write_text(traceback.format_exc())
         res = {"name": name, "status": "failed", "error": f"{type(exc).__name__}: {exc}", "log": str(log)}
+        return res
+    # a failure log of an earlier run describes a figure that has now succeeded: left in place it
+    # would be served as the current state of the folder
+    try:
+        (out_dir / "logs" / f"{name}.err").unlink(missing_ok=True)
+    except OSError:
+        pass
     return res
 
 
