@@ -37,6 +37,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "onset": ("wavefamily.filament.cli_onset", "critical length L_c of the straight tethered filament"),
     "rotating": ("wavefamily.filament.cli_rotating", "rigidly rotating finite filament at given L, h"),
     "simulate": ("wavefamily.chain.cli", "run a bead-chain scene file (TOML)"),
+    "orbit": ("wavefamily.orbits.cli", "periodic orbit of a chain scene by shooting, with Floquet multipliers"),
 }
 
 
@@ -59,6 +60,10 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
     "simulate": [("wavefamily simulate paper_figures/scenes/rad_curv_vs_h.toml", "one chain scene"),
                  ("wavefamily simulate my_scene.toml --out runs/a --checkpoint -q --json",
                   "resumable, no progress, the summary as JSON")],
+    "orbit": [("wavefamily orbit paper_figures/scenes/wall_period_vs_h.toml --max-seconds 300",
+               "the wall scene's orbit from its transient, multipliers and stability"),
+              ("wavefamily orbit my_scene.toml --start my_scene.npz --tol 1e-10 --json",
+               "from a simulate run's final state, the summary as JSON")],
 }
 
 EXIT_CODES = """exit codes:
@@ -111,6 +116,7 @@ OUTPUTS: dict[str, list[tuple[str, str]]] = {
     "branch": [("out", "dir")],
     "rotating": [("shape", "file")],
     "simulate": [("out", "stem")],
+    "orbit": [("out", "stem")],
 }
 
 

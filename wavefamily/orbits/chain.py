@@ -39,6 +39,7 @@ if TYPE_CHECKING:  # type hints only
     from wavefamily.orbits.core import PeriodicOrbit
 
 import math
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -349,8 +350,12 @@ def periodic_orbit(scene: Scene, start: np.ndarray | None = None, *, kind: str =
             "kernel": probe.kernel}
 
     at_rest = False
+    t_start = time.perf_counter()
     if start is None:
-        sim = simulate(scene, raise_on_failure=False, progress=progress if callable(progress) else None)
+        # the transient run shares the caller's wall-time budget (options.max_seconds), so that a
+        # budgeted call returns in about that time even when the scene's t_max is long
+        sim = simulate(scene, raise_on_failure=False, progress=progress if callable(progress) else None,
+                       max_seconds=opts.max_seconds)
         info["simulation"] = {"status": sim.status.code, "P": sim.period, "P_err": sim.period_err,
                               "t_end": sim.t_end}
         if sim.status is ChainStatus.NO_OSCILLATION:
@@ -406,6 +411,10 @@ def periodic_orbit(scene: Scene, start: np.ndarray | None = None, *, kind: str =
                                   "it has a wall or is planar)")
         theta0 = system.rotation_estimate(system.physical(x0)) * T0
     info.update({"dt": T0 / M, "steps": M})
+    if opts.max_seconds is not None:
+        # what the transient and the period probe left of the budget (at least a moment, so that
+        # shoot reports BUDGET with its start state rather than failing to validate)
+        opts = replace(opts, max_seconds=max(opts.max_seconds - (time.perf_counter() - t_start), 1e-3))
     orbit = shoot(system, x0, T0, kind=okind, theta0=theta0, options=opts, raise_on_failure=False,
                   progress=progress, info=info)
     P = orbit.period * model.omega0 if math.isfinite(orbit.period) else math.inf
