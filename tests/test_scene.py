@@ -130,12 +130,15 @@ def _cli(*args, cwd):
 def test_cli_runs_a_scene_and_writes_json_and_csv(tmp_path):
     s = Scene(name="cli", filament=Filament(links=12), effects=Effects(dimension=2, h=0.2),
               run=Run(t_max=200.0, window=50.0, steady=Steady(rtol=1e-3)))
-    (tmp_path / "cli.toml").write_text(s.to_toml())
-    p = _cli("cli.toml", "--quiet", cwd=tmp_path)
+    # a file name with a dot in its stem (h0.2): the outputs keep the whole stem (h0.2.json, not
+    # h0.json, which a run at h0.3 would overwrite)
+    (tmp_path / "h0.2.toml").write_text(s.to_toml())
+    p = _cli("h0.2.toml", "--quiet", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
-    summary = json.loads((tmp_path / "cli.json").read_text())
+    summary = json.loads((tmp_path / "h0.2.json").read_text())
     assert summary["status"] == "steady" and summary["scene"] == s.to_dict()
-    assert (tmp_path / "cli.csv").read_text().startswith("t_end,Rc_mid")
+    assert (tmp_path / "h0.2.csv").read_text().startswith("t_end,Rc_mid")
+    assert (tmp_path / "h0.2.npz").exists() and not (tmp_path / "h0.json").exists()
 
 
 def test_cli_reports_a_bad_scene(tmp_path):

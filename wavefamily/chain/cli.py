@@ -50,6 +50,12 @@ def _checked_out(args) -> Path | None:
     return out
 
 
+def _sibling(out: Path, ext: str) -> Path:
+    """OUT + ext, the stem kept whole: ``runs/h0.4`` -> ``runs/h0.4.json`` (``Path.with_suffix``
+    would write ``runs/h0.json``, and two stems differing after a dot would overwrite each other)."""
+    return out.with_name(out.name + ext)
+
+
 def _progress(args):
     """Progress lines on stderr unless -q."""
     return None if getattr(args, "quiet", False) else (lambda line: print(line, file=sys.stderr, flush=True))
@@ -76,7 +82,7 @@ def run(args) -> int:
     progress = _progress(args)
     code = 0
     try:
-        result = simulate(scene, checkpoint=out.with_suffix(".ckpt.npz") if args.checkpoint else None,
+        result = simulate(scene, checkpoint=_sibling(out, ".ckpt.npz") if args.checkpoint else None,
                           progress=progress, max_seconds=max_seconds)
     except SolverError as exc:
         print(f"wavefamily simulate: {exc}", file=sys.stderr)
@@ -85,14 +91,14 @@ def run(args) -> int:
         print(f"wavefamily simulate: {exc}", file=sys.stderr)
         return 2
     summary = result.summary()
-    out.with_suffix(".json").write_text(json.dumps(summary, indent=2))
-    with out.with_suffix(".csv").open("w", newline="") as fh:
+    _sibling(out, ".json").write_text(json.dumps(summary, indent=2))
+    with _sibling(out, ".csv").open("w", newline="") as fh:
         w = csv.writer(fh)
         cols = ["t_end", "Rc_mid", "Rc_mid_spread", "period", "period_err", "alpha"]
         w.writerow(cols)
         for win in summary["windows"]:
             w.writerow(["" if win[c] is None else repr(win[c]) for c in cols])
-    np.savez(out.with_suffix(".npz"), final_state=result.final_state, snapshot_times=result.snapshot_times,
+    np.savez(_sibling(out, ".npz"), final_state=result.final_state, snapshot_times=result.snapshot_times,
              snapshots=result.snapshots)
     if getattr(args, "json", False):
         print(json.dumps(summary, indent=2))
@@ -168,9 +174,9 @@ def _run_forest(args) -> int:
         print(f"wavefamily simulate: {exc}", file=sys.stderr)
         return 2
     summary = forest_summary(fs, res)
-    out.with_suffix(".json").write_text(json.dumps(summary, indent=2))
+    _sibling(out, ".json").write_text(json.dumps(summary, indent=2))
     F = res.phases.shape[1]
-    with out.with_suffix(".csv").open("w", newline="") as fh:
+    with _sibling(out, ".csv").open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["t", "coherence", "polar", "swirl", "contacts"] + [f"phi_{j}" for j in range(F)])
         if len(res.times) >= 4:
@@ -178,7 +184,7 @@ def _run_forest(args) -> int:
             for k in range(len(res.times)):
                 w.writerow([repr(float(s[c][k])) for c in ("t", "coherence", "polar", "swirl", "contacts")]
                            + [repr(float(v)) for v in res.phases[k]])
-    np.savez(out.with_suffix(".npz"), final_state=res.final["r"], anchors=res.anchors, times=res.times,
+    np.savez(_sibling(out, ".npz"), final_state=res.final["r"], anchors=res.anchors, times=res.times,
              phases=res.phases, tips=res.tips, snapshot_times=res.snapshot_times, snapshots=res.snapshots)
     if getattr(args, "json", False):
         print(json.dumps(summary, indent=2))
