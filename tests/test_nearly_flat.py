@@ -131,3 +131,72 @@ def test_window_test_and_approach_fit_validate():
         window_test([0.0, 1.0], np.zeros((2, 2, 3)), 2.0, window=10.0, sample_dt=0.1, links=8)
     with pytest.raises(ValidationError):
         approach_fit([0.0, 1.0, 2.0], [[0.0], [1.0], [2.0]], floor=-1.0)
+
+
+# ---- the controls: the orbit at the control's intended h, not a branch's last point (issue 10 (d)) ----
+
+def _toy_study():
+    """A wall-study summary shaped like wall_study_N64.json: the down branch traced from 0.40 to 0.02
+    (state stored only at its last point), and a control orbit stored at 0.36."""
+    pts = [{"h": h, "P": 19.0 + h, "T": 20.0 + h, "steps": 2068} for h in (0.40, 0.36201, 0.0342, 0.02)]
+    return {"branches": {"down": {"points": pts, "last_vector": [2.0, 2.0], "last_stable_index": 3,
+                                  "last_stable_vector": [2.0, 2.0]},
+                         "flat": {"points": pts[:1], "last_vector": [3.0]}},
+            "controls": {"down": {"h": 0.36, "P": 19.381942, "T": 20.9, "steps": 2068, "vector": [1.0, 1.0]}}}
+
+
+def test_control_state_is_the_orbit_at_the_intended_h_not_the_branch_end():
+    from wavefamily.dynamics.nearly_flat import CONTROL_H, control_state
+
+    s = _toy_study()
+    q = control_state(s, "down", CONTROL_H["down"])
+    # the stored control at 0.36 (the branch's last point is at 0.02 and must not be taken)
+    assert q is not None and q["h"] == 0.36 and q["source"] == "controls" and q["vector"] == [1.0, 1.0]
+    assert control_state(s, "down", 0.02)["source"] == "last point"
+    # no state stored at 0.40 (a point without its state) nor at 0.30: None, never another h's orbit
+    assert control_state(s, "down", 0.40) is None and control_state(s, "down", 0.30) is None
+    assert control_state(s, "flat", 0.38) is None and control_state(s, "nope", 0.38) is None
+    with pytest.raises(ValidationError):
+        control_state(s, "down", float("nan"))
+
+
+def test_control_orbits_leave_out_a_branch_without_a_state_at_its_h(tmp_path):
+    """control_orbits on a study file with no orbit at any control's h returns no controls (instead of the
+    branch ends, which is what it did before)."""
+    from wavefamily import store
+    from wavefamily.dynamics.nearly_flat import control_orbits
+
+    s = _toy_study()
+    s.pop("controls")
+    store.write_json(tmp_path / "wall_study_N64.json", {"summary": s})
+    assert control_orbits(64, folder=tmp_path) == []
+
+
+def test_committed_controls_are_at_their_h_and_reproduce_the_committed_window_study():
+    """The committed 64-link study stores an orbit at every control's h (scripts/wall_controls.py: re-shot
+    from the states the study held at those h when the nearly-flat controls were made) and its P' is the
+    one of the committed nearly-flat controls (nearly_flat_N64.json) to 1e-7 relative: both are shooting
+    solves to residual 1e-9 of the same M-step map, whose P' agree to ~1e-9; 1e-7 allows for the solver
+    changes in between."""
+    from wavefamily.dynamics.nearly_flat import CONTROL_H, control_state
+    from wavefamily.orbits.wall import load_study
+
+    s = load_study(64)
+    nf = store_read_nearly_flat(64)
+    ref = {c["branch"]: c for c in nf["controls"]}
+    for name, h in CONTROL_H.items():
+        q = control_state(s, name, h)
+        assert q is not None and q["source"] == "controls", name
+        assert abs(q["P"] - ref[name]["P"]) <= 1e-7 * ref[name]["P"], (name, q["P"], ref[name]["P"])
+        assert abs(ref[name]["h"] - h) <= 1e-9
+        c = s["controls"][name]
+        assert c["status"] == "converged" and c["residual"] <= 1e-9 and c["trivial_error"] <= 1e-6
+
+
+def store_read_nearly_flat(links):
+    from pathlib import Path
+
+    from wavefamily import store
+    import wavefamily.dynamics as d
+
+    return store.read_json(Path(d.__file__).parent / f"nearly_flat_N{links}.json")

@@ -42,7 +42,7 @@ import numpy as np
 from wavefamily import store
 from wavefamily._validate import ValidationError, array_real, integer, real
 
-__all__ = ["ApproachFit", "approach_fit", "section_of", "section_floor", "tail_floor", "rate_check", "window_test", "orbit_distance", "orbit_period", "control_orbits", "verdict", "VERDICTS",
+__all__ = ["ApproachFit", "approach_fit", "section_of", "section_floor", "tail_floor", "rate_check", "window_test", "orbit_distance", "orbit_period", "control_orbits", "control_state", "CONTROL_H", "verdict", "VERDICTS",
            "SWEEP", "SOLVER_MODULES", "study_memo", "run_point", "summary_of", "markdown_table", "markdown_window_table", "flat_start", "N_WINDOWS"]
 
 #: the paper-setting sweep's stationarity test (wavefamily.figures.wall_period_vs_h, full level)
@@ -511,24 +511,67 @@ def _window_stats(wt) -> dict:
             "first_pass_window": int(np.argmax(ok)) + 1 if ok.any() else None}
 
 
-def control_orbits(links: int = 64) -> list:
-    """The window test emulated (:func:`window_test`) on the last orbit of each branch of the committed
-    wall study (``wavefamily/orbits/wall_study_N{links}.json``: the flat wave, the flattened helix up
-    and down): the controls, states that the sweeps did call stationary.  Returns one dict per branch:
-    branch, h, P, Rc_min/Rc_max (units of rho0), max_Rc_change, max_period_change."""
+#: the controls' intended h, per branch of the wall study: states inside the sweeps' range that the
+#: sweeps called stationary (the flattened helix in the hysteresis, the flat wave below its fold, the
+#: flattened helix just below its fold).  They were the study's branch ends when the controls were
+#: first made; the branches have since been traced further (the down branch to h = 0.02), so the
+#: control is the orbit *at* this h, not a branch's last point (:func:`control_state`).
+CONTROL_H = {"down": 0.36, "flat": 0.38, "up": 0.409}
+#: a stored state counts as the control's orbit if its h is this close to the intended h
+CONTROL_H_TOL = 1e-9
+
+
+def control_state(study: dict, branch: str, h: float) -> dict | None:
+    """The stored orbit of ``branch`` at ``h`` in a wall study summary (``load_study``), or None.
+
+    Candidates, each a flow-map state with its h, M and T: the study's ``controls[branch]`` (the orbits
+    shot at the controls' h, ``scripts/wall_controls.py``), the branch's last point (``last_vector``) and
+    last stable point (``last_stable_vector``).  The one at h (to :data:`CONTROL_H_TOL`) is returned as
+    {"h", "P", "T", "steps", "vector", "source"}; None if no stored state is at h (a branch end elsewhere
+    is *not* substituted)."""
+    h = real("h", h, -1.0, 1.0)
+    cands = []
+    c = (study.get("controls") or {}).get(branch)
+    if c and c.get("vector"):
+        cands.append({"h": c["h"], "P": c["P"], "T": c["T"], "steps": c["steps"], "vector": c["vector"],
+                      "source": "controls"})
+    b = (study.get("branches") or {}).get(branch) or {}
+    pts = b.get("points") or []
+    if pts and b.get("last_vector"):
+        p = pts[-1]
+        cands.append({"h": p["h"], "P": p["P"], "T": p["T"], "steps": p["steps"], "vector": b["last_vector"],
+                      "source": "last point"})
+    i = b.get("last_stable_index")
+    if i is not None and b.get("last_stable_vector") and 0 <= i < len(pts):
+        p = pts[i]
+        cands.append({"h": p["h"], "P": p["P"], "T": p["T"], "steps": p["steps"], "vector": b["last_stable_vector"],
+                      "source": "last stable point"})
+    at = [q for q in cands if abs(q["h"] - h) <= CONTROL_H_TOL]
+    return at[0] if at else None
+
+
+def control_orbits(links: int = 64, *, at: dict | None = None, folder=None) -> list:
+    """The window test emulated (:func:`window_test`) on the control orbits of the committed wall study
+    (``wavefamily/orbits/wall_study_N{links}.json``): for each branch of ``at`` (default
+    :data:`CONTROL_H`: the flattened helix down at 0.36, the flat wave at 0.38, the flattened helix up
+    at 0.409) the stored orbit at that h (:func:`control_state`) -- the controls, states that the sweeps
+    did call stationary.  A branch with no stored orbit at its h is left out (its h is not replaced by
+    another).  Returns one dict per control: branch, links, h, P, Rc_min/Rc_max (units of rho0),
+    max_Rc_change, median_Rc_change, max_period_change, pass_fraction, first_pass_window, source."""
     from wavefamily.orbits.wall import load_study
 
-    s = load_study(links)
+    links = integer("links", links, 4, 4096)
+    s = load_study(links, folder)
     out = []
-    for name, b in ({} if s is None else s["branches"]).items():
-        if not b.get("last_vector") or not b["points"]:
+    for name, h in (CONTROL_H if at is None else at).items():
+        q = None if s is None else control_state(s, name, h)
+        if q is None:
             continue
-        p = b["points"][-1]
-        op = orbit_period(links, p["h"], b["last_vector"], p["steps"], p["T"])
-        wt = window_test(op["t"], op["rows"], p["T"], window=SWEEP["window"], sample_dt=op["sample_dt"], links=links,
+        op = orbit_period(links, q["h"], q["vector"], q["steps"], q["T"])
+        wt = window_test(op["t"], op["rows"], q["T"], window=SWEEP["window"], sample_dt=op["sample_dt"], links=links,
                          b=op["b"], n_windows=N_WINDOWS)
-        out.append({"branch": name, "links": links, "h": p["h"], "P": p["P"], "Rc_min": float(op["Rc"].min() / op["rho0"]),
-                    "Rc_max": float(op["Rc"].max() / op["rho0"]), **_window_stats(wt)})
+        out.append({"branch": name, "links": links, "h": q["h"], "P": q["P"], "Rc_min": float(op["Rc"].min() / op["rho0"]),
+                    "Rc_max": float(op["Rc"].max() / op["rho0"]), "source": q["source"], **_window_stats(wt)})
     return out
 
 
