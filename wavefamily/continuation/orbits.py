@@ -15,15 +15,31 @@ columns by forward differences), restarted GMRES on a ``LinearOperator`` and a b
 search -- the same ingredients as :func:`wavefamily.orbits.shoot`, which is the corrector at
 fixed lam.  Arclength norm: |dX|_W^2 = state_weight |dx|^2 / n + period_weight dT^2 + dlam^2.
 
-Test functions (the Floquet multipliers of the monodromy with the trivial multiplier deflated:
-the operator v -> P M P v, P = I - f f^T / |f|^2, f = f(x), whose spectrum is the non-trivial
-multipliers and 0): for each class c of non-trivial multipliers -- real > 0 (``mu_plus``),
-real < 0 (``mu_minus``), complex with Im > 0 (``mu_complex``) -- the signed distance
+Multipliers (:func:`orbit_multipliers`): by default the eigenvalues of the monodromy M itself
+(``trivial="undeflated"``: Arnoldi, or dense columns, for k + 1 eigenvalues); the trivial one is the
+eigenvalue nearest 1 and ``trivial_error`` = |mu_trivial - 1| is that eigenvalue's distance, the
+discretisation check that ``shoot`` makes (a status ``trivial_multiplier_off`` above ``trivial_tol``).
+``trivial="rayleigh"`` is the former measure: Arnoldi on the deflated operator v -> P M P v,
+P = I - f f^T / |f|^2, f = f(x), and the Rayleigh quotient |<f, M f> / |f|^2 - 1|, which is not the
+eigenvalue (f is the vector field, not the discrete map's invariant-curve tangent: it carries the step's
+O(dt^2) misalignment, 1e-5 .. 3e-5 on the 128-link flat wave, and picks up the critical eigenvector near a
+fold, up to 1e-3) -- so that status would call resolved orbits unresolved.
 
-    g_c = (-1)^(N_c) * min_{mu in c} |log |mu||,   N_c = number of class-c multipliers outside,
+Test functions, for each class c of non-trivial multipliers:
 
-which passes through zero (changing sign) exactly when a multiplier of the class crosses the
-unit circle and is continuous when the nearest multiplier changes without crossing.  Labels:
+* ``mu_plus`` (a real multiplier through +1): g = (-1)^(N_+) * min |mu - 1| over the non-trivial
+  multipliers that are real positive or complex, N_+ = number of real multipliers > 1.  It is
+  continuous when a complex pair meets the real axis and splits into two real ones (N_+ is unchanged
+  there, or changes by 2 if they meet outside the unit circle) and changes sign exactly when a real
+  multiplier crosses +1.  (The former g = (-1)^N min |log |mu|| over the real positive multipliers
+  alone is nan while that class is empty, so a pair that became real between two points with one of
+  them already outside -- the 64-link wall branch near h = 0.03 -- gave no sign change; see
+  :func:`test_values`.)
+* ``mu_minus`` (through -1): the same with |mu + 1|, real negative or complex, N_- real < -1;
+* ``mu_complex`` (a pair through the unit circle): g = (-1)^(N_c) * min_{mu complex} |log |mu||,
+  N_c = number of complex multipliers outside (nan while no complex multiplier exists).
+
+Labels:
 ``mu_plus`` -> ``"branch_point"`` (a real multiplier through +1 without a turning point; at a
 fold the fold detector reports it), ``mu_minus`` -> ``"period_doubling"``, ``mu_complex`` ->
 ``"torus"``.  Each is located by the core to ``bifurcation_tol`` (default 1e-5) in lam.
@@ -59,7 +75,7 @@ class OrbitPoint:
 
     x : (n,) state on the orbit; T : period; lam : parameter; niter : Newton iterations;
     residual : |phi^T(x) - x| / |x|; multipliers : (k,) non-trivial multipliers (trivial one
-    deflated), by decreasing modulus; trivial_error : |<f, M f> / |f|^2 - 1|; vectors : (n, k)
+    removed), by decreasing modulus; trivial_error : |mu_trivial - 1| (:func:`orbit_multipliers`); vectors : (n, k)
     their eigenvectors or None; orbit : the PeriodicOrbit of the point.
 
     The multipliers (and ``orbit``) of a corrector solve are computed when the core first needs
@@ -79,15 +95,40 @@ class OrbitPoint:
     orbit: PeriodicOrbit | None = None
 
 
-def orbit_multipliers(system, x, T, options: OrbitOptions, *, vectors: bool = False, flow=None):
-    """The non-trivial Floquet multipliers (trivial multiplier deflated), by decreasing modulus.
+def orbit_multipliers(system, x, T, options: OrbitOptions, *, vectors: bool = False, flow=None,
+                      trivial: str = "undeflated"):
+    """The non-trivial Floquet multipliers, by decreasing modulus, and the trivial multiplier's error.
 
-    Returns (mu (k,), trivial_error, V (n, k) or None): k = min(n_multipliers, n - 1); dense
-    (n central-difference columns) for n <= dense_max, else Arnoldi on v -> P M P v.  ``flow``:
-    the flow map to use (e.g. one that ticks a budget; default ``system.flow``).
+    Returns (mu (k,), trivial_error, V (n, k) or None): k = min(n_multipliers, n - 1).
+
+    trivial : "undeflated" (default): the leading k + 1 eigenvalues of the monodromy M (n central-
+        difference columns for n <= dense_max, else Arnoldi); the trivial multiplier is the one nearest
+        1, trivial_error = |mu_trivial - 1| (the eigenvalue, as ``shoot`` checks it), mu the others.
+        "rayleigh": Arnoldi on the deflated v -> P M P v (P = I - f f^T / |f|^2) and trivial_error =
+        |<f, M f> / |f|^2 - 1| (the module docstring says why that is not the eigenvalue).
+    flow : the flow map to use (e.g. one that ticks a budget; default ``system.flow``).
     """
+    trivial = V.choice("trivial", trivial, ("undeflated", "rayleigh"))
     op = monodromy_operator(system, x, T, None, options, flow=flow)
     n = system.n
+    k = max(1, min(options.n_multipliers, n - 1))
+    if trivial == "undeflated":
+        kk = min(k + 1, n)
+        if n <= max(options.dense_max, kk + 2):
+            M = np.column_stack([op.matvec(e) for e in np.eye(n)])
+            mu, W = np.linalg.eig(M) if vectors else (np.linalg.eigvals(M), None)
+        else:
+            res = eigs(op, k=kk, which="LM", tol=1e-10, ncv=min(n - 1, max(2 * kk + 1, 20)), maxiter=200,
+                       return_eigenvectors=vectors)
+            mu, W = (res if vectors else (res, None))
+        mu = np.asarray(mu, dtype=complex)
+        j = int(np.argmin(np.abs(mu - 1.0)))
+        triv_err = float(abs(mu[j] - 1.0))
+        keep = np.array([i for i in range(mu.size) if i != j], dtype=int)
+        mu = mu[keep]
+        W = None if W is None else np.asarray(W)[:, keep]
+        order = np.argsort(-np.abs(mu), kind="stable")[:k]
+        return mu[order], triv_err, (None if W is None else W[:, order])
     f = system.vector_field(x)
     fn = f / max(np.linalg.norm(f), 1e-300)
     Mf = op.matvec(fn)
@@ -96,7 +137,6 @@ def orbit_multipliers(system, x, T, options: OrbitOptions, *, vectors: bool = Fa
     def P(v):
         return v - fn * (fn @ v)
 
-    k = max(1, min(options.n_multipliers, n - 1))
     if n <= max(options.dense_max, k + 2):
         M = np.column_stack([op.matvec(e) for e in np.eye(n)])
         Pm = np.eye(n) - np.outer(fn, fn)
@@ -132,16 +172,26 @@ def _classes(mu, imag_tol=1e-6):
 
 
 def test_values(mu) -> dict:
-    """The three signed test functions g_c of the module docstring (nan for an empty class)."""
+    """The three signed test functions of the module docstring, from the non-trivial multipliers
+    ``mu`` (complex, shape (k,)); nan where a class's candidate set is empty."""
+    mu = np.asarray(mu, dtype=complex)
+    cl = _classes(mu)
     out = {}
-    for name, m in _classes(mu).items():
-        if m.size == 0:
+    for name, sign in (("mu_plus", 1.0), ("mu_minus", -1.0)):
+        real_c = cl[name]
+        cand = np.concatenate([real_c, cl["mu_complex"]])  # the complex class: one of each pair
+        if cand.size == 0:
             out[name] = math.nan
             continue
+        n_out = int(np.sum(sign * real_c.real > 1.0))
+        out[name] = float((-1) ** n_out * np.min(np.abs(cand - sign)))
+    m = cl["mu_complex"]
+    if m.size == 0:
+        out["mu_complex"] = math.nan
+    else:
         with np.errstate(divide="ignore"):
             lg = np.log(np.abs(m))
-        n_out = int(np.sum(lg > 0))
-        out[name] = float((-1) ** n_out * np.min(np.abs(lg)))
+        out["mu_complex"] = float((-1) ** int(np.sum(lg > 0)) * np.min(np.abs(lg)))
     return out
 
 
@@ -165,11 +215,14 @@ class OrbitKindProblem:
         most the solve in progress.
     memo_key : dict
         Added to every memo key (e.g. the family's inputs: links, steps, end drag).
+    trivial : "undeflated" (default) | "rayleigh"
+        How the trivial multiplier is measured (:func:`orbit_multipliers`): the status of every
+        point (``converged`` or ``trivial_multiplier_off``) is |mu_trivial - 1| <= ``trivial_tol``.
     """
 
     def __init__(self, family, options: OrbitOptions | None = None, *, state_weight: float = 1.0,
                  period_weight: float = 1.0, name: str = "periodic orbits", max_newton: int | None = None,
-                 memo=None, memo_key: dict | None = None):
+                 memo=None, memo_key: dict | None = None, trivial: str = "undeflated"):
         if not callable(family):
             raise V.ValidationError("family", family, "a callable lam -> FlowSystem")
         self.family = family
@@ -185,6 +238,7 @@ class OrbitKindProblem:
         self._systems: dict = {}
         self.flow_maps = 0
         self.memo, self.memo_key = memo, dict(memo_key or {})
+        self.trivial = V.choice("trivial", trivial, ("undeflated", "rayleigh"))
 
     # -- helpers -------------------------------------------------------------------------
     def system(self, lam):
@@ -225,7 +279,7 @@ class OrbitKindProblem:
 
         def compute():
             mu_, terr_, W_ = orbit_multipliers(system, x, T, self.opts, vectors=True,
-                                               flow=lambda y, t: self._flow(lam, y, t))
+                                               flow=lambda y, t: self._flow(lam, y, t), trivial=self.trivial)
             return mu_, terr_, W_
 
         if self.memo is not None:
@@ -233,7 +287,7 @@ class OrbitKindProblem:
                 mu_, terr_, W_ = compute()
                 return {"mu": [[float(m.real), float(m.imag)] for m in mu_], "trivial_error": float(terr_),
                         "W_re": np.real(W_).tolist(), "W_im": np.imag(W_).tolist(), "flow_maps": self.flow_maps - maps0}
-            rec = self.memo({"what": "multipliers", "lam": float(lam), "T": float(T), "x": _digest(x),
+            rec = self.memo({"what": "multipliers", "trivial": self.trivial, "lam": float(lam), "T": float(T), "x": _digest(x),
                              **self.memo_key}, fn)
             mu = np.array([complex(a, b) for a, b in rec["mu"]], dtype=complex)
             terr = float(rec["trivial_error"])
