@@ -89,3 +89,32 @@ def test_orbit_multipliers_validates_the_trivial_measure():
     system = ODESystem(_sl, 2, steps=12)
     with pytest.raises(ValidationError):
         orbit_multipliers(system, np.array([1.0, 0.0]), 4.0, OrbitOptions(), trivial="deflated")
+
+
+def _collision(mu):
+    """The unit cycle (T = 2 pi) with a transverse plane p' = A p, A = [[-0.1, 1], [mu - 0.5, -0.1]]:
+    exponents -0.1 +- sqrt(mu - 0.5), complex for mu < 0.5, real beyond; the larger reaches 0 at
+    mu = 0.51 (multiplier exp(2 pi (-0.1 + sqrt(mu - 0.5))) through +1), 0.01 after the pair became real."""
+    def f(x):
+        r2 = x[0] ** 2 + x[1] ** 2
+        return np.array([x[0] * (1 - r2) - x[1], x[1] * (1 - r2) + x[0], -0.1 * x[2] + x[3],
+                         (mu - 0.5) * x[2] - 0.1 * x[3]])
+    return ODESystem(f, 4, steps=100)
+
+
+def test_core_locates_a_real_multiplier_through_one_born_from_a_complex_pair():
+    """The core (continue_orbit_branch) from mu = 0.3 (complex pair inside) in steps larger than the
+    0.01 between the pair's collision (0.5) and the crossing (0.51): the former test function was nan
+    on the complex side and saw nothing; the crossing must be found and located to 1e-5."""
+    from wavefamily.continuation.options import ContinuationOptions
+    from wavefamily.continuation.orbits import continue_orbit_branch
+
+    o0 = shoot(_collision(0.3), [1.0, 0.0, 0.0, 0.0], 2 * math.pi)
+    # the leading 2 multipliers only (the pair): as on the wall branch, no other real positive multiplier
+    # is among those monitored (the radial exp(-4 pi) would otherwise keep the real class non-empty)
+    br = continue_orbit_branch(_collision, o0, 0.3, 0.0, 0.8, orbit_options=OrbitOptions(n_multipliers=2),
+                               options=ContinuationOptions(ds=0.15, ds_max=0.3, max_steps=20))
+    (bp,) = br.bifurcations
+    assert bp.kind == "branch_point" and bp.located
+    assert abs(bp.lam - 0.51) <= 1e-5  # the exact crossing (RK4's O(h^4) shift of the exponent: ~1e-7)
+    assert any(lam < 0.5 for lam in br.lam[:2]) and not br.folds

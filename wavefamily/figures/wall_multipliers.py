@@ -23,7 +23,9 @@ PAPER_LABEL = None
 TITLE = "Floquet multipliers of the wall scene's orbits along h: the transitions as bifurcations"
 
 BRANCH_IDS = {"flat": 0, "up": 1, "down": 2, "up_unstable": 3, "flat_unstable": 4,
-              "down_unstable": 5}  # *_unstable: beyond a fold
+              "down_unstable": 5,  # *_unstable: beyond a fold
+              "planar_wall": 6,  # the orbit in the wall plane x = 0 (scripts/wall_low_h.py)
+              "down_scan": 7}  # the down branch near h = 0.03 by natural steps (scripts/wall_low_h.py)
 KIND_IDS = {"fold": 0, "branch_point": 1, "period_doubling": 2, "torus": 3, "none": 4}
 H_TOL = 0.01  # "h ~ 0.385": the paper's h read as +- 0.01 (as in Fig. WallPeriodVSh), on top of our error
 
