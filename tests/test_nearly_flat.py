@@ -200,3 +200,20 @@ def store_read_nearly_flat(links):
     import wavefamily.dynamics as d
 
     return store.read_json(Path(d.__file__).parent / f"nearly_flat_N{links}.json")
+
+
+@pytest.mark.slow
+def test_control_orbits_reproduce_the_committed_controls():
+    """control_orbits(64) on the stored control orbits gives the committed nearly-flat study's control
+    rows (made from the states of the study at the time, before the branches were traced further): the
+    same window pass fractions (counts of 39 pairs: equal) and median Rc_mid changes to 1e-6 relative
+    (the same orbits to P' 1e-9, one period stepped; the window means agree to rounding).  ~50 s."""
+    from wavefamily.dynamics.nearly_flat import CONTROL_H, control_orbits
+
+    ref = {c["branch"]: c for c in store_read_nearly_flat(64)["controls"]}
+    got = {c["branch"]: c for c in control_orbits(64)}
+    assert set(got) == set(CONTROL_H)
+    for name, c in got.items():
+        assert abs(c["h"] - CONTROL_H[name]) <= 1e-9 and c["source"] == "controls"
+        assert c["pass_fraction"] == ref[name]["pass_fraction"], name
+        assert abs(c["median_Rc_change"] - ref[name]["median_Rc_change"]) <= 1e-6 * ref[name]["median_Rc_change"]
