@@ -16,9 +16,8 @@ with its wall-normal components set to 0 (the start is in the plane), with shoot
 transverse (out-of-plane) multiplier says whether the planar orbit is stable.  ``fix``: the committed
 down branch's points that are planar orbits (flatness < 1e-5 while the branch's neighbours have
 ~1e-4 .. 1e-3: the pseudo-arclength corrector jumped onto the planar orbit, whose P' equals the
-branch's to 1e-8 there) are re-computed on the branch (shoot from the two scanned orbits nearest, secant
-in h) and on the planar orbit; with --commit the study's down point is replaced by the branch orbit, the
-planar orbits go to a branch ``planar_wall``, and the scan's points to ``down_scan``.  Every solve is a memo (wavefamily.store) in OUT/N{links}/: a kill loses at
+branch's to 1e-8 there) are removed from it (kept under ``removed_points``); with --commit the planar orbits (``planar``) go
+to a branch ``planar_wall`` and the scan's points to ``down_scan``.  Every solve is a memo (wavefamily.store) in OUT/N{links}/: a kill loses at
 most the solve in progress.
 """
 
@@ -150,19 +149,10 @@ def fix(a):
                        key=lambda r: r["h"])
     planar_recs = sorted([r for r in recs if "max_abs_x" in r and r["status"] == "converged"], key=lambda r: r["h"])
     bad = [i for i, q in enumerate(down["points"]) if q["flatness"] < 1e-5 and q["h"] > last["h"]]
-    fixed = {}
     for i in bad:
-        h = down["points"][i]["h"]
-        lo = max([r for r in scan_recs if r["h"] <= h], key=lambda r: r["h"])
-        hi = min([r for r in scan_recs if r["h"] > h], key=lambda r: r["h"])
-        f = (h - lo["h"]) / (hi["h"] - lo["h"])
-        xg = np.asarray(lo["vector"]) + f * (np.asarray(hi["vector"]) - np.asarray(lo["vector"]))
-        Tg = lo["T"] + f * (hi["T"] - lo["T"])
-        rec = solve(h, xg, Tg, M, system, omega0, memo, opts, a.links, deflated=False)
-        fixed[i] = rec
-        say(f"down point {i} at h = {h:.10g}: stored P' {down['points'][i]['P']:.10f}, flatness "
-            f"{down['points'][i]['flatness']:.1e}, mu {down['points'][i]['mu'][:2]} -> branch orbit {rec['status']} P' "
-            f"{rec['P']:.10f} flatness {rec['flatness']:.2e} mu " + ", ".join(f"{complex(*q):.5f}" for q in rec["mu"][:3]))
+        q = down["points"][i]
+        say(f"down point {i} at h = {q['h']:.10g}: P' {q['P']:.10f}, flatness {q['flatness']:.1e}, mu {q['mu'][:2]}: "
+            f"planar (removed from down; the planar orbit re-shot there is in planar_wall)")
     if not a.commit:
         return
     path = Path(wall.__file__).parent / wall.STUDY_FILE.format(links=a.links)
@@ -176,11 +166,11 @@ def fix(a):
         q["max_mu"] = max(abs(complex(*m)) for m in r["mu"]) if r["mu"] else 0.0
         return q
     d = dict(br["down"])
-    d["points"] = [pt(fixed[i]) if i in fixed else q for i, q in enumerate(d["points"])]
-    d["replaced_points"] = [{"index": i, "old": down["points"][i],
-                             "why": "the planar orbit in the wall plane (x = 0), not this branch: the corrector "
-                                    "jumped (P' equal to 1e-8); re-shot on the branch by scripts/wall_low_h.py fix"}
-                            for i in fixed]
+    d["points"] = [q for i, q in enumerate(d["points"]) if i not in bad]
+    d["removed_points"] = [{"index": i, "point": down["points"][i],
+                            "why": "the planar orbit in the wall plane (x = 0), not this branch: the corrector "
+                                   "jumped (P' equal to the branch's to 1e-8); see planar_wall "
+                                   "(scripts/wall_low_h.py fix)"} for i in bad]
     br["down"] = d
     br["planar_wall"] = {"status": "points", "message": "orbits in the wall plane x = 0 (an invariant plane), shot "
                          "from the down branch's orbits with x set to 0 (scripts/wall_low_h.py planar)",

@@ -203,3 +203,32 @@ def test_point_record_roundtrip():
     assert p.P == pytest.approx(2.0 * o.period, rel=1e-15) and p.stable
     # the non-trivial multiplier exp(2 pi (0.5 - 1)) = exp(-pi); the radial one exp(-4 pi) (RK4 at 100 steps: ~1e-6 rel)
     assert np.sort(np.abs(p.mu))[-1] == pytest.approx(math.exp(-math.pi), rel=1e-5)
+
+
+def test_committed_down_branch_is_off_the_wall_plane_and_the_planar_orbit_unstable():
+    """The committed 64-link study (scripts/wall_low_h.py fix): no point of the out-of-plane branch
+    (down, down_scan) is the planar orbit of the invariant wall plane x = 0 (flatness >= 1e-5; the
+    branch's is ~0.4 h^2 >= 1.6e-4 at h >= 0.02, the planar orbit's 0 to 1e-7), the branch is stable
+    down to h = 0.02 with its leading |mu| continuous along down_scan (steps of 0.002: |d|mu|| <= 0.005,
+    the measured steps are <= 0.0037), and the planar orbits there are unstable by one real multiplier
+    with log(mu) / h^2 constant to 5% (mu ~ exp(c h^2), the h -> 0 law of a symmetry-broken mode)."""
+    from wavefamily.orbits.wall import load_study
+
+    s = load_study(64)
+    if s is None or "down_scan" not in s["branches"]:
+        pytest.skip("no committed 64-link study with the down_scan branch")
+    down = [q for q in s["branches"]["down"]["points"] if q["h"] >= 0.02]
+    scan = sorted(s["branches"]["down_scan"]["points"], key=lambda q: q["h"])
+    for q in down + scan:
+        assert q["flatness"] >= 1e-5, q["h"]
+        assert q["stability"] == "stable", q["h"]
+    mm = np.array([q["max_mu"] for q in scan])
+    assert len(scan) >= 10 and np.max(np.abs(np.diff(mm))) <= 5e-3
+    planar = s["branches"]["planar_wall"]["points"]
+    c = []
+    for q in planar:
+        mu = np.array([complex(*m) for m in q["mu"]])
+        real_out = mu[(np.abs(mu.imag) < 1e-9) & (mu.real > 1)]
+        assert q["flatness"] <= 1e-6 and q["stability"] == "unstable" and real_out.size == 1
+        c.append(math.log(real_out[0].real) / q["h"] ** 2)
+    assert len(c) >= 2 and (max(c) - min(c)) <= 0.05 * np.mean(c)
