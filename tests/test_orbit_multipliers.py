@@ -118,3 +118,32 @@ def test_core_locates_a_real_multiplier_through_one_born_from_a_complex_pair():
     assert bp.kind == "branch_point" and bp.located
     assert abs(bp.lam - 0.51) <= 1e-5  # the exact crossing (RK4's O(h^4) shift of the exponent: ~1e-7)
     assert any(lam < 0.5 for lam in br.lam[:2]) and not br.folds
+    from wavefamily.orbits.wall import JUMP_RATIO, jump_ratio
+
+    assert jump_ratio(br, bp) < 1e-2 * JUMP_RATIO  # a continuous crossing: |g| shrinks with the bracket
+
+
+def _switch(mu):
+    """The unit cycle with a transverse z' = a z, a = -0.1 below mu = 0.5 and +0.1 from it: the multiplier
+    jumps from exp(-0.2 pi) to exp(0.2 pi) (a discontinuous family, as when the corrector passes between two
+    orbits): the test function changes sign without vanishing."""
+    a = -0.1 if mu < 0.5 else 0.1
+
+    def f(x):
+        r2 = x[0] ** 2 + x[1] ** 2
+        return np.array([x[0] * (1 - r2) - x[1], x[1] * (1 - r2) + x[0], a * x[2]])
+    return ODESystem(f, 3, steps=100)
+
+
+def test_a_sign_change_without_a_zero_is_a_jump_not_a_branch_point():
+    from wavefamily.continuation.options import ContinuationOptions
+    from wavefamily.continuation.orbits import continue_orbit_branch
+    from wavefamily.orbits.wall import JUMP_RATIO, jump_ratio
+
+    o0 = shoot(_switch(0.3), [1.0, 0.0, 0.0], 2 * math.pi)
+    br = continue_orbit_branch(_switch, o0, 0.3, 0.0, 0.8, orbit_options=OrbitOptions(n_multipliers=1),
+                               options=ContinuationOptions(ds=0.15, ds_max=0.3, max_steps=20))
+    (bp,) = br.bifurcations
+    # Illinois closes on the discontinuity at 0.5; the solution kept is on one side, where g is the
+    # constant |exp(-0.2 pi) - 1| = 0.47 of that side's end: ratio 1 (measured 1.0), not << JUMP_RATIO
+    assert abs(bp.lam - 0.5) <= 1e-4 and jump_ratio(br, bp) >= 5 * JUMP_RATIO

@@ -25,8 +25,10 @@ TITLE = "Floquet multipliers of the wall scene's orbits along h: the transitions
 BRANCH_IDS = {"flat": 0, "up": 1, "down": 2, "up_unstable": 3, "flat_unstable": 4,
               "down_unstable": 5,  # *_unstable: beyond a fold
               "planar_wall": 6,  # the orbit in the wall plane x = 0 (scripts/wall_low_h.py)
-              "down_scan": 7}  # the down branch near h = 0.03 by natural steps (scripts/wall_low_h.py)
-KIND_IDS = {"fold": 0, "branch_point": 1, "period_doubling": 2, "torus": 3, "none": 4}
+              "down_scan": 7,  # the down branch near h = 0.03 by natural steps (scripts/wall_low_h.py)
+              "flat_down": 8, "flat_down_unstable": 9}  # the flat branch below 0.38 (scripts/wall_flat_down.py)
+KIND_IDS = {"fold": 0, "branch_point": 1, "period_doubling": 2, "torus": 3, "none": 4,
+            "jump": 5}  # jump: a discontinuity of a test function (wall.jump_ratio), not a bifurcation
 H_TOL = 0.01  # "h ~ 0.385": the paper's h read as +- 0.01 (as in Fig. WallPeriodVSh), on top of our error
 
 #: the paper's transitions (sweep up): verdict key, h, which end of which branch it is
@@ -92,7 +94,7 @@ def located(summary: dict, branch: str):
     if not b:
         return None
     for t in b["transitions"]:
-        if t["kind"] != "none" and math.isfinite(t["h"]):
+        if t["kind"] not in ("none", "jump") and math.isfinite(t["h"]):
             return t
     return None
 
@@ -181,6 +183,18 @@ def compute(p: dict, ctx) -> FigureData:
             uncertainty=None, method="stable points of the branches, bounded by the located transitions where found "
                                      "(the out-of-plane branch's lower end, the flat branch's upper end)",
             agrees=None))
+        fd = s["branches"].get("flat_down")
+        if fd and fd.get("points"):  # the flat branch traced below its start (scripts/wall_flat_down.py)
+            stab = [q["h"] for q in fd["points"] if q["stability"] == "stable"]
+            uns = [q["h"] for q in fd["points"] if q["stability"] != "stable"]
+            comps.append(Comparison(
+                statement=f"the flat branch below its start, {N} links: h range of its stable orbits "
+                          "(the paper does not say)", paper="not stated",
+                ours=("none" if not stab else f"[{min(stab):.6g}, {max(stab):.6g}]")
+                + (f"; unstable points at h = {', '.join(f'{u:.4g}' for u in sorted(uns))}" if uns else ""),
+                uncertainty=None, method=f"branch 'flat_down': {fd.get('message')} (docs/orbits.md: below h ~ 0.09 "
+                                         "the flat, out-of-plane and planar orbits are not resolved as distinct)",
+                agrees=None))
     for key, target, branch, label in TRANSITIONS:  # the chain length's effect, where both sizes are located
         a, b = num.get(f"{key}_64"), num.get(f"{key}_128")
         if a is not None and b is not None:

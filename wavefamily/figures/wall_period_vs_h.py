@@ -79,6 +79,8 @@ def _orbit_tables(p: dict, ctx) -> dict:
                                          q["flatness"])):
                     br[col].append(float(val))
             for t in b["transitions"]:
+                if t["kind"] == "jump":  # not a bifurcation (wall.jump_ratio): not marked
+                    continue
                 for col, val in zip(bf, (N, wm.BRANCH_IDS[name], wm.KIND_IDS[t["kind"]], t["h"], t["error"], t["P"])):
                     bf[col].append(float(val))
     return {"branches": {k: np.array(v, dtype=float) for k, v in br.items()},
@@ -173,7 +175,8 @@ def plot(data: FigureData, stem) -> None:
     ob = data.tables.get("branches")
     names = {v: k for k, v in BRANCH_IDS.items()}
     colours = {"flat": "green", "up": "purple", "down": "purple", "up_unstable": "purple", "flat_unstable": "green",
-               "down_unstable": "purple", "planar_wall": "grey", "down_scan": "purple"}
+               "down_unstable": "purple", "planar_wall": "grey", "down_scan": "purple",
+               "flat_down": "green", "flat_down_unstable": "green"}
     if ob is not None and ob["h"].size:
         lk = ob["links"] if "links" in ob else np.full(ob["h"].size, data.meta.get("links", 0), dtype=float)
         for N, bid in sorted({(int(n), int(b_)) for n, b_ in zip(lk, ob["branch"])}):

@@ -54,7 +54,7 @@ __all__ = ["WallPoint", "Transition", "WallBranch", "wall_scene", "refine_orbit"
            "crossings", "fit_fold", "locate_crossing", "trace_branch", "point_record", "wall_study", "load_study",
            "study_memo", "SOLVER_MODULES", "START_MODULES", "ARCLENGTH_MODULES", "turn_index", "fold_step_check",
            "branch_summaries", "CROSSING_KINDS", "BRANCHES", "STUDY_FILE", "arclength_branch",
-           "fold_error"]
+           "fold_error", "jump_ratio", "JUMP_RATIO"]
 
 #: the solvers of a branch's start (periodic_orbit from the straight start, refined): its memo's fingerprint
 START_MODULES = ("wavefamily.orbits.chain", "wavefamily.orbits.continuation")
@@ -245,7 +245,8 @@ class Transition:
     """Where a branch ends or changes stability.
 
     kind : "fold" | "branch_point" | "period_doubling" | "torus" | "none" (the corrector failed with
-        no multiplier approaching the unit circle: not a bifurcation we can name)
+        no multiplier approaching the unit circle: not a bifurcation we can name) | "jump" (a test
+        function changed sign without vanishing: the corrector passed between two orbits; :func:`jump_ratio`)
     h : located parameter; error : its uncertainty (brentq: the final bracket's half width plus the
         tolerance; fold: the spread of the fits); bracket : (lo, hi)
     multiplier : the critical multiplier at the point nearest h
@@ -618,6 +619,33 @@ def fold_error(s, lam, s_f, lam_f, fold_tol: float):
     return float(4.0 * kappa * fold_tol ** 2), kappa, float(s_v + s_f), float(lam_v)
 
 
+#: a located sign change whose |g| at the end of Illinois is above this fraction of the smaller |g| at the
+#: two branch points around it is a discontinuity of the test function ("jump"), not a crossing: on a
+#: continuous g Illinois shrinks |g| with the bracket (from ~1e-2 to ~1e-5 in h: by 10^2 .. 10^4)
+JUMP_RATIO = 0.1
+
+
+def jump_ratio(br, sp) -> float:
+    """|g| at a located bifurcation (recomputed from its solution's multipliers; the core's stored value
+    may carry Illinois' halving) over min |g| at the branch points j, j + 1 that bracket it.  nan-safe:
+    0 when it cannot be computed (then the point is taken as located by the core)."""
+    from wavefamily.continuation.orbits import test_values
+
+    def g_of(sol):
+        mu = getattr(sol, "multipliers", None)
+        return abs(test_values(mu).get(sp.test, math.nan)) if mu is not None else math.nan
+
+    j = int(sp.index)
+    if sp.solution is None or j + 1 >= len(br.solutions):
+        return 0.0
+    g_loc = g_of(sp.solution)
+    ends = [g_of(br.solutions[j]), g_of(br.solutions[j + 1])]
+    ends = [e for e in ends if math.isfinite(e) and e > 0]
+    if not ends or not math.isfinite(g_loc):
+        return 0.0
+    return float(g_loc / min(ends))
+
+
 def arclength_branch(name: str, family, orbit_a: PeriodicOrbit, h_a: float, orbit_b: PeriodicOrbit, h_b: float,
                      h_min: float, h_max: float, *, ds: float | None = None, max_points: int = 12,
                      fold_tol: float | None = None, options: OrbitOptions | None = None, memo=None,
@@ -689,6 +717,16 @@ def arclength_branch(name: str, family, orbit_a: PeriodicOrbit, h_a: float, orbi
             kind = sp.kind if sp.kind in CROSSING_KINDS else "branch_point"
             g, m = critical_value(mu, kind) if mu.size else (math.nan, complex(math.nan, math.nan))
             lo, hi = sp.data.get("lam_lo", sp.lam), sp.data.get("lam_hi", sp.lam)
+            ratio = jump_ratio(br, sp)
+            if ratio > JUMP_RATIO:
+                trans.append(Transition("jump", float(sp.lam), float(max(hi - lo, 0.0)), (float(lo), float(hi)), m,
+                                        float(P), False, f"continuation core: the test function {sp.test} changed "
+                                        f"sign but does not vanish where Illinois ends (|g| there {ratio:.2g} x the "
+                                        f"smaller |g| of the two branch points around it; a crossing gives << "
+                                        f"{JUMP_RATIO}): a discontinuity, the corrector passed between two orbits, "
+                                        f"not a bifurcation ({sp.evaluations} corrector solves)", name,
+                                        int(sp.evaluations)))
+                continue
             trans.append(Transition(sp.kind, float(sp.lam), float(max(hi - lo, 0.0)), (float(lo), float(hi)), m, float(P),
                                     bool(sp.located), f"continuation core: Illinois on the test function {sp.test} "
                                     f"({sp.evaluations} corrector solves)", name, int(sp.evaluations)))
