@@ -68,7 +68,7 @@ def solve(h, x, T, M, system, omega0, memo, opts, links, deflated=True):
                   info={"omega0": omega0})
         rec = wall.point_record(h, o, omega0)
         if deflated and o.status.code in ("converged", "trivial_multiplier_off"):
-            mu_d, terr_d, _ = orbit_multipliers(sysh, o.vector, o.info["T_shoot"], opts)
+            mu_d, terr_d, _ = orbit_multipliers(sysh, o.vector, o.info["T_shoot"], opts, trivial="rayleigh")
             rec["deflated_mu"] = [[float(m.real), float(m.imag)] for m in mu_d]
             rec["deflated_trivial_error"] = float(terr_d)
             rec["deflated_tests"] = test_values(mu_d)
