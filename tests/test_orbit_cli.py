@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from wavefamily.cli import main
 
@@ -101,3 +102,48 @@ def test_orbit_budget_covers_the_transient(tmp_path, capsys):
     # the transient itself stopped on the budget (before, it ran to t_max and only the shooting
     # after it was budgeted)
     assert "the transient run failed: budget" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_orbit_refine_meets_the_trivial_multiplier_contract(tmp_path, capsys):
+    # ~15 CPU s.  A 16-link wall scene: no symmetry pins the time-translation multiplier, which the
+    # discrete SBDF2 map has at 1 only to O(dt^2) (1.6e-6 at the scene's dt = 0.02, measured).
+    # --refine halves the step until it is 1 to the default 1e-6.
+    scene = tmp_path / "wall16.toml"
+    scene.write_text(WALL16)
+    assert main(["orbit", str(scene), "--refine", "3", "-q"]) == 0
+    s = json.loads((tmp_path / "wall16.orbit.json").read_text())
+    shots = s["refinements"]
+    assert s["status"] == "converged" and s["trivial_error"] <= 1e-6
+    assert shots[0]["status"] == "trivial_multiplier_off" and shots[0]["trivial_error"] > 1e-6
+    assert [b["steps"] for b in shots] == [shots[0]["steps"] * 2 ** i for i in range(len(shots))]
+    # the period converges with the step (SBDF2, second order: each halving shrinks the change;
+    # the shots' P' differ by ~1e-5 relative at dt = 0.02 -> 0.01)
+    if len(shots) >= 3:
+        assert abs(shots[2]["P"] - shots[1]["P"]) < abs(shots[1]["P"] - shots[0]["P"])
+    assert s["P"] == shots[-1]["P"]
+
+
+WALL16 = """name = "wall16"
+[filament]
+links = 16
+b = 1.0
+C = 20.0
+f_k = 2.0
+nu = 1.0
+[effects]
+dimension = 3
+flow = { h = 0.4 }
+wall = { strength = 1.0, width = 1.0 }
+[initial]
+kind = "straight"
+amplitude = 0.01
+seed = 0
+[run]
+integrator = "sbdf2"
+dt = 0.02
+t_max = 300.0
+sample_dt = 0.1
+window = 30.0
+steady = { rtol = 0.0001 }
+"""

@@ -36,7 +36,6 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # type hints only
     from wavefamily._typing import Progress
-    from wavefamily.orbits.core import PeriodicOrbit
 
 import math
 import time
@@ -50,7 +49,8 @@ from wavefamily.chain.model import ProjectionFailed, WallContact, circumradius
 from wavefamily.chain.observables import period_from_tangent
 from wavefamily.chain.simulate import ChainStatus, model_of, simulate
 from wavefamily.errors import SolverError
-from wavefamily.orbits.core import FlowFailed, FlowSystem, OrbitKind, OrbitOptions, OrbitStatus, find_orbit, shoot
+from wavefamily.orbits.core import (FlowFailed, FlowSystem, OrbitKind, OrbitOptions, OrbitStatus, PeriodicOrbit,
+                                    find_orbit, refine_orbit, shoot)
 from wavefamily.scene import Scene
 
 __all__ = ["ChainSystem", "periodic_orbit"]
@@ -286,7 +286,7 @@ def periodic_orbit(scene: Scene, start: np.ndarray | None = None, *, kind: str =
                    steps: int | None = None, integrator: str | None = None,
                    options: OrbitOptions | None = None, equilibrium_tol: float = 1e-6,
                    raise_on_failure: bool = True, progress: Progress = None,
-                   kernel: str | None = "auto") -> PeriodicOrbit:
+                   kernel: str | None = "auto", refine: int = 0) -> PeriodicOrbit:
     """A periodic orbit (relative equilibrium, equilibrium) of the scene's chain by shooting.
 
     Parameters
@@ -318,6 +318,14 @@ def periodic_orbit(scene: Scene, start: np.ndarray | None = None, *, kind: str =
     raise_on_failure : bool
         Raise :class:`SolverError` (result attached) unless the status is ok.
     progress : None, callable(str), "stderr"
+    refine : int
+        Up to this many halvings of the step (M doubled, the orbit re-shot from the last one) while
+        the orbit converges but its trivial multiplier is off by more than ``options.trivial_tol``.
+        Without a symmetry that pins it (a wall scene), the time-translation multiplier of the
+        discrete flow map is 1 only to the integrator's order: SBDF2 on the 64-link wall scene at
+        h = 0.4 gives |mu - 1| = 4.6e-6 at dt = 0.02, 1.1e-6 at 0.01, 1.6e-7 at 0.005 (see
+        docs/orbits.md).  Default 0: the scene's own step, as a simulation of it uses.
+        ``info["refinements"]`` lists (steps, dt, P', trivial_error) of every shot.
 
     Returns
     -------
@@ -336,12 +344,14 @@ def periodic_orbit(scene: Scene, start: np.ndarray | None = None, *, kind: str =
         raise ValidationError("scene", scene, "a wavefamily.Scene or a wavefamily.orbits.FlowSystem")
     kind = choice("kind", kind, _KINDS)
     boolean("raise_on_failure", raise_on_failure)
+    refine = integer("refine", refine, 0, 8)
     real("equilibrium_tol", equilibrium_tol, 0.0, 1.0)
     if period is not None:
         period = real("period", period, 0.0, lo_open=True)
     if steps is not None:
         steps = integer("steps", steps, 1, 10_000_000)
     opts = options if options is not None else OrbitOptions()
+    max_total = opts.max_seconds  # the whole call's wall-time budget: transient, shooting, refinement
     N, d = scene.filament.links, scene.effects.dimension
     dt = scene.run.dt
     probe = ChainSystem(scene, 1, integrator, kernel=kernel)
@@ -355,7 +365,7 @@ def periodic_orbit(scene: Scene, start: np.ndarray | None = None, *, kind: str =
         # the transient run shares the caller's wall-time budget (options.max_seconds), so that a
         # budgeted call returns in about that time even when the scene's t_max is long
         sim = simulate(scene, raise_on_failure=False, progress=progress if callable(progress) else None,
-                       max_seconds=opts.max_seconds)
+                       max_seconds=max_total)
         info["simulation"] = {"status": sim.status.code, "P": sim.period, "P_err": sim.period_err,
                               "t_end": sim.t_end}
         if sim.status is ChainStatus.NO_OSCILLATION:
@@ -411,20 +421,42 @@ def periodic_orbit(scene: Scene, start: np.ndarray | None = None, *, kind: str =
                                   "it has a wall or is planar)")
         theta0 = system.rotation_estimate(system.physical(x0)) * T0
     info.update({"dt": T0 / M, "steps": M})
-    if opts.max_seconds is not None:
+    if max_total is not None:
         # what the transient and the period probe left of the budget (at least a moment, so that
         # shoot reports BUDGET with its start state rather than failing to validate)
-        opts = replace(opts, max_seconds=max(opts.max_seconds - (time.perf_counter() - t_start), 1e-3))
+        opts = replace(opts, max_seconds=max(max_total - (time.perf_counter() - t_start), 1e-3))
     orbit = shoot(system, x0, T0, kind=okind, theta0=theta0, options=opts, raise_on_failure=False,
                   progress=progress, info=info)
+    shot_orbits = [orbit]
+    if refine > 0:
+        if max_total is not None:
+            opts = replace(opts, max_seconds=max(max_total - (time.perf_counter() - t_start), 1e-3))
+        orbit = refine_orbit(lambda _lam, m: ChainSystem(scene, m, integrator, kernel=kernel), None, orbit,
+                             options=opts, trivial_tol=opts.trivial_tol, max_refine=refine, shots=shot_orbits,
+                             progress=progress)
+        M = orbit.steps or M
+    shots = [_shot_record(o, o.steps or M, model.omega0) for o in shot_orbits]
     P = orbit.period * model.omega0 if math.isfinite(orbit.period) else math.inf
     rr = orbit.state
     j = N // 2
     Rc = float(circumradius(rr[j - 2] if j >= 2 else np.zeros(d), rr[j - 1], rr[j])) / model.rho0
-    new_info = dict(orbit.info)
-    new_info.update({"P": P, "Rc_mid": Rc, "dt": orbit.info["T_shoot"] / M})
+    new_info = {**info, **orbit.info}  # the transient's record kept through a refinement
+    new_info.update({"P": P, "Rc_mid": Rc, "dt": orbit.info["T_shoot"] / M, "refinements": shots})
     orbit = replace(orbit, info=new_info)
     if raise_on_failure and not orbit.ok:
+        hint = ""
+        if orbit.status is OrbitStatus.TRIVIAL_MULTIPLIER:
+            hint = (f"; the trivial multiplier is off by {orbit.trivial_error:.2g} at dt = {new_info['dt']:.3g}, "
+                    "the discrete map's time-translation error (O(dt^2) for SBDF2): pass refine=2 or a smaller "
+                    "run.dt, or raise_on_failure=False to keep this orbit")
         raise SolverError(f"periodic_orbit({scene.name!r}): {orbit.status.code}: {orbit.status.message} "
-                          f"(residual {orbit.residual:.3g}, {orbit.newton_iterations} Newton iterations)", orbit)
+                          f"(residual {orbit.residual:.3g}, {orbit.newton_iterations} Newton iterations){hint}", orbit)
     return orbit
+
+
+def _shot_record(orbit: PeriodicOrbit, steps: int, omega0: float) -> dict:
+    """One shot of :func:`periodic_orbit` (JSON-able): steps M, dt = T/M, P', trivial error, status."""
+    T = float(orbit.info.get("T_shoot", orbit.period))
+    return {"steps": int(steps), "dt": T / steps,
+            "P": float(orbit.period * omega0) if math.isfinite(orbit.period) else math.inf,
+            "trivial_error": float(orbit.trivial_error), "status": orbit.status.code}

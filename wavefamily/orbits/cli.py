@@ -36,6 +36,9 @@ def add_arguments(parser) -> None:
                         help="relative residual |phi^T(x) - x| / |x| to reach (default 1e-9)")
     parser.add_argument("--multipliers", type=int, default=6, metavar="K",
                         help="leading Floquet multipliers to compute (default 6; 0: none, stability unknown)")
+    parser.add_argument("--refine", type=int, default=0, metavar="N",
+                        help="up to N halvings of the step while the trivial multiplier is off by more than 1e-6 "
+                             "(a wall scene: the discrete map's time-translation error, O(dt^2)); default 0")
     parser.add_argument("--max-seconds", type=float, default=None, metavar="S",
                         help="wall-time budget of the transient and the shooting together (status 'budget')")
     parser.add_argument("--out", type=Path, default=None,
@@ -92,7 +95,7 @@ def run(args) -> int:
     code = 0
     try:
         orbit = periodic_orbit(scene, start, kind=args.kind, period=args.period, options=options,
-                               raise_on_failure=False, progress=progress)
+                               raise_on_failure=False, progress=progress, refine=args.refine)
     except SolverError as exc:  # the transient run failed, or no period could be measured
         print(f"wavefamily orbit: {exc}", file=sys.stderr)
         return 1
@@ -100,6 +103,7 @@ def run(args) -> int:
         return _fail(str(exc))
     summary = orbit.summary()
     summary["scene"] = scene.name
+    summary["refinements"] = orbit.info.get("refinements", [])
     if "simulation" in orbit.info:  # the transient's own P' and error, beside the orbit's
         summary["simulation"] = orbit.info["simulation"]
     Path(f"{out}.json").write_text(json.dumps(summary, indent=2, default=str))

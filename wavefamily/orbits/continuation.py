@@ -30,7 +30,7 @@ import numpy as np
 
 from wavefamily._validate import Budget, BudgetExceeded, ValidationError, boolean, choice, integer, real
 from wavefamily.errors import SolverError
-from wavefamily.orbits.core import OrbitKind, OrbitOptions, OrbitStatus, PeriodicOrbit, shoot
+from wavefamily.orbits.core import OrbitKind, OrbitOptions, OrbitStatus, PeriodicOrbit, shoot, usable_orbit
 
 __all__ = ["OrbitBifurcation", "OrbitBranch", "continue_orbits", "chain_family"]
 
@@ -77,10 +77,7 @@ class OrbitBranch:
         return np.array([o.stability.value == "stable" for o in self.orbits])
 
 
-def _usable(o) -> bool:
-    """A continuation point: converged, or converged in the residual with the trivial multiplier
-    off by more than trivial_tol (the flow map's discretisation; flagged in the branch message)."""
-    return o.ok or o.status is OrbitStatus.TRIVIAL_MULTIPLIER
+_usable = usable_orbit
 
 
 def _crossings(mu):

@@ -695,3 +695,51 @@ def find_orbit(system, x0, period: float, *, kind: str = "auto", theta0=None,
         theta0 = omega * T
     return shoot(system, x, T, kind=okind, theta0=0.0 if theta0 is None else theta0, options=options,
                  raise_on_failure=raise_on_failure, progress=progress)
+
+
+def usable_orbit(o: PeriodicOrbit) -> bool:
+    """A point a continuation or a refinement may build on: converged, or converged in the residual
+    with the trivial multiplier off by more than trivial_tol (the flow map's discretisation)."""
+    return o.ok or o.status is OrbitStatus.TRIVIAL_MULTIPLIER
+
+
+def refine_orbit(family_of_steps, lam, orbit: PeriodicOrbit, *, options: OrbitOptions | None = None,
+                 trivial_tol: float = 1e-6, max_refine: int = 2, shots: list | None = None,
+                 progress=None) -> PeriodicOrbit:
+    """Re-shoot ``orbit`` (at parameter ``lam``) with 2 M, 4 M, ... steps until its trivial multiplier
+    is 1 to ``trivial_tol`` (at most ``max_refine`` doublings; the last usable result is returned
+    whatever its status, so the caller sees ``trivial_multiplier_off`` if refining did not suffice).
+
+    Without a symmetry that pins it, the time-translation multiplier of a discrete flow map of M
+    steps is 1 only to the integrator's order (docs/orbits.md), so refining M is how the status's
+    contract |mu_trivial - 1| <= 1e-6 is met.
+
+    family_of_steps : callable (lam, steps) -> FlowSystem (e.g. ``lambda h, M: chain_family(scene,
+        steps=M)(h)``); a system with ``start_vector(state, dt)`` is started from the orbit's
+        physical state, any other from its vector.
+    shots : list, optional
+        Every re-shot orbit is appended (the caller's record of the refinement).
+    """
+    trivial_tol = real("trivial_tol", trivial_tol, 0.0, 1.0, lo_open=True)
+    max_refine = integer("max_refine", max_refine, 0, 8)
+    o = orbit
+    k = 0
+    while usable_orbit(o) and not (o.trivial_error <= trivial_tol) and k < max_refine and o.steps:
+        M = 2 * o.steps
+        system = family_of_steps(lam, M)
+        T = float(o.info.get("T_shoot", o.period))
+        x = system.start_vector(np.asarray(o.state), T / M) if hasattr(system, "start_vector") else o.vector
+        theta0 = (o.rotation_rate or 0.0) * T if o.kind.solves_theta else 0.0
+        if callable(progress):
+            progress(f"  refine: trivial multiplier off by {o.trivial_error:.3g}; re-shooting with {M} steps "
+                     f"(dt = {T / M:.6g})")
+        info = {k_: v for k_, v in o.info.items() if k_ in ("omega0", "rho0", "integrator", "scene", "kernel")}
+        o2 = shoot(system, x, T, kind=o.kind, theta0=theta0, options=options, raise_on_failure=False,
+                   progress=progress, info=dict(info, dt=T / M, steps=M))
+        if shots is not None:
+            shots.append(o2)
+        if not usable_orbit(o2):
+            break
+        o = o2
+        k += 1
+    return o

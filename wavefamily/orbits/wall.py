@@ -48,7 +48,8 @@ import numpy as np
 from wavefamily import store
 from wavefamily._validate import Budget, BudgetExceeded, ValidationError, choice, integer, real
 from wavefamily.errors import SolverError
-from wavefamily.orbits.core import OrbitKind, OrbitOptions, OrbitStatus, PeriodicOrbit, Stability, shoot
+from wavefamily.orbits.core import (OrbitKind, OrbitOptions, OrbitStatus, PeriodicOrbit, Stability, refine_orbit,
+                                    shoot, usable_orbit)
 
 __all__ = ["WallPoint", "Transition", "WallBranch", "wall_scene", "refine_orbit", "critical_value",
            "crossings", "fit_fold", "locate_crossing", "trace_branch", "point_record", "wall_study", "load_study",
@@ -160,36 +161,7 @@ def _orbit_from_record(rec: dict) -> PeriodicOrbit:
                          status=status, seconds=0.0, steps=rec.get("steps"), info=info)
 
 
-def _usable(o: PeriodicOrbit) -> bool:
-    return o.ok or o.status is OrbitStatus.TRIVIAL_MULTIPLIER
-
-
-# ---- refinement of the flow map -------------------------------------------------------------------
-
-def refine_orbit(family_of_steps, h: float, orbit: PeriodicOrbit, *, options: OrbitOptions | None = None,
-                 trivial_tol: float = 1e-6, max_refine: int = 2) -> PeriodicOrbit:
-    """Re-shoot ``orbit`` (at parameter h) with 2 M, 4 M, ... steps until its trivial multiplier is
-    1 to ``trivial_tol`` (at most ``max_refine`` doublings; the last result is returned whatever its
-    status, so the caller sees ``trivial_multiplier_off`` if refining did not suffice).
-
-    family_of_steps : callable (h, steps) -> FlowSystem (e.g. ``lambda h, M: chain_family(scene, steps=M)(h)``)
-    """
-    trivial_tol = real("trivial_tol", trivial_tol, 0.0, 1.0, lo_open=True)
-    max_refine = integer("max_refine", max_refine, 0, 6)
-    o = orbit
-    k = 0
-    while _usable(o) and not (o.trivial_error <= trivial_tol) and k < max_refine and o.steps:
-        M = 2 * o.steps
-        system = family_of_steps(h, M)
-        T = o.info.get("T_shoot", o.period)
-        x = system.start_vector(np.asarray(o.state), T / M) if hasattr(system, "start_vector") else o.vector
-        o2 = shoot(system, x, T, kind=o.kind, options=options, raise_on_failure=False,
-                   info={k_: v for k_, v in o.info.items() if k_ in ("omega0", "rho0", "integrator", "scene")})
-        if not _usable(o2):
-            break
-        o = o2
-        k += 1
-    return o
+_usable = usable_orbit
 
 
 # ---- test functions and crossings -------------------------------------------------------------------
