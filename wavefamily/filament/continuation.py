@@ -18,7 +18,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.interpolate import BarycentricInterpolator
 
-from wavefamily._validate import Budget, BudgetExceeded, integer, real
+from wavefamily._validate import Budget, BudgetExceeded, choice, integer, real
+from wavefamily.filament import planar_cheb
 from wavefamily.filament.onset import _check_h, _check_L, critical_length, generalised_mode, onset_root
 from wavefamily.filament.rotating import (
     MAX_SOLVES,
@@ -311,7 +312,110 @@ class _RotatingKind:
                 "data": {"omega": r.omega}, "solution": r}
 
 
-def _arc(parameter, points, lam_end, model, fixed, options, bopts, budget: Budget | None = None):
+class _ChebyshevKind(_RotatingKind):
+    """The planar rotating state (Eq. R2) on Chebyshev points (:mod:`wavefamily.filament.planar_cheb`)
+    as a problem kind of the continuation core: the branch coordinate, predictor, step control
+    and records of :class:`_RotatingKind`; the corrector is Newton on the Chebyshev collocation
+    (dense analytic Jacobian) with the same arclength condition, started at the degree the
+    base state's spectrum asks for and raised until the coefficient tail is below
+    planar_cheb.tail_target(options.tol).  ``newton_steps`` and ``rounds`` count the Newton
+    iterations and the degrees tried (the benchmark's breakdown)."""
+
+    def __init__(self, options, bopts):
+        super().__init__("L", PLANAR, {"h": 0.0}, options, bopts)
+        self.name = "rotating planar states in L (Chebyshev)"
+        self.target = planar_cheb.tail_target(options.tol)
+        self.newton_steps = self.rounds = self.factorisations = 0
+        self.lu_cache: dict = {}  # the chord iteration's LU factors, kept from step to step
+        self._facts: dict = {}
+
+    def niter(self, r):
+        # the step control's measure of difficulty: LU factorisations of the solve (the chord
+        # iteration keeps one from the previous step while the updates contract; 0 or 1: easy)
+        return self._facts.get(id(r), 1)
+
+    def _solve(self, guess_fn, n, omega0, L0, extra):
+        st = planar_cheb.solve(guess_fn, n, omega0, L0, extra, self.target, self.budget, lu_cache=self.lu_cache)
+        if st is None:
+            self.last_failure = RotatingStatus.SINGULAR
+            return None
+        self.newton_steps += st.niter
+        self.rounds += st.rounds
+        self.factorisations += st.factorisations
+        res = planar_cheb.to_result(st, self.options)
+        self._facts[id(res)] = st.factorisations
+        if not res.ok or not res.L > 0:
+            self.last_failure = res.status if not res.ok else RotatingStatus.NOT_CONVERGED
+            return None
+        return res
+
+    def correct(self, base, t0, t1, dt, ds, guess):
+        _, g0, g1, s = guess
+        z1 = self.X(base)
+        tau = (self.X(t1) - self.X(t0)) / dt
+        w = self.w
+
+        def extra(om, L, z1=z1, tau=tau, ds=ds):
+            return (L - z1[0]) * tau[0] + (w * om - z1[1]) * tau[1] - ds, w * tau[1], tau[0]
+
+        zp = z1 + ds * tau
+        return self._solve(_extrap(g0, g1, s), _keep_degree(base), zp[1] / w, zp[0], extra)
+
+    def solve_at(self, target, guess):
+        _, r0, r1, s = guess
+        return _cheb_land(r0, r1, target, self.options, self.budget, kind=self)
+
+
+def _keep_degree(r) -> int:
+    """The degree of the next solve after the Chebyshev state r: r's own degree unless its
+    spectrum asks for more (then 10% more than it asks) or for less than 80% of it, so that the
+    degree changes in steps of >= 10% and the chord iteration can keep its LU factors from step
+    to step (measured to L = 60 at tol 1e-8: 17 degrees instead of ~120)."""
+    n, need = r.n_nodes - 1, r.degree_next
+    if need > n:
+        return min(planar_cheb.MAX_DEGREE, int(math.ceil(1.1 * need)))
+    return n if 0.8 * n <= need else need
+
+
+def _cheb_land(r0, r1, target, options, budget=None, kind=None):
+    """The Chebyshev state at exactly L = target from the state extrapolated from r0, r1
+    (Chebyshev states); returns a RotatingResult (status SINGULAR if Newton failed)."""
+    l0, l1 = r0.L, r1.L
+    s = (target - l1) / (l1 - l0) if l1 != l0 else 0.0
+    omega0 = r1.omega + s * (r1.omega - r0.omega)
+
+    def extra(om, L):
+        return L - target, 0.0, 1.0
+
+    if kind is not None:
+        return kind._solve(_extrap(r0, r1, s), _keep_degree(r1), omega0, target, extra)
+    st = planar_cheb.solve(_extrap(r0, r1, s), _keep_degree(r1), omega0, target, extra,
+                           planar_cheb.tail_target(options.tol), budget)
+    if st is None:
+        from wavefamily.filament.rotating import _failed
+
+        return _failed(target, 0.0, RotatingStatus.SINGULAR, options)
+    return planar_cheb.to_result(st, options)
+
+
+def _cheb_onset_state(omega, options, root=1, budget=None):
+    """The planar state with rotation rate Omega (L free) on Chebyshev points, from the linear
+    mode of the onset analysis (as :func:`onset_state`)."""
+    L_c = onset_root(root)
+
+    def extra(om, L):
+        return om - omega, 1.0, 0.0
+
+    st = planar_cheb.solve(_onset_guess(omega, L_c, root), 24 + 8 * root, omega, L_c, extra,
+                           planar_cheb.tail_target(options.tol), budget)
+    if st is None:
+        from wavefamily.filament.rotating import _failed
+
+        return _failed(L_c, 0.0, RotatingStatus.SINGULAR, options)
+    return planar_cheb.to_result(st, options)
+
+
+def _arc(parameter, points, lam_end, model, fixed, options, bopts, budget: Budget | None = None, kind=None):
     """Pseudo-arclength (the continuation core with :class:`_RotatingKind`) from the last two of
     `points` until lam reaches lam_end (landing exactly on it).
 
@@ -325,7 +429,7 @@ def _arc(parameter, points, lam_end, model, fixed, options, bopts, budget: Budge
     from wavefamily.continuation import core
 
     points = list(points)
-    kind = _RotatingKind(parameter, model, fixed, options, bopts)
+    kind = kind or _RotatingKind(parameter, model, fixed, options, bopts)
     direction = np.sign(lam_end - getattr(points[-1], parameter)) or 1.0
     lam_end = float(lam_end)
     lo, hi = (-1.0, lam_end) if direction > 0 else (lam_end, 1e12)
@@ -350,7 +454,9 @@ def _arc(parameter, points, lam_end, model, fixed, options, bopts, budget: Budge
 
 def _land(parameter, r0, r1, target, model, fixed, options, budget: Budget | None = None):
     """Solve at exactly lam = target (fixed), from the state interpolated between r0 and r1,
-    on the mesh adapted to r1."""
+    on the mesh adapted to r1 (Chebyshev states: by the Chebyshev corrector, :func:`_cheb_land`)."""
+    if r1.discretisation == "chebyshev":
+        return _cheb_land(r0, r1, target, options, budget)
     l0, l1 = getattr(r0, parameter), getattr(r1, parameter)
     s = (target - l1) / (l1 - l0) if l1 != l0 else 0.0
     omega0 = r1.omega + s * (r1.omega - r0.omega)
@@ -368,28 +474,42 @@ def _land(parameter, r0, r1, target, model, fixed, options, budget: Budget | Non
 
 
 def planar_branch(L_end: float, options: RotatingOptions | None = None, bopts: BranchOptions | None = None,
-                  omegas=(0.02, 0.04), root: int = 1, *, max_seconds: float | None = None, progress=None,
-                  budget: Budget | None = None) -> FilamentBranch:
+                  omegas=(0.02, 0.04), root: int = 1, *, method: str = "chebyshev", max_seconds: float | None = None,
+                  progress=None, budget: Budget | None = None) -> FilamentBranch:
     """The planar rotating branch from onset (Omega ~ 0.02) up to L = L_end (h = 0).
 
     ``root`` = k: the branch born at the k-th zero of D (onset.onset_root); k = 1 is the
     primary branch (R_inf = 2.7233), k = 2, 3, ... rotate more slowly with larger radii.
     ``max_seconds`` (wall time), ``progress`` (callable, "stderr" or None) and the cap of
     MAX_SOLVES BVP solves make its budget; when it runs out the branch so far is returned with
-    status BUDGET.  Budget: about 300 solves to L = 60 at ds_max = 0.2."""
+    status BUDGET.  Budget: about 300 solves to L = 60 at ds_max = 0.2.
+
+    ``method``: "chebyshev" (default; the corrector is Newton on the Chebyshev collocation of
+    :mod:`wavefamily.filament.planar_cheb`, dense analytic Jacobian, degree from the coefficient
+    decay, accuracy at least that of solve_bvp at ``options.tol``; the points are RotatingResults
+    with ``discretisation == "chebyshev"``, ``n_nodes`` Chebyshev points) or "solve_bvp"
+    (scipy's 4th-order collocation on meshes adapted from the neighbouring state).  Both run on
+    the one continuation core with the same step control.  Cost to L = 60 at tol 1e-8
+    (ds_max 0.2, 301 states): docs/filament.md, scripts/bench_rvsl.py."""
     L_end = _check_L(L_end, "L_end")
     root = integer("root", root, 1, 40)
+    method = choice("method", method, ("chebyshev", "solve_bvp"))
     options = options or RotatingOptions()
     bopts = bopts or BranchOptions()
     budget = make_budget(max_seconds, progress, budget)
+    cheb = method == "chebyshev"
     try:
-        pts = [onset_state(w, options, root=root, budget=budget) for w in omegas]
+        if cheb:
+            pts = [_cheb_onset_state(w, options, root=root, budget=budget) for w in omegas]
+        else:
+            pts = [onset_state(w, options, root=root, budget=budget) for w in omegas]
     except BudgetExceeded:
         return FilamentBranch("L", (), RotatingStatus.BUDGET)
     if not all(p.ok for p in pts):
         bad = next(p for p in pts if not p.ok)
         return FilamentBranch("L", tuple(p for p in pts if p.ok), bad.status)
-    pts, status, folds, rej = _arc("L", pts, L_end, PLANAR, {"h": 0.0}, options, bopts, budget)
+    kind = _ChebyshevKind(options, bopts) if cheb else None
+    pts, status, folds, rej = _arc("L", pts, L_end, PLANAR, {"h": 0.0}, options, bopts, budget, kind=kind)
     pts = _end_exactly("L", pts, L_end, PLANAR, {"h": 0.0}, options, status, budget)
     return FilamentBranch("L", tuple(pts), status, tuple(folds), rej)
 
@@ -439,7 +559,7 @@ def _far_base(options: RotatingOptions, budget: Budget) -> RotatingResult:
 
 def _planar_near(L, options, bopts, budget):
     """Continuation from onset to L and a landing at L (no final tightening)."""
-    br = planar_branch(L, options, bopts, budget=budget)
+    br = planar_branch(L, options, bopts, budget=budget, method="solve_bvp")  # its states seed solve_bvp meshes
     if br.status is not RotatingStatus.CONVERGED:
         if not br.points:
             from wavefamily.filament.rotating import _failed

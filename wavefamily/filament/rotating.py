@@ -186,6 +186,10 @@ class RotatingResult:
     options : RotatingOptions
     steps : int
         Continuation steps taken to reach this state (0 for a direct solve).
+    discretisation : str
+        "solve_bvp" (4th-order collocation on an adaptive mesh; ``n_nodes`` mesh points) or
+        "chebyshev" (:mod:`wavefamily.filament.planar_cheb`: ``n_nodes`` Chebyshev points;
+        ``max_residual`` is the collocation defect at their midpoints).
     """
 
     L: float
@@ -209,6 +213,8 @@ class RotatingResult:
     steps: int = 0
     _sol: object = field(default=None, repr=False, compare=False)
     _rms: object = field(default=None, repr=False, compare=False)  # solve_bvp rms residual per interval
+    discretisation: str = field(default="solve_bvp", compare=False)  # or "chebyshev" (filament.planar_cheb)
+    degree_next: int = field(default=0, repr=False, compare=False)  # chebyshev: the degree its spectrum asks for
 
     @property
     def ok(self) -> bool:
