@@ -11,7 +11,8 @@ wavefamily/filament/planar_cheb.py).  The levels are those of figures/r_vs_l.py:
 ds_max 0.6; full = tol 1e-8, ds_max 0.2; both from Omega = 0.02, 0.04 to L = 60.  Each run is a
 fresh subprocess with one BLAS thread under cProfile (process time); CPU seconds are the child's
 process time including the profiler's overhead (the same on both sides); the minimum over
-``--repeats`` (before and after alternating) is reported.
+``--repeats`` (before and after alternating) is reported.  "CPU" is a second, unprofiled run in
+the same child (the profiler costs the Python-heavy Chebyshev corrector more than solve_bvp).
 
 Breakdown: solves (solve_bvp calls / Chebyshev corrector calls), rounds (solve_bvp's mesh rounds =
 calls of its solve_newton / Chebyshev degrees tried), LU factorisations (SuperLU gstrf / LAPACK
@@ -45,6 +46,9 @@ from wavefamily.filament import continuation as C
 from wavefamily.filament.rotating import RotatingOptions
 tol, ds_max, side, out = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3], sys.argv[4]
 o = RotatingOptions(tol=tol)
+t0 = time.process_time()
+C.planar_branch(60.0, o, C.BranchOptions(ds_max=ds_max))  # unprofiled: the plain CPU seconds
+cpu_plain = time.process_time() - t0
 if hasattr(C, "planar_cheb"):  # LAPACK's f2py routines are invisible to cProfile: count them
     _getrs = C.planar_cheb._getrs
     def dgetrs(*a, **k):
@@ -84,7 +88,7 @@ else:
     j1, j2 = find("_bvp.py", "construct_global_jac"), find("rotating.py", "fun_jac")
     jac = (j1[0], 0.0, j1[2] + j2[2])
 corr = solves
-res = {"side": side, "cpu": cpu, "states": len(br.points), "status": br.status.name,
+res = {"side": side, "cpu": cpu, "cpu_plain": cpu_plain, "states": len(br.points), "status": br.status.name,
        "nodes": int(br.max_nodes_used), "solves": int(solves[0]), "rounds": int(rounds[0]),
        "lu": int(lu[0]), "lu_s": lu[2], "lin": int(lsolve[0]), "lin_s": lsolve[2], "jac_s": jac[2],
        "corr_s": corr[2], "rest_s": cpu - corr[2],
@@ -99,6 +103,8 @@ if side == "after" and len(sys.argv) > 5:
         r = C._land("L", br.points[j], br.points[i], L, "planar", {"h": 0.0}, o)
         dR.append(abs(r.Rc_mid / R - 1.0))
         dP.append(abs(r.period / P - 1.0))
+    far = np.array(ref["L"]) >= 3.5
+    res.update(agree_far_Rc=float(np.max(np.array(dR)[far])), agree_far_P=float(np.max(np.array(dP)[far])))
     k = int(np.argmax(dR))
     res.update(agree_points=len(dR), agree_Rc=max(dR), agree_P=max(dP), agree_Rc_at=ref["L"][k],
                agree_P_at=ref["L"][int(np.argmax(dP))], agree_Rc_median=float(np.median(dR)),
@@ -154,22 +160,23 @@ def main(argv=None) -> int:
             say()
             say(f"## {level}: tol {tol:g}, ds_max {ds_max}")
             say()
-            say("| tree | CPU [s] | states | status | max nodes | solves | rounds | LU | LU [s] | linear solves | "
+            say("| tree | CPU [s] | CPU under cProfile [s] | states | status | max nodes | solves | rounds | LU | LU [s] | linear solves | "
                 "lin. [s] | Jacobian [s] | corrector [s] | rest [s] |")
-            say("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+            say("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
             for side in ("before", "after"):
                 r = best[side]
-                say(f"| {side} | {r['cpu']:.1f} | {r['states']} | {r['status']} | {r['nodes']} | {r['solves']} | "
+                say(f"| {side} | {r['cpu_plain']:.1f} | {r['cpu']:.1f} | {r['states']} | {r['status']} | {r['nodes']} | {r['solves']} | "
                     f"{r['rounds']} | {r['lu']} | {r['lu_s']:.1f} | {r['lin']} | {r['lin_s']:.1f} | {r['jac_s']:.1f} | "
                     f"{r['corr_s']:.1f} | {r['rest_s']:.1f} |")
             c, b = best["after"], best["before"]
             say()
-            say(f"ratio before/after CPU: {b['cpu'] / c['cpu']:.1f}x")
+            say(f"ratio before/after CPU: {b['cpu_plain'] / c['cpu_plain']:.1f}x (under cProfile {b['cpu'] / c['cpu']:.1f}x)")
             say(f"P'(60): before {b['period'][-1]:.12g}, after {c['period'][-1]:.12g}; "
                 f"Rc_mid(60): before {b['Rc_mid'][-1]:.12g}, after {c['Rc_mid'][-1]:.12g}")
             say(f"agreement at the {c['agree_points']} L of the before branch (Chebyshev solve at each): "
                 f"max |dRc_mid/Rc_mid| = {c['agree_Rc']:.1e} (L = {c['agree_Rc_at']:.4g}; median {c['agree_Rc_median']:.1e}), "
-                f"max |dP'/P'| = {c['agree_P']:.1e} (L = {c['agree_P_at']:.4g}; median {c['agree_P_median']:.1e})")
+                f"max |dP'/P'| = {c['agree_P']:.1e} (L = {c['agree_P_at']:.4g}; median {c['agree_P_median']:.1e}); "
+                f"for L >= 3.5: {c['agree_far_Rc']:.1e}, {c['agree_far_P']:.1e}")
     Path(a.out).write_text("\n".join(lines) + "\n")
     return 0
 

@@ -224,7 +224,7 @@ class ChebPlanar:
 
 
 def newton(y0: np.ndarray, omega0: float, L0: float, extra, newton_tol: float, budget=None,
-           max_iter: int = NEWTON_MAX, lu=None):
+           max_iter: int = NEWTON_MAX, lu=None, note: str = ""):
     """Newton's method on the collocation from y0 (6, n+1), as a chord iteration: the LU
     factors of a Jacobian are kept while the updates contract by at least CHORD_RATE per
     iteration and refactorised at the current iterate when they do not.  ``lu``: factors of
@@ -242,7 +242,7 @@ def newton(y0: np.ndarray, omega0: float, L0: float, extra, newton_tol: float, b
     fail = (None, math.nan, math.nan, 0, False, None, 0)
     for it in range(1, max_iter + 1):
         if budget is not None:
-            budget.tick(0)
+            budget.tick(0, note=note)  # the wall-time limit, checked at every iteration
         with np.errstate(over="ignore", invalid="ignore"):
             F = residual(z, n, extra)
             if not np.all(np.isfinite(F)):
@@ -282,8 +282,9 @@ def solve(guess_fn, n: int, omega0: float, L0: float, extra, target: float, budg
     ``lu_cache``: a dict {degree: LU factors} kept by the caller between neighbouring solves
     (the chord iteration starts from them).  Budget: one unit (a "BVP solve") per call."""
     n = int(min(MAX_DEGREE, max(MIN_DEGREE, n)))
+    note = f"Chebyshev planar solve at L = {L0:.6g}, degree {n}"
     if budget is not None:
-        budget.tick(1, note=f"Chebyshev planar solve at L ~ {L0:.6g}, degree {n}")
+        budget.tick(1, note=note)
     y = np.asarray(guess_fn(cheb_points(n)), dtype=float)
     omega, L = float(omega0), float(L0)
     newton_tol = max(0.1 * target, 1e-13)
@@ -291,7 +292,7 @@ def solve(guess_fn, n: int, omega0: float, L0: float, extra, target: float, budg
     while True:
         rounds += 1
         lu0 = lu_cache.get(n) if lu_cache is not None else None
-        y1, w1, L1, it, ok, lu, fact = newton(y, omega, L, extra, newton_tol, budget, lu=lu0)
+        y1, w1, L1, it, ok, lu, fact = newton(y, omega, L, extra, newton_tol, budget, lu=lu0, note=note)
         total += it
         facts += fact
         if not ok:
@@ -342,7 +343,7 @@ def midpoint_defect(st: ChebPlanar) -> float:
 def to_result(st: ChebPlanar, options: RotatingOptions, steps: int = 0) -> RotatingResult:
     """The :class:`RotatingResult` of a Chebyshev state (sigma on the n + 1 points; ``_sol`` the
     Chebyshev interpolant; ``_rms`` None; ``discretisation`` "chebyshev"; ``max_residual`` the
-    midpoint defect)."""
+    midpoint defect; ``niter`` the degrees tried, the analogue of solve_bvp's mesh rounds)."""
     y, omega, L = st.y, st.omega, st.L
     x = cheb_points(st.n)
     th, k, N, Lam, ux, uy = y
@@ -359,6 +360,6 @@ def to_result(st: ChebPlanar, options: RotatingOptions, steps: int = 0) -> Rotat
         Rc_mid=1.0 / abs(k_mid) if good and k_mid != 0 else math.nan, alpha_mid=0.0 if good else math.nan,
         sigma=L * x, r=np.column_stack([ux, uy, np.zeros_like(ux)]),
         t=np.column_stack([np.cos(th), np.sin(th), np.zeros_like(th)]), kappa=k.copy(), T=Lam - k**2,
-        tether_force=F0, status=status, model=PLANAR, niter=st.niter, n_nodes=st.n + 1,
+        tether_force=F0, status=status, model=PLANAR, niter=st.rounds, n_nodes=st.n + 1,
         max_residual=midpoint_defect(st), options=options, steps=steps, _sol=sol if good else None, _rms=None,
         discretisation="chebyshev", degree_next=st.degree_next)

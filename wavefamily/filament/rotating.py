@@ -178,7 +178,8 @@ class RotatingResult:
     model : str
         "planar" (Eq. R2) or "spatial" (Eq. R3).
     niter : int
-        solve_bvp iterations of the final solve.
+        solve_bvp iterations (mesh rounds) of the final solve; Chebyshev states: the degrees
+        tried (1: the predicted degree met the coefficient target).
     n_nodes : int
         Final mesh size.
     max_residual : float
