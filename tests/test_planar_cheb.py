@@ -84,6 +84,18 @@ def test_state_agrees_with_solve_bvp(branch10):
     assert np.max(np.abs(k_cheb - ref.kappa)) < 1e-8
 
 
+def test_state_against_the_independent_chebyshev_reference_of_test_rotating(branch10):
+    # tests/test_rotating.py's own Chebyshev-Newton of Eq. R2, written there from the equations
+    # (no wavefamily.filament code), n = 40, converged in n to < 5e-14 (docs/filament.md,
+    # "Independent references"): Omega = 0.41571765455776855, Rc_mid = 1.1488035711389426 at
+    # L = 5.  5e-13: that convergence plus the 1e-11 target's margin (measured 1e-15)
+    pts = branch10.points
+    i = int(np.argmin(np.abs(branch10.lam - 5.0)))
+    r = cont._land("L", pts[i - 1], pts[i], 5.0, "planar", {"h": 0.0}, FULL)
+    assert abs(r.omega / 0.41571765455776855 - 1) < 5e-13
+    assert abs(r.Rc_mid / 1.1488035711389426 - 1) < 5e-13
+
+
 def test_onset_point_is_more_accurate_than_solve_bvp_at_the_same_tol():
     # At Omega = 0.02 (L free) the Chebyshev onset state at tol 1e-6 against solve_bvp's at
     # tol 1e-10 (which differs from tol 1e-11 by 1.6e-14 in L): near onset solve_bvp's residual

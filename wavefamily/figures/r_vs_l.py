@@ -1,8 +1,9 @@
 """Fig. RvsL: the radius of curvature at mid-length, Rc_mid(L), and the period P'(L) of the
 rigidly rotating planar state (h = 0) as continuous curves from onset (L_c = 3.1269, where P'
-diverges) to L = 60, by continuation of the co-rotating BVP (wavefamily.filament), with the
-planar spiral shapes at several L, and the bead-chain simulation (b = 1, the paper's chain) at
-a few lengths on top (table "chain": columns L, links, Rc_mid, period; inf where the chain stays
+diverges) to L = 60, by continuation of the co-rotating BVP (wavefamily.filament; the corrector
+is Newton on the Chebyshev collocation of wavefamily.filament.planar_cheb, planar_branch's
+default), with the planar spiral shapes at several L, and the bead-chain simulation (b = 1, the
+paper's chain) at a few lengths on top (table "chain": columns L, links, Rc_mid, period; inf where the chain stays
 straight)."""
 
 from __future__ import annotations
@@ -160,8 +161,8 @@ def compute(p: dict, ctx) -> FigureData:
     n_extrema_R = int(np.sum(dR_sign[1:] * dR_sign[:-1] < 0))
     dP_sign = np.sign(np.diff(P[mid]))
     n_extrema_P = int(np.sum(dP_sign[1:] * dP_sign[:-1] < 0))
-    method = (f"pseudo-arclength continuation of the co-rotating BVP (Eq. R2), solve_bvp tol {p['tol']}, "
-              f"{len(L)} states, L_c = {L_c:.10f}")
+    method = (f"pseudo-arclength continuation of the co-rotating BVP (Eq. R2), Chebyshev collocation "
+              f"(filament.planar_cheb, coefficient tail 1e-3 tol) at tol {p['tol']}, {len(L)} states, L_c = {L_c:.10f}")
     moving = np.isfinite(chain["period"])
     bracket = (~moving).any() and moving.any()
     # the numbers, then the verdicts from them (verdicts), then the comparisons

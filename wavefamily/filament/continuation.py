@@ -335,9 +335,13 @@ class _ChebyshevKind(_RotatingKind):
         return self._facts.get(id(r), 1)
 
     def _solve(self, guess_fn, n, omega0, L0, extra):
-        st = planar_cheb.solve(guess_fn, n, omega0, L0, extra, self.target, self.budget, lu_cache=self.lu_cache)
+        info: dict = {}
+        st = planar_cheb.solve(guess_fn, n, omega0, L0, extra, self.target, self.budget, lu_cache=self.lu_cache,
+                               max_degree=self.options.max_nodes - 1, info=info)
         if st is None:
-            self.last_failure = RotatingStatus.SINGULAR
+            # MESH_LIMIT: the state needs more than planar_cheb.MAX_DEGREE (or max_nodes - 1)
+            # Chebyshev points (L beyond ~300 at tol 1e-8): method="solve_bvp" or rotating_filament
+            self.last_failure = RotatingStatus.MESH_LIMIT if info.get("degree_limit") else RotatingStatus.SINGULAR
             return None
         self.newton_steps += st.niter
         self.rounds += st.rounds

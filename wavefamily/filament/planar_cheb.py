@@ -276,12 +276,16 @@ def newton(y0: np.ndarray, omega0: float, L0: float, extra, newton_tol: float, b
 CHORD_RATE = 0.25
 
 
-def solve(guess_fn, n: int, omega0: float, L0: float, extra, target: float, budget=None, lu_cache=None):
+def solve(guess_fn, n: int, omega0: float, L0: float, extra, target: float, budget=None, lu_cache=None,
+          max_degree: int = MAX_DEGREE, info: dict | None = None):
     """Solve at degree n from guess_fn(x) -> (6, m); raise the degree until the tail is below
     ``target``.  Returns a :class:`ChebPlanar` or None (Newton failed, or MAX_DEGREE reached).
     ``lu_cache``: a dict {degree: LU factors} kept by the caller between neighbouring solves
-    (the chord iteration starts from them).  Budget: one unit (a "BVP solve") per call."""
-    n = int(min(MAX_DEGREE, max(MIN_DEGREE, n)))
+    (the chord iteration starts from them).  ``max_degree``: the largest degree tried (at most
+    MAX_DEGREE); when the target needs more, ``info["degree_limit"]`` is set (if ``info`` is given).
+    Budget: one unit (a "BVP solve") per call."""
+    max_degree = int(min(MAX_DEGREE, max(MIN_DEGREE, max_degree)))
+    n = int(min(max_degree, max(MIN_DEGREE, n)))
     note = f"Chebyshev planar solve at L = {L0:.6g}, degree {n}"
     if budget is not None:
         budget.tick(1, note=note)
@@ -306,9 +310,11 @@ def solve(guess_fn, n: int, omega0: float, L0: float, extra, target: float, budg
         need = degree_needed(y1, target)
         if t <= target:
             return ChebPlanar(y1, w1, L1, total, t, need, rounds, facts)
-        if n >= MAX_DEGREE:
+        if n >= max_degree:
+            if info is not None:
+                info["degree_limit"] = True
             return None
-        n_new = int(min(MAX_DEGREE, max(need, math.ceil(1.5 * n))))
+        n_new = int(min(max_degree, max(need, math.ceil(1.5 * n))))
         y, omega, L, n = resample(y1, n_new), w1, L1, n_new
 
 
