@@ -8,6 +8,11 @@ halving on failure.  Near onset the branch is the parabola L - L_c ~ c Omega^2 (
 fold of Omega(L), vertical in L), so it is started on the Omega axis: two solves at fixed small
 Omega with L free, from the linear mode Omega psi of the onset analysis.  Every solve re-meshes
 (fresh uniform mesh), so the mesh never accumulates along the branch.
+
+The planar branch in L (:func:`planar_branch`) corrects by default on the Chebyshev collocation
+of :mod:`wavefamily.filament.planar_cheb` (:class:`_ChebyshevKind`, a problem kind of the same
+continuation core with the same predictor and step control; ``method="solve_bvp"`` keeps the
+solve_bvp corrector :class:`_RotatingKind`, which the branches in h and :func:`planar_at` use).
 """
 
 from __future__ import annotations
