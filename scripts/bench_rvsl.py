@@ -145,7 +145,7 @@ def main(argv=None) -> int:
         arch = subprocess.run(["git", "archive", a.old, "wavefamily"], cwd=ROOT, check=True, capture_output=True).stdout
         subprocess.run(["tar", "-x", "-C", str(old)], input=arch, check=True)
         say(f"# Fig. RvsL continuation (planar_branch to L = 60), before = {a.old} (solve_bvp), after = this tree "
-            f"(Chebyshev); min of {a.repeats} run(s), CPU seconds (process time under cProfile, 1 BLAS thread)")
+            f"(Chebyshev); min of {a.repeats} run(s), CPU seconds (process time; unprofiled and under cProfile), 1 BLAS thread")
         for level in todo:
             tol, ds_max = levels[level]
             best = {}
