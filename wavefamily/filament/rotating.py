@@ -178,7 +178,8 @@ class RotatingResult:
     model : str
         "planar" (Eq. R2) or "spatial" (Eq. R3).
     niter : int
-        solve_bvp iterations of the final solve.
+        solve_bvp iterations (mesh rounds) of the final solve; Chebyshev states: the degrees
+        tried (1: the predicted degree met the coefficient target).
     n_nodes : int
         Final mesh size.
     max_residual : float
@@ -186,6 +187,10 @@ class RotatingResult:
     options : RotatingOptions
     steps : int
         Continuation steps taken to reach this state (0 for a direct solve).
+    discretisation : str
+        "solve_bvp" (4th-order collocation on an adaptive mesh; ``n_nodes`` mesh points) or
+        "chebyshev" (:mod:`wavefamily.filament.planar_cheb`: ``n_nodes`` Chebyshev points;
+        ``max_residual`` is the collocation defect at their midpoints).
     """
 
     L: float
@@ -209,6 +214,8 @@ class RotatingResult:
     steps: int = 0
     _sol: object = field(default=None, repr=False, compare=False)
     _rms: object = field(default=None, repr=False, compare=False)  # solve_bvp rms residual per interval
+    discretisation: str = field(default="solve_bvp", compare=False)  # or "chebyshev" (filament.planar_cheb)
+    degree_next: int = field(default=0, repr=False, compare=False)  # chebyshev: the degree its spectrum asks for
 
     @property
     def ok(self) -> bool:
