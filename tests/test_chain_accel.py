@@ -221,3 +221,69 @@ def test_compiled_sampling_loops_are_the_per_step_loops_to_the_bit(monkeypatch):
         ref = simulate(_scene("3d"), max_steps=250, raise_on_failure=False)
     assert res.status.code == ref.status.code == "budget"
     assert (res.t_end, res.steps) == (ref.t_end, ref.steps)
+
+
+# ---- the compiled RK4 (RK4 with kernel="c", accel.CRK4): the work-precision figure's reference ----
+
+@needs_kernel
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_compiled_rk4_is_the_numpy_rk4(case, monkeypatch):
+    """simulate() with RK4 at dt 0.002 over t = 1 (500 steps, 2000 velocities from the straight
+    start, sampled every 0.02): compiled and numpy."""
+    sc = Scene(name=f"accel_rk4_{case}", filament=Filament(links=16), effects=Effects(**CASES[case]),
+               run=Run(integrator="rk4", dt=0.002, t_max=1.0, sample_dt=0.02, window=0.5, steady=None),
+               observe=Observe(quantities=("Rc_mid", "period", "alpha")))
+    runs = {}
+    for k in ("numpy", "c"):
+        monkeypatch.setenv(accel.KERNEL_ENV, k)
+        runs[k] = simulate(sc, raise_on_failure=False)
+    a, b = runs["numpy"], runs["c"]
+    assert a.status == b.status and a.steps == b.steps == 500
+    assert a.rhs_evaluations == b.rhs_evaluations == 2000
+    # rk4_velocity performs ChainModel.velocity's operations in its order (no FMA: -std=c99
+    # contracts nothing), so the trajectories are expected equal to the bit; the bound allows the
+    # last-digit differences a different libm or BLAS (dptsv from another LAPACK) could make,
+    # grown over 500 steps: 1e-11 relative is rounding, a wrong term, sign or stage weight shows
+    # at 1e-6 or more over this run (dt^4 = 1.6e-11 per step is the stage weights' scale)
+    scale = np.max(np.abs(a.final_state))
+    assert np.max(np.abs(a.final_state - b.final_state)) <= 1e-11 * scale
+    assert abs(a.Rc_mid - b.Rc_mid) <= 1e-11 * abs(a.Rc_mid)
+
+
+@needs_kernel
+def test_compiled_rk4_per_sample_loop_and_its_failures():
+    from wavefamily.chain.integrators import RK4
+    from wavefamily.chain.model import WallContact
+    from wavefamily.chain.simulate import initial_state
+
+    sc = _scene("2d_flow_wall")
+    m = model_of(sc)
+    ref, fast = RK4(m, 0.002, kernel="numpy"), RK4(m, 0.002, kernel="c")
+    assert fast.kernel == "c" and fast.can_run({}) and not ref.can_run({})
+    r0 = initial_state(sc)
+    s = ref.start(r0)
+    rows = np.array([3, 15])
+    out = np.empty((3, 2, 2))
+    new, done, partial = fast.run_samples(fast.start(r0), 3, 7, rows, out)
+    for j in range(3):  # samples after 7, 14, 21 numpy steps: the same rows (rounding, as above)
+        for _ in range(7):
+            s = ref.step(s)
+        assert np.max(np.abs(out[j] - s["r"][rows])) <= 1e-13 * np.max(np.abs(s["r"]))
+    assert (done, partial, fast.n_steps, fast.n_rhs) == (3, 0, 21, 84)
+    # a bead past the wall's singular plane: the C loop stops at that step and hands back the
+    # last good state (here the start), where the numpy step raises the package's error
+    bad = r0.copy()
+    bad[-1, 0] = -1.5
+    new, done, partial = fast.run_samples({"r": bad}, 2, 5, rows, out)
+    assert (done, partial) == (0, 0) and new["r"] is bad
+    with pytest.raises(WallContact, match="bead 16"):
+        fast.step(new)
+    # unknown terms: the numpy step (no compiled run)
+    from dataclasses import replace
+
+    class Extra:
+        def add_force(self, r, out):
+            pass
+
+    k = RK4(replace(m, terms=m.terms + (Extra(),)), 0.002, kernel="c")
+    assert k.kernel == "numpy" and "terms" in k.kernel_note and not k.can_run({})

@@ -533,3 +533,145 @@ int sbdf2_run(double *const *p, const int *ip, const double *par, long long *cnt
     }
     return 0;
 }
+
+/* ---- RK4 (wavefamily.chain.integrators.RK4, the paper's explicit step), compiled ------------
+ *
+ * rk4_velocity is ChainModel.velocity (fast path: bending, motor, optional wall, optional flow;
+ * Baumgarte-stabilised tensions from the symmetric positive definite tridiagonal system, solved
+ * by LAPACK dptsv's algorithm: L D L^T without pivoting) in the numpy path's order of operations.
+ * It shares nothing with the SBDF2 step above (no banded solve, no projection): the RK4 run
+ * stays an independent reference for the implicit steps.  Work: d, dU (N, D); dd, rhs, dg, e (N).
+ * 0, 1 (the tension system is not positive definite or a multiplier is not finite) or 2 (a bead
+ * reached the wall singularity); on 1 or 2 the numpy path redoes the step and raises. */
+static int rk4_velocity(int N, int D, const double *r, const double *k0, const double *k1, const double *k2,
+                        const double *inv_w, double nhf, int has_wall, double wall_A, double wall_l, double v_s,
+                        double kappa, double b2, double *d, double *dU, double *dd, double *rhs, double *dg,
+                        double *e, double *U)
+{
+    int i, k;
+    /* F = -K r (Bending.matvec's five shifted products, in its order), then the motor
+     * (Motor.add_force: -f_k/2 (r_{j+1} - r_{j-1}), r_0 = 0, the last bead one-sided) */
+    for (i = 0; i < N; i++) {
+        for (k = 0; k < D; k++) {
+            double y = k0[i] * r[i * D + k];
+            if (i + 1 < N) y += k1[i] * r[(i + 1) * D + k];
+            if (i >= 1) y += k1[i - 1] * r[(i - 1) * D + k];
+            if (i + 2 < N) y += k2[i] * r[(i + 2) * D + k];
+            if (i >= 2) y += k2[i - 2] * r[(i - 2) * D + k];
+            double f = -y;
+            double m;
+            if (i == 0) m = N > 1 ? r[D + k] : 0.0;
+            else if (i == N - 1) m = r[i * D + k] - r[(i - 1) * D + k];
+            else m = r[(i + 1) * D + k] - r[(i - 1) * D + k];
+            f += nhf * m;
+            U[i * D + k] = f;
+        }
+    }
+    if (has_wall) {
+        for (i = 0; i < N; i++) {
+            double y = r[i * D] / wall_l;
+            if (y <= -1.0) return 2;
+            double in = y < 0.0 ? y : 0.0;
+            U[i * D] += wall_A * (in * in) / ((in + 1.0) * (in + 1.0));
+        }
+    }
+    for (i = 0; i < N; i++) {
+        for (k = 0; k < D; k++) U[i * D + k] *= inv_w[i];
+        U[i * D + D - 1] += v_s;
+    }
+    /* links, their velocity differences, the tension system's bands and right-hand side */
+    for (i = 0; i < N; i++) {
+        double s = 0.0, q = 0.0;
+        for (k = 0; k < D; k++) {
+            double dv = i == 0 ? r[k] : r[i * D + k] - r[(i - 1) * D + k];
+            double du = i == 0 ? U[k] : U[i * D + k] - U[(i - 1) * D + k];
+            d[i * D + k] = dv;
+            dU[i * D + k] = du;
+            s += dv * dv;
+            q += dv * du;
+        }
+        dd[i] = s;
+        rhs[i] = q + 0.5 * kappa * (s - b2);
+    }
+    for (i = 0; i < N; i++) {
+        dg[i] = dd[i] * inv_w[i];
+        if (i >= 1) dg[i] += dd[i] * inv_w[i - 1];
+        if (i + 1 < N) {
+            double s = 0.0;
+            for (k = 0; k < D; k++) s += d[i * D + k] * d[(i + 1) * D + k];
+            e[i] = -(s * inv_w[i]);
+        }
+    }
+    /* dptsv: dpttrf (L D L^T) then dptts2 */
+    for (i = 0; i < N - 1; i++) {
+        if (!(dg[i] > 0.0)) return 1;
+        double ei = e[i];
+        e[i] = ei / dg[i];
+        dg[i + 1] -= e[i] * ei;
+    }
+    if (!(dg[N - 1] > 0.0)) return 1;
+    for (i = 1; i < N; i++) rhs[i] -= rhs[i - 1] * e[i - 1];
+    rhs[N - 1] /= dg[N - 1];
+    for (i = N - 2; i >= 0; i--) rhs[i] = rhs[i] / dg[i] - rhs[i + 1] * e[i];
+    for (i = 0; i < N; i++)
+        if (!isfinite(rhs[i])) return 1;
+    /* U -= W^-1 lam_i d_i; U_i += W_i^-1 lam_{i+1} d_{i+1} */
+    for (i = 0; i < N; i++) {
+        for (k = 0; k < D; k++) {
+            U[i * D + k] -= (rhs[i] * d[i * D + k]) * inv_w[i];
+            if (i + 1 < N) U[i * D + k] += (rhs[i + 1] * d[(i + 1) * D + k]) * inv_w[i];
+        }
+    }
+    return 0;
+}
+
+/* simulate's per-sample loop for RK4 (RK4.run_samples): ns times `per` classical RK4 steps
+ * (RK4.step's arithmetic: k1 = v(r), k2 = v(r + dt/2 k1), k3 = v(r + dt/2 k2), k4 = v(r + dt k3),
+ * r += dt/6 (k1 + 2 (k2 + k3) + k4)), then the rows `rows` of r into out[s].
+ * p: r (N, D; in/out), k0, k1, k2 (the bending bands), inv_w, rows (int64), out, work (7 N D + 4 N).
+ * ip: N, D, has_wall, n_rows, ns, per.  par: dt, -f_k/2, wall A, wall l, v_s, kappa, b^2.
+ * cnt (out): samples written, steps taken, steps into the sample that failed.  Returns 0, or the
+ * failing velocity's code (r is then the last good state). */
+int rk4_run(double *const *p, const int *ip, const double *par, long long *cnt)
+{
+    const int N = ip[0], D = ip[1], ND = ip[0] * ip[1], has_wall = ip[2], n_rows = ip[3], ns = ip[4], per = ip[5];
+    double *r = p[0];
+    const double *k0 = p[1], *kb1 = p[2], *kb2 = p[3], *inv_w = p[4];
+    const long long *rows = (const long long *)p[5];
+    double *out = p[6], *w = p[7];
+    double *K1 = w, *K2 = w + ND, *K3 = w + 2 * ND, *K4 = w + 3 * ND, *rt = w + 4 * ND, *d = w + 5 * ND,
+           *dU = w + 6 * ND, *dd = w + 7 * ND, *rhs = dd + N, *dg = rhs + N, *e = dg + N;
+    const double dt = par[0], half = 0.5 * par[0], sixth = par[0] / 6.0;
+    int i;
+#define VEL(x, out_) rk4_velocity(N, D, x, k0, kb1, kb2, inv_w, par[1], has_wall, par[2], par[3], par[4], par[5], \
+                                  par[6], d, dU, dd, rhs, dg, e, out_)
+    cnt[0] = cnt[1] = cnt[2] = 0;
+    for (int s = 0; s < ns; s++) {
+        for (int q = 0; q < per; q++) {
+            int code = VEL(r, K1);
+            if (!code) {
+                for (i = 0; i < ND; i++) rt[i] = r[i] + half * K1[i];
+                code = VEL(rt, K2);
+            }
+            if (!code) {
+                for (i = 0; i < ND; i++) rt[i] = r[i] + half * K2[i];
+                code = VEL(rt, K3);
+            }
+            if (!code) {
+                for (i = 0; i < ND; i++) rt[i] = r[i] + dt * K3[i];
+                code = VEL(rt, K4);
+            }
+            if (code) {
+                cnt[2] = q;
+                return code;
+            }
+            for (i = 0; i < ND; i++) r[i] = r[i] + sixth * (K1[i] + 2.0 * (K2[i] + K3[i]) + K4[i]);
+            cnt[1] += 1;
+        }
+        for (int q = 0; q < n_rows; q++)
+            memcpy(out + ((long)s * n_rows + q) * D, r + rows[q] * D, sizeof(double) * D);
+        cnt[0] = s + 1;
+    }
+#undef VEL
+    return 0;
+}

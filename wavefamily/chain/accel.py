@@ -11,13 +11,16 @@ use with the C compiler Python was built with (``sysconfig``'s CC, else ``cc``) 
 hash, and loaded with ctypes.  No compiler, a failed build or a non-writable cache: the
 accelerator is unavailable (:func:`available` says why) and the numpy path runs.
 
-Three entry points, each the numpy path's loop in one call (issue 14): ``sbdf2_step`` (one fixed
+Four entry points, each the numpy path's loop in one call (issue 14): ``sbdf2_step`` (one fixed
 step, :class:`CStep`), ``sbdf2_run`` (simulate's per-sample loop of fixed steps with the sampled
 rows, :meth:`CStep.run`: the same steps, so the same trajectory to the bit) and
 ``vsbdf2_advance`` (the error-controlled step of AdaptiveSBDF2 -- variable-step SBDF2, Milne
 estimate, controller, rejections -- and its sampling loop with the dense output,
 :class:`CAdaptive`; the same accepted/rejected sequence as the numpy reference, agreeing to
-rounding).  The Python work per step or per sample (~10-40 numpy calls and dict handling) was
+rounding) and ``rk4_run`` (the paper's classical RK4, ``ChainModel.velocity`` four times a step,
+and simulate's per-sample loop, :class:`CRK4`; it shares no code with the SBDF2 step, so the RK4
+run, the reference of the implicit steps in the work-precision figure, stays independent of
+them).  The Python work per step or per sample (~10-40 numpy calls and dict handling) was
 what made the compiled step's cost rise with dt and the error-controlled run cost 2-3x the
 fixed one.
 
@@ -41,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["available", "load", "load_adaptive", "KERNEL_ENV", "KERNELS", "CStep", "CAdaptive"]
+__all__ = ["available", "load", "load_adaptive", "load_rk4", "KERNEL_ENV", "KERNELS", "CStep", "CAdaptive", "CRK4"]
 
 KERNEL_ENV = "WAVEFAMILY_CHAIN_KERNEL"
 KERNELS = ("numpy", "c")
@@ -97,6 +100,9 @@ def _build() -> ctypes.CDLL:
     fr = lib.sbdf2_run
     fr.restype = I
     fr.argtypes = [P] * 4
+    fk = lib.rk4_run
+    fk.restype = I
+    fk.argtypes = [P] * 4
     return lib
 
 
@@ -108,6 +114,7 @@ def load():
         try:
             lib = _build()
             _state["fn"], _state["vfn"], _state["rfn"] = lib.sbdf2_step, lib.vsbdf2_advance, lib.sbdf2_run
+            _state["kfn"] = lib.rk4_run
         except OSError as exc:
             _state["error"] = (f"compiled chain step unavailable ({exc}); cache folder {_cache_dir()} "
                                f"(set WAVEFAMILY_CACHE to a writable folder); the numpy step runs")
@@ -125,6 +132,12 @@ def load_run():
     """The fixed step's sampling loop's ctypes function (``sbdf2_run``), built on first use."""
     load()
     return _state["rfn"]
+
+
+def load_rk4():
+    """RK4's sampling loop's ctypes function (``rk4_run``), built on first use."""
+    load()
+    return _state["kfn"]
 
 
 def available() -> tuple[bool, str]:
@@ -337,3 +350,42 @@ class CAdaptive:
         new = dict(views)
         new.update(t=c[0], h=c[1], h_old=None if math.isnan(c[2]) else c[2])
         return new, acc, code, c[17]
+
+
+class CRK4:
+    """The compiled RK4 steps and sampling loop bound to one RK4 integrator (its model and dt):
+    :meth:`run` is ``n`` times ``per_sample`` calls of :meth:`RK4.step` and the sampled rows, in
+    one C call (``rk4_run``: ``ChainModel.velocity``'s arithmetic in its order of operations)."""
+
+    def __init__(self, integrator):
+        m = integrator.model
+        self.fn = load_rk4()
+        N, D = m.N, m.dimension
+        self.N, self.D = N, D
+        k0, k1, k2 = (np.ascontiguousarray(b, dtype=float) for b in m.bending.bands)
+        if N < 3:  # (the bands' pointers must be valid even where no entry is read)
+            k1, k2 = np.zeros(max(N, 1)), np.zeros(max(N, 1))
+        self._keep = (k0, k1, k2, np.ascontiguousarray(m._inv_w, dtype=float))
+        self.r = np.empty((N, D))
+        self.work = np.empty(7 * N * D + 4 * N)
+        wall = m._wall
+        w_on, w_A, w_l = (1, float(wall.strength), float(wall.width)) if wall is not None else (0, 0.0, 1.0)
+        self.ptrs = np.array([self.r.ctypes.data] + [a.ctypes.data for a in self._keep] + [0, 0, self.work.ctypes.data],
+                             dtype=np.uintp)
+        self.ip = np.array([N, D, w_on, 0, 0, 0], dtype=np.intc)
+        self.par = np.array([integrator.dt, m._neg_half_fk, w_A, w_l, m._v_s, m.kappa, m.b * m.b])
+        self.cnt = np.zeros(3, dtype=np.int64)
+        self._args = tuple(a.ctypes.data for a in (self.ptrs, self.ip, self.par, self.cnt))
+
+    def run(self, state: dict, n: int, per_sample: int, rows: np.ndarray, out: np.ndarray):
+        """(new state, samples written, steps into the sample that failed, steps taken); rows int64
+        (R,), out C-contiguous (n, R, D).  Samples written < n: a velocity failed (non-positive
+        tension system, non-finite multiplier, wall singularity); the state is the last good one
+        and the numpy path must redo that step (it raises the package's error)."""
+        np.copyto(self.r, state["r"])
+        self.ip[3], self.ip[4], self.ip[5] = rows.size, n, per_sample
+        self.ptrs[5], self.ptrs[6] = rows.ctypes.data, out.ctypes.data
+        self.fn(*self._args)
+        done, steps, partial = (int(x) for x in self.cnt)
+        new = {"r": self.r.copy()} if steps else state
+        return new, done, partial, steps

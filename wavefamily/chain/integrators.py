@@ -127,7 +127,11 @@ class RK4(_Base):
     order = 4
     explicit = True
 
-    def __init__(self, model, dt: float):
+    def __init__(self, model, dt: float, kernel: str | None = None):
+        """``kernel``: "numpy" (the reference, :meth:`step`) or "c" (the compiled steps of
+        :meth:`run_samples`, :class:`wavefamily.chain.accel.CRK4`; agree with numpy to rounding);
+        default: $WAVEFAMILY_CHAIN_KERNEL, else "numpy".  "c" falls back to numpy (``self.kernel``
+        says which runs) when the kernel cannot be built or the model has terms it does not know."""
         super().__init__(model, dt)
         limit = model.explicit_dt_max()
         if self.dt > limit:
@@ -135,9 +139,44 @@ class RK4(_Base):
                 f"dt = {self.dt:g} exceeds the RK4 stability limit {limit:.4g} "
                 f"(= 2.785 / max eig(W^-1 K) = {limit * model.C / (model.nu * model.b**4):.4g} nu b^4 / C "
                 f"for N = {model.N}); use dt <= {limit:.4g} or an implicit integrator (sbdf2)")
+        from wavefamily.chain import accel
+
+        self._crun = None
+        self.kernel = "numpy"
+        self.kernel_note = ""
+        if accel.requested(kernel) == "c":
+            if not model._fast_ok:
+                self.kernel_note = "the model has terms the compiled step does not know"
+            else:
+                try:
+                    self._crun = accel.CRK4(self)
+                    self.kernel = "c"
+                except OSError as exc:
+                    self.kernel_note = str(exc)
 
     def start(self, r0: np.ndarray) -> dict:
         return {"r": np.array(r0, dtype=float)}
+
+    def can_run(self, state: dict) -> bool:
+        """Whether :meth:`run_samples` runs compiled (the compiled kernel is in use)."""
+        return self._crun is not None
+
+    def run_samples(self, state: dict, n: int, per_sample: int, rows: np.ndarray, out: np.ndarray):
+        """Compiled (:meth:`can_run`): ``n`` times ``per_sample`` steps, then beads ``rows`` of r into
+        ``out[j]`` (shape (n, R, d)), in one C call: the steps of :meth:`step` (``ChainModel.velocity``
+        four times a step) without numpy's per-call overhead.  (new state, samples written, steps
+        into the sample that failed), as :meth:`SBDF2.run_samples`: fewer than n samples means a
+        step failed there; the state is the last good one and the caller redoes that step through
+        :meth:`step` (numpy, which raises its own error)."""
+        assert self._crun is not None, "run_samples needs the compiled step (can_run)"
+        rows64 = np.ascontiguousarray(rows, dtype=np.int64)
+        buf = out if out.flags.c_contiguous else np.empty(out.shape)
+        new, done, partial, steps = self._crun.run(state, n, per_sample, rows64, buf)
+        self.n_steps += steps
+        self.n_rhs += 4 * steps
+        if buf is not out:
+            out[:done] = buf[:done]
+        return new, done, partial
 
     def step(self, state: dict) -> dict:
         v, dt, r = self.model.velocity, self.dt, state["r"]
