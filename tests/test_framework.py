@@ -145,6 +145,33 @@ def test_work_precision_times_cpu_not_wall():
     assert out == 7 and 0.0 <= secs < 0.1
 
 
+def test_work_precision_chain_rows_compare_each_run_with_the_rk4_of_its_own_step():
+    # a compiled RK4 reference (2 s) whose numpy cost is 200 s: each chain row's speedup is
+    # against the numpy RK4 (the verdict's comparison) and against the RK4 of its own step;
+    # IMEX Euler has no compiled step, so its own RK4 is the numpy one; the continuum BVP row is
+    # not a chain run.  Exact arithmetic on the given seconds (ratios of binary fractions).
+    from wavefamily.figures import work_precision as wp
+
+    p = {"chain_links": 16, "chain_dim": 2}
+    ref = {"Rc_mid": 2.0, "period": 16.0, "seconds": 2.0, "kernel": "c", "numpy_seconds": 200.0,
+           "numpy_note": "x"}
+    raw = [{"setting": "sbdf2 dt 0.1", "Rc_mid": 2.0 * (1 + 2**-10), "period": 16.0, "seconds": 0.125, "unit": "s",
+            "kernel": "c"},
+           {"setting": "imex_euler dt 0.05", "Rc_mid": 2.0, "period": 16.0 * (1 - 2**-7), "seconds": 0.5, "unit": "s",
+            "kernel": "numpy"},
+           {"setting": "continuum BVP", "Rc_mid": 2.0, "period": 16.0, "seconds": 0.25, "unit": "s"}]
+    rows = wp._chain_rows(p, ref, raw)
+    assert [r["seconds"] for r in rows[:2]] == [2.0, 200.0] and rows[0]["speedup"] == 100.0
+    sb, im, bvp = rows[2:]
+    assert (sb["error"], sb["speedup"], sb["speedup_same"]) == (2**-10, 1600.0, 16.0)
+    assert (im["error"], im["speedup"], im["speedup_same"]) == (2**-7, 400.0, 400.0)
+    assert bvp["speedup"] == 800.0 and "speedup_same" not in bvp
+    # with the numpy kernel there is one reference row and both ratios are the same
+    ref_np = dict(ref, seconds=200.0, kernel="numpy")
+    rows = wp._chain_rows(p, ref_np, raw[:1])
+    assert len(rows) == 2 and rows[1]["speedup"] == rows[1]["speedup_same"] == 1600.0
+
+
 def test_context_probe_reads_without_computing(tmp_path):
     # probe: None where nothing is stored (and nothing is written), the memo's value once stored;
     # under force, a record of an earlier run is not served (it would be recomputed)

@@ -213,11 +213,9 @@ def _chain_reference(p) -> dict:
     RK4's cost for the same steps, from its per-step CPU over :data:`NUMPY_RK4_STEPS` steps
     (measured in this process, this run); with the numpy kernel it is the run's own CPU."""
     from wavefamily.chain import simulate
-    from wavefamily.chain.integrators import RK4
-    from wavefamily.chain.simulate import model_of
 
     scene = _chain_scene(p, "rk4", 0.001)
-    kernel = RK4(model_of(scene), 0.001).kernel  # what simulate's RK4 will run
+    kernel = _kernel_of(p, "rk4", 0.001)  # what simulate's RK4 will run
     ref, t = _timed(lambda: simulate(scene))
     out = {"Rc_mid": float(ref.Rc_mid), "period": float(ref.period), "seconds": t, "t_end": float(ref.t_end),
            "kernel": kernel, "steps": int(ref.steps)}
@@ -228,6 +226,15 @@ def _chain_reference(p) -> dict:
         out.update(numpy_seconds=per * ref.steps,
                    numpy_note=f"{per * 1e6:.0f} us/step over {n} steps x {ref.steps} steps")
     return out
+
+
+def _kernel_of(p, integ: str, dt: float) -> str:
+    """The chain step ``simulate`` runs for this setting: "c" or "numpy" (IMEX Euler has no
+    compiled step; SBDF2 and RK4 follow $WAVEFAMILY_CHAIN_KERNEL)."""
+    from wavefamily.chain.integrators import INTEGRATORS
+    from wavefamily.chain.simulate import model_of
+
+    return getattr(INTEGRATORS[integ](model_of(_chain_scene(p, integ, dt)), dt), "kernel", "numpy")
 
 
 def _chain_raw(p) -> list:
@@ -243,7 +250,7 @@ def _chain_raw(p) -> list:
     for integ, dt in p["chain_cases"]:
         r, t = _timed(lambda: simulate(_chain_scene(p, integ, dt)))
         out.append({"setting": f"{integ} dt {dt:g}", "Rc_mid": float(r.Rc_mid), "period": float(r.period),
-                    "seconds": t, "unit": "s to steady state"})
+                    "seconds": t, "unit": "s to steady state", "kernel": _kernel_of(p, integ, dt)})
     # asking for an accuracy instead of a step (simulate_to_accuracy: step halving on the steady
     # observables, scripts/bench_chain_adaptive.py); its time is that of all its runs
     for tol in p.get("chain_accuracies", []):
@@ -251,7 +258,7 @@ def _chain_raw(p) -> list:
         out.append({"setting": f"sbdf2 simulate_to_accuracy(rtol {tol:g}): dt {' -> '.join(f'{d:.3g}' for d in a.dts)}, "
                                f"estimate {a.error:.1e}{'' if a.ok else ' (not met)'}",
                     "Rc_mid": float(a.result.Rc_mid), "period": float(a.result.period), "seconds": t,
-                    "unit": "s to steady state"})
+                    "unit": "s to steady state", "kernel": _kernel_of(p, "sbdf2", 0.1)})
     # the continuum rotating state at the same L: same observables, solved directly
     L = p["chain_links"] / Physical(C=20.0, f_k=2.0).rho0
     bvp, t = _timed(lambda: rotating_filament(L))
@@ -271,16 +278,19 @@ def _chain_rows(p, ref: dict, raw: list) -> list:
     t_np = ref.get("numpy_seconds", ref["seconds"])
     rows = [{"method": method, "setting": f"rk4 dt 0.001 (paper, reference); chain step: {ref['kernel']}",
              "error": 0.0, "seconds": ref["seconds"], "unit": "s to steady state", "speedup": t_np / ref["seconds"],
-             "speedup_same": 1.0}]
+             "kernel": ref["kernel"]}]
     if ref["kernel"] != "numpy":
         rows.append({"method": method, "setting": f"rk4 dt 0.001, numpy step ({ref['numpy_note']}; the same "
                                                   "trajectory as the compiled run)",
-                     "error": 0.0, "seconds": t_np, "unit": "s to steady state", "speedup": 1.0,
-                     "speedup_same": 1.0})
+                     "error": 0.0, "seconds": t_np, "unit": "s to steady state", "speedup": 1.0, "kernel": "numpy"})
     for r in raw:
         err = max(abs(r["Rc_mid"] / ref["Rc_mid"] - 1), abs(r["period"] / ref["period"] - 1))
-        rows.append({"method": method, "setting": r["setting"], "error": err, "seconds": r["seconds"],
-                     "unit": r["unit"], "speedup": t_np / r["seconds"], "speedup_same": ref["seconds"] / r["seconds"]})
+        row = {"method": method, "setting": r["setting"], "error": err, "seconds": r["seconds"],
+               "unit": r["unit"], "speedup": t_np / r["seconds"]}
+        k = r.get("kernel")
+        if k is not None:  # a chain run: against the RK4 of its own step (numpy or compiled)
+            row.update(kernel=k, speedup_same=(ref["seconds"] if k == ref["kernel"] else t_np) / r["seconds"])
+        rows.append(row)
     return rows
 
 
@@ -326,8 +336,8 @@ def compute(p: dict, ctx) -> FigureData:
             extra = ""
             if "speedup" in r:
                 extra = f"{r['speedup']:.1f}x faster than RK4 dt 0.001 (numpy step)"
-                if ref["kernel"] != "numpy":
-                    extra += f", {r['speedup_same']:.1f}x than RK4 with the same step ({ref['kernel']})"
+                if ref["kernel"] != "numpy" and "speedup_same" in r:
+                    extra += f", {r['speedup_same']:.1f}x than RK4 with its own step ({r['kernel']})"
             md.append(f"| {r['method']} | {r['setting']} | {r['error']:.2e} | {r['seconds']:.3g} {r['unit']} | {extra} |")
             for k in ("method", "setting", "error", "seconds"):
                 table[k].append(r[k])
