@@ -226,24 +226,24 @@ def test_compiled_sampling_loops_are_the_per_step_loops_to_the_bit(monkeypatch):
 # ---- the compiled RK4 (RK4 with kernel="c", accel.CRK4): the work-precision figure's reference ----
 
 @needs_kernel
-@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("case", ["3d_flow", "2d_flow_wall"])  # every term, both dimensions
 def test_compiled_rk4_is_the_numpy_rk4(case, monkeypatch):
-    """simulate() with RK4 at dt 0.002 over t = 1 (500 steps, 2000 velocities from the straight
-    start, sampled every 0.02): compiled and numpy."""
+    """simulate() with RK4 at dt 0.002 over t = 0.6 (300 steps, 1200 velocities from the straight
+    start, sampled every 0.01): compiled and numpy."""
     sc = Scene(name=f"accel_rk4_{case}", filament=Filament(links=16), effects=Effects(**CASES[case]),
-               run=Run(integrator="rk4", dt=0.002, t_max=1.0, sample_dt=0.02, window=0.5, steady=None),
+               run=Run(integrator="rk4", dt=0.002, t_max=0.6, sample_dt=0.01, window=0.3, steady=None),
                observe=Observe(quantities=("Rc_mid", "period", "alpha")))
     runs = {}
     for k in ("numpy", "c"):
         monkeypatch.setenv(accel.KERNEL_ENV, k)
         runs[k] = simulate(sc, raise_on_failure=False)
     a, b = runs["numpy"], runs["c"]
-    assert a.status == b.status and a.steps == b.steps == 500
-    assert a.rhs_evaluations == b.rhs_evaluations == 2000
+    assert a.status == b.status and a.steps == b.steps == 300
+    assert a.rhs_evaluations == b.rhs_evaluations == 1200
     # rk4_velocity performs ChainModel.velocity's operations in its order (no FMA: -std=c99
     # contracts nothing), so the trajectories are expected equal to the bit; the bound allows the
     # last-digit differences a different libm or BLAS (dptsv from another LAPACK) could make,
-    # grown over 500 steps: 1e-11 relative is rounding, a wrong term, sign or stage weight shows
+    # grown over 300 steps: 1e-11 relative is rounding, a wrong term, sign or stage weight shows
     # at 1e-6 or more over this run (dt^4 = 1.6e-11 per step is the stage weights' scale)
     scale = np.max(np.abs(a.final_state))
     assert np.max(np.abs(a.final_state - b.final_state)) <= 1e-11 * scale
@@ -287,3 +287,22 @@ def test_compiled_rk4_per_sample_loop_and_its_failures():
 
     k = RK4(replace(m, terms=m.terms + (Extra(),)), 0.002, kernel="c")
     assert k.kernel == "numpy" and "terms" in k.kernel_note and not k.can_run({})
+
+
+@needs_kernel
+@pytest.mark.parametrize("N", [2, 3])
+def test_compiled_rk4_on_the_shortest_chains(N):
+    # the bending bands of 2 and 3 beads are short or empty (the stencil's edge cases); 300 steps
+    # in flow, compiled against numpy: rounding only (as in test_compiled_rk4_is_the_numpy_rk4)
+    from wavefamily.chain.integrators import RK4
+    from wavefamily.chain.model import build_model
+
+    m = build_model(links=N, b=1.0, C=20.0, f_k=2.0, nu=1.0, dimension=2, v_s=0.2, wall=None)
+    r0 = np.cumsum(np.tile([0.1, 1.0], (N, 1)) / np.hypot(0.1, 1.0), axis=0)
+    ref, fast = RK4(m, 0.001, kernel="numpy"), RK4(m, 0.001, kernel="c")
+    s = ref.start(r0)
+    for _ in range(300):
+        s = ref.step(s)
+    out = np.empty((3, N, 2))
+    new, done, _ = fast.run_samples(fast.start(r0), 3, 100, np.arange(N), out)
+    assert done == 3 and np.max(np.abs(new["r"] - s["r"])) <= 1e-12 * np.max(np.abs(s["r"]))

@@ -362,9 +362,8 @@ class CRK4:
         self.fn = load_rk4()
         N, D = m.N, m.dimension
         self.N, self.D = N, D
-        k0, k1, k2 = (np.ascontiguousarray(b, dtype=float) for b in m.bending.bands)
-        if N < 3:  # (the bands' pointers must be valid even where no entry is read)
-            k1, k2 = np.zeros(max(N, 1)), np.zeros(max(N, 1))
+        # (an empty band, N < 3, gets one unused entry: its pointer must be valid though never read)
+        k0, k1, k2 = (np.ascontiguousarray(b if b.size else np.zeros(1), dtype=float) for b in m.bending.bands)
         self._keep = (k0, k1, k2, np.ascontiguousarray(m._inv_w, dtype=float))
         self.r = np.empty((N, D))
         self.work = np.empty(7 * N * D + 4 * N)

@@ -3,7 +3,7 @@
 One table per method, all measured in this one run so that the ratios compare like with like
 (the machine is shared and noisy: read ratios, not seconds).  Every time is CPU time
 (``time.process_time``) of the process that measured it, not wall time: the figure runs as two
-units (the chain's RK4 reference; everything else) in parallel processes where ``reproduce``
+units (the chain runs, the RK4 reference first; everything else) in parallel processes where ``reproduce``
 gives it ``--jobs`` workers, and beside other figures, and CPU time does not count a neighbour's
 work (shared caches and memory bandwidth still slow it a little: that is in the noise of a
 shared machine).
@@ -18,7 +18,10 @@ shared machine).
   (a tighter run is the reference) and the time per solution;
 * the bead chain: each integrator and step against the paper's RK4 at dt = 0.001 (steady Rc' and
   P'), CPU time to the steady state, and the time of the continuum rotating-state BVP at the
-  same L for the same observables.
+  same L for the same observables.  Under ``reproduce`` the RK4 reference runs compiled
+  (:class:`wavefamily.chain.accel.CRK4`, the numpy step's trajectory); the numpy RK4's cost
+  is measured on its first 4000 steps and scaled to the run's steps, and each setting's speedup
+  is given against both (the verdict: against the numpy RK4, as in every earlier run).
 
 No step is memoised: a cached timing from another run would not be side by side.
 """
@@ -294,20 +297,20 @@ def _chain_rows(p, ref: dict, raw: list) -> list:
     return rows
 
 
-#: the sections measured by the "methods" unit, in table order (the chain's reference is the
-#: other unit, see :func:`compute`)
+#: the sections of the table, in order: the "methods" unit measures the first four, the "chain"
+#: unit the last (the RK4 reference and every other chain run), see :func:`compute`
 STEPS = ("closed form alpha(e)", "travelling-wave BVP", "continuation", "rotating-state BVP", "bead chain")
 
 
 def _unit(name: str, p: dict):
-    """One unit of :func:`compute` (top level, so that a process pool can run it): "reference"
-    (the RK4 run) or "methods" (every other measurement, in one process)."""
-    if name == "reference":
-        return _chain_reference(p)
+    """One unit of :func:`compute` (top level, so that a process pool can run it): "chain" (the
+    RK4 reference, then every other chain setting and the continuum BVP at the same L) or
+    "methods" (the closed form, the BVPs and the continuation, in one process)."""
+    if name == "chain":
+        return {"reference": _chain_reference(p), "raw": _chain_raw(p)}
     rng = np.random.default_rng(2026)
-    fns = (lambda: _alpha_rows(p, rng), lambda: _bvp_rows(p), lambda: _branch_rows(p), lambda: _rotating_rows(p),
-           lambda: _chain_raw(p))
-    return {title: fn() for title, fn in zip(STEPS, fns)}
+    fns = (lambda: _alpha_rows(p, rng), lambda: _bvp_rows(p), lambda: _branch_rows(p), lambda: _rotating_rows(p))
+    return {title: fn() for title, fn in zip(STEPS[:4], fns)}
 
 
 def compute(p: dict, ctx) -> FigureData:
@@ -319,15 +322,17 @@ def compute(p: dict, ctx) -> FigureData:
         got[name] = value
         ctx.progress(f"{name} measured", len(got), 2)
 
-    # two units, in parallel where reproduce gives --jobs processes (map_points; serially in this
-    # process otherwise): the RK4 reference (about 3/4 of the figure's time) and the rest.
-    # Every time is the CPU time of the process that measured it (_timed), so the neighbour on
-    # the other core does not enter it.
-    ctx.progress("the chain's RK4 reference (dt 0.001) and every other method, as two units", 0, 2)
-    map_points(_unit, [("reference", ("reference", p)), ("methods", ("methods", p))], done)
-    ref = got["reference"]
-    sections = {title: got["methods"][title] for title in STEPS}
-    sections["bead chain"] = _chain_rows(p, ref, sections["bead chain"])
+    # two units of about equal CPU (quick level, compiled chain step: ~11 and ~14 s), in parallel
+    # where reproduce gives --jobs processes (map_points; serially in this process otherwise): the
+    # chain (the RK4 reference -- with the numpy step, without reproduce, ~130 s of it -- and every
+    # other chain run) and the rest.  Every time is the CPU time of the process that measured it
+    # (_timed), so the neighbour on the other core does not enter it.
+    ctx.progress("the chain (RK4 reference dt 0.001 and every other setting) and every other method, "
+                 "as two units", 0, 2)
+    map_points(_unit, [("chain", ("chain", p)), ("methods", ("methods", p))], done)
+    ref = got["chain"]["reference"]
+    sections = {title: got["methods"][title] for title in STEPS[:4]}
+    sections["bead chain"] = _chain_rows(p, ref, got["chain"]["raw"])
     table = {k: [] for k in ("section", "method", "setting", "error", "seconds")}
     md = []
     for title, rows in sections.items():
@@ -370,7 +375,7 @@ def compute(p: dict, ctx) -> FigureData:
         tables={"rows": {k: np.asarray(v) for k, v in table.items()}},
         meta={"report_markdown": "\n".join(md), "report_section": "costs", "verdict_numbers": num,
               "summary": ("Error against CPU time (process time of the measuring process) for every method, "
-                          "all measured in this one run, in two processes (the RK4 reference, the rest) "
+                          "all measured in this one run, in two processes (the chain runs, the rest) "
                           f"(chain reference: RK4 dt 0.001, Rc' = {ref['Rc_mid']:.6f}, P' = {ref['period']:.6f}, "
                           f"{ref['seconds']:.1f} CPU s with the {ref['kernel']} step, "
                           f"{ref.get('numpy_seconds', ref['seconds']):.1f} CPU s with the numpy step). "
