@@ -15,9 +15,15 @@ term and a third coordinate (Flow with v_s = 0, a Wall of zero strength and its 
     python scripts/bench_chain.py --part 3           # per-step cost, before/after side by side
     python scripts/bench_chain.py --part 4           # accuracy-driven step vs fixed dt
     python scripts/bench_chain.py --part 5           # Newton iterations per step against dt
+    python scripts/bench_chain.py --part 6           # RK4: numpy against the compiled step
 
 Part 3 (issue 14): per-step CPU and wall time of simulate() at N = 64, 128 and dt = 0.005 .. 0.1,
 the branch-start commit against this tree, alternating subprocesses, min of 3.
+
+Part 6 (issue 14): the paper's RK4 at dt = 0.001, numpy step against the compiled one
+(``RK4(kernel="c")``, accel.CRK4): CPU per step, alternating in this process, min of 3, from a
+converged state, with the largest difference of the states reached; then the compiled RK4's run
+of part 1's 64-link scene to its steady state against part 1's numpy values (REF64).
 """
 
 from __future__ import annotations
@@ -261,17 +267,64 @@ def part4(N=64):
               f"{a.steps} | {c:.2f} | {err(a.result):.1e} | {note}", flush=True)
 
 
+def part6(cases=((16, 2), (64, 3), (128, 3)), repeats=3, steps_numpy=1000, steps_c=20000):
+    """RK4 dt 0.001: CPU us per step of RK4.step (numpy) and of RK4.run_samples (compiled; one
+    sample every 100 steps, as simulate runs it), min of ``repeats``, alternating; then the
+    compiled run of the 64-link steady state against REF64 (part 1's numpy RK4)."""
+    print(f"RK4 dt 0.001 per step (CPU us, min of {repeats}; numpy {steps_numpy} steps, compiled {steps_c}; "
+          "h = 0, from a converged state)")
+    print("| N | D | numpy CPU us | C CPU us | numpy / C | max abs state difference after the numpy steps |")
+    print("|---|---|---|---|---|---|")
+    for N, D in cases:
+        base = Scene(name="warm", filament=Filament(links=N), effects=Effects(dimension=D),
+                     run=Run(dt=0.02, t_max=200.0, window=100.0, steady=None))
+        warm = simulate(base, raise_on_failure=False).final_state
+        m = model_of(base)
+        best = {"numpy": np.inf, "c": np.inf}
+        diff = None
+        for _ in range(repeats):
+            a = RK4(m, 0.001, kernel="numpy")
+            s = a.start(warm)
+            t0 = time.process_time()
+            for _ in range(steps_numpy):
+                s = a.step(s)
+            best["numpy"] = min(best["numpy"], (time.process_time() - t0) / steps_numpy)
+            c = RK4(m, 0.001, kernel="c")
+            rows = np.arange(N)
+            out = np.empty((steps_numpy // 100, N, D))
+            same, _, _ = c.run_samples(c.start(warm), steps_numpy // 100, 100, rows, out)
+            diff = float(np.max(np.abs(same["r"] - s["r"])))
+            out = np.empty((steps_c // 100, N, D))
+            t0 = time.process_time()
+            c.run_samples(c.start(warm), steps_c // 100, 100, rows, out)
+            best["c"] = min(best["c"], (time.process_time() - t0) / steps_c)
+        print(f"| {N} | {D} | {best['numpy'] * 1e6:.1f} | {best['c'] * 1e6:.2f} | {best['numpy'] / best['c']:.0f}x | "
+              f"{diff:.1e} |", flush=True)
+    import os
+
+    os.environ["WAVEFAMILY_CHAIN_KERNEL"] = "c"
+    t0 = time.process_time()
+    ref = simulate(scene(64, "rk4", 0.001))
+    cpu = time.process_time() - t0
+    print(f"compiled RK4 dt 0.001, N = 64, 3-D, to the steady state: Rc' = {ref.Rc_mid:.8f}, P' = {ref.period:.8f} "
+          f"(part 1, numpy: {REF64['Rc_mid']:.8f}, {REF64['period']:.8f}; relative differences "
+          f"{abs(ref.Rc_mid / REF64['Rc_mid'] - 1):.1e}, {abs(ref.period / REF64['period'] - 1):.1e}), "
+          f"t_end = {ref.t_end:g}, {ref.steps} steps, {cpu:.1f} CPU s")
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--Ns", type=int, nargs="+", default=[64, 32],
                     help="chain sizes for part 1 (rows of other sizes already in the CSV are kept)")
-    ap.add_argument("--part", choices=("1", "2", "3", "4", "5", "both"), default="both")
+    ap.add_argument("--part", choices=("1", "2", "3", "4", "5", "6", "both"), default="both")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     if args.part == "3":
         part3(repeats=args.repeats)
     if args.part == "5":
         part5()
+    if args.part == "6":
+        part6(repeats=args.repeats)
     if args.part == "4":
         part4()
     if args.part in ("2", "both"):

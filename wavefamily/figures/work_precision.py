@@ -392,6 +392,8 @@ def _series(sec: str, method: str, setting: str) -> str:
         return method
     if "continuum" in setting:
         return "continuum rotating-state BVP"
+    if setting.startswith("rk4 dt 0.001, numpy step"):  # the reference's cost with the numpy step
+        return "rk4 (paper), numpy step"
     return setting.split(" dt")[0] + (" (paper)" if setting.startswith("rk4") else "")
 
 
