@@ -130,6 +130,11 @@ def test_order_prefers_the_last_runs_measured_seconds(tmp_path):
     measured = measured_costs(tmp_path, "quick")
     assert measured == {"prolate": 500.0, "alpha_vs_e": 5.0}
     assert _order(tasks, "quick", measured) == tasks  # the measured costs win
+    # CPU seconds where the record has them (wall seconds follow the neighbours' load)
+    store.write_json(tmp_path / "logs" / "last_run.json", {"kind": "run", "level": "quick", "figures": [
+        {"name": "prolate", "status": "computed", "seconds": 500.0, "cpu_seconds": 2.0},
+        {"name": "alpha_vs_e", "status": "computed", "seconds": 50.0, "cpu_seconds": 20.0}]})
+    assert measured_costs(tmp_path, "quick") == {"prolate": 2.0, "alpha_vs_e": 20.0}
     assert measured_costs(tmp_path, "full") == {}  # another level's record is not used
     (tmp_path / "logs" / "last_run.json").write_text("{not json")
     assert measured_costs(tmp_path, "quick") == {}  # unreadable: ignored, never an error

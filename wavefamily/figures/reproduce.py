@@ -184,17 +184,17 @@ def _tasks(modules: list[str]) -> list[list[str]]:
     return tasks
 
 
-# Seconds each figure took from scratch at the quick level (logs/last_run.json of
-# reproduce --quick --force --jobs 2 on this 2-core machine, 2026-12-16, load ~15; helical_branch
-# and work_precision as this session left them: each runs two units in parallel, and the figure
-# lasts about as long as its longest unit, the 128-link branch and the RK4 reference).  Used
-# only when the output folder holds no record of a previous run at the level
-# (:func:`measured_costs`, which is preferred), to start the longest tasks first; never a limit.
-# A figure not listed counts as COST_DEFAULT.
-COST_HINT = {"helical_branch": 150, "work_precision": 140, "obstacles_chaos": 23, "forest_states": 17,
-             "r_vs_l": 15, "forest_flow": 24, "hydro_alpha": 7, "chain_convergence": 10, "selection": 10, "alpha_vs_e": 8,
-             "wall_period_vs_h": 6, "wave_shapes": 5, "rad_curv_vs_h": 5, "wall_nearly_flat": 4,
-             "wall_multipliers": 3.4, "onset": 3, "prolate": 1.3, "period_vs_h": 1.2}
+# CPU seconds each figure took from scratch at the quick level (compute_cpu_seconds of the records
+# of reproduce --quick --force --jobs 2 on this 2-core machine, 2026-12-17, load ~20: the figure's
+# process and its point processes; helical_branch as the 128-link continuation alone costs, the
+# run's floor).  work_precision: ~30 CPU s in two units of about equal CPU since its RK4 reference
+# runs compiled (was ~150 s).  Used only when the output folder holds no record of a previous run
+# at the level (:func:`measured_costs`, which is preferred), to start the longest tasks first;
+# never a limit.  A figure not listed counts as COST_DEFAULT.
+COST_HINT = {"helical_branch": 150, "work_precision": 30, "obstacles_chaos": 29, "forest_flow": 14,
+             "r_vs_l": 11.5, "selection": 6.4, "forest_states": 6.3, "chain_convergence": 5.1, "wave_shapes": 3.8,
+             "rad_curv_vs_h": 2.2, "wall_period_vs_h": 2.2, "onset": 0.7, "alpha_vs_e": 0.7, "hydro_alpha": 0.5,
+             "wall_multipliers": 0.2, "wall_nearly_flat": 0.2, "prolate": 0.1, "period_vs_h": 0.05}
 #: figures that measure wall times: run alone, after the parallel ones.  None today:
 #: work_precision, the one figure that times methods, measures CPU time (time.process_time of the
 #: measuring process), which a neighbour on the other core does not enter, so it runs in the pool
@@ -203,22 +203,28 @@ COST_DEFAULT = 30.0
 
 
 def measured_costs(out_dir: Path, level: str) -> dict:
-    """Seconds each figure took when the last run at ``level`` computed it (``logs/last_run.json``
-    of ``out_dir``): the scheduling hint of the next run, fresher than :data:`COST_HINT`.  Empty if
-    there is no such record (or it cannot be read)."""
+    """CPU seconds each figure took when the last run at ``level`` computed it (``cpu_seconds`` of
+    ``logs/last_run.json`` in ``out_dir``; its wall ``seconds`` for a record without them): the
+    scheduling hint of the next run, fresher than :data:`COST_HINT`.  CPU, because the wall
+    seconds of a shared machine scale with the neighbours' load of the moment, and COST_HINT is in
+    CPU seconds too.  Empty if there is no such record (or it cannot be read)."""
     try:
         rec = json.loads((Path(out_dir) / "logs" / "last_run.json").read_text())
         if rec.get("level") != level:
             return {}
-        return {r["name"]: float(r["seconds"]) for r in rec.get("figures", [])
-                if r.get("status") == "computed" and isinstance(r.get("seconds"), (int, float))}
+        out = {}
+        for r in rec.get("figures", []):
+            v = r.get("cpu_seconds", r.get("seconds"))
+            if r.get("status") == "computed" and isinstance(v, (int, float)):
+                out[r["name"]] = float(v)
+        return out
     except (OSError, ValueError, TypeError, KeyError, AttributeError):
         return {}
 
 
 def _order(tasks: list[list[str]], level: str, measured: dict | None = None) -> list[list[str]]:
     """Longest tasks first (the makespan of greedy scheduling on a few workers): a figure's cost is
-    its time in the last run of this level (``measured``, :func:`measured_costs`), else COST_HINT."""
+    its CPU time in the last run of this level (``measured``, :func:`measured_costs`), else COST_HINT."""
     measured = measured or {}
     scale = 1.0 if level == "quick" else 10.0
 
