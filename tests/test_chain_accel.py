@@ -306,3 +306,11 @@ def test_compiled_rk4_on_the_shortest_chains(N):
     out = np.empty((3, N, 2))
     new, done, _ = fast.run_samples(fast.start(r0), 3, 100, np.arange(N), out)
     assert done == 3 and np.max(np.abs(new["r"] - s["r"])) <= 1e-12 * np.max(np.abs(s["r"]))
+
+
+def test_the_kernel_source_hash_is_recorded_in_python():
+    # the figures' cache keys hash Python sources only: accel.SOURCE_SHA256 must be the C file's
+    # hash, so that a change of the kernel changes accel.py and with it every key it feeds
+    import hashlib
+
+    assert hashlib.sha256(accel._SRC.read_bytes()).hexdigest() == accel.SOURCE_SHA256

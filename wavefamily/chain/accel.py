@@ -49,6 +49,12 @@ __all__ = ["available", "load", "load_adaptive", "load_rk4", "KERNEL_ENV", "KERN
 KERNEL_ENV = "WAVEFAMILY_CHAIN_KERNEL"
 KERNELS = ("numpy", "c")
 _SRC = Path(__file__).with_name("_sbdf2_kernel.c")
+#: SHA-256 of ``_sbdf2_kernel.c``.  The figures' cache keys (wavefamily.store.fingerprint) hash the
+#: Python sources of the modules a figure imports, not this C file; holding its hash here makes
+#: every change of the kernel a change of this module, hence of every key whose results it
+#: computes.  A kernel whose hash differs is not loaded (the numpy step runs) and
+#: tests/test_chain_accel.py fails until this line is updated with the new source.
+SOURCE_SHA256 = "97273f61ed5e440f4aca65e9ba9b2340f09209927ce67a6de4c354cb7aa88bf8"
 _state: dict = {}
 
 
@@ -73,7 +79,12 @@ def _compiler() -> list[str] | None:
 
 def _build() -> ctypes.CDLL:
     src = _SRC.read_bytes()
-    tag = hashlib.sha256(src).hexdigest()[:16]
+    digest = hashlib.sha256(src).hexdigest()
+    if digest != SOURCE_SHA256:
+        raise OSError(f"{_SRC.name} has SHA-256 {digest}, not the {SOURCE_SHA256} that "
+                      "wavefamily.chain.accel.SOURCE_SHA256 records (update it with the kernel: cached "
+                      "results are keyed by the Python sources)")
+    tag = digest[:16]
     out = _cache_dir() / f"sbdf2_kernel_{tag}.so"
     if not out.exists():
         cc = _compiler()
