@@ -1,15 +1,25 @@
-"""RPY collective states: a 4 x 4 forest of 16-link filaments above the no-slip wall, dense RPY
-(HydroEuler with the Swan-Brady wall mobility) against local drag, at two densities; the order
-parameters of wavefamily.chain.collective (order_parameters, classify) over the second half of a short run.
+"""RPY collective states: an n x n forest of 16-link filaments above the no-slip wall, dense RPY
+(HydroEuler with the Swan-Brady wall mobility) against local drag (the control); the order parameters of
+wavefamily.chain.collective (order_parameters, classify) over the second half of the run, and the evidence
+that the run is past its start-up transient.
 
 Paper filaments (C = 20, f_k = 2, nu = 1, b = 1), 3-D, the wall of Eq. wallforce (no-slip plane x = -1),
-flow h = 0.3 along z; tethers on the wall's plane x = 0 at (0, D i, Z j), i, j = 0..3: D the cross-stream
+flow h = 0.3 along z; tethers on the wall's plane x = 0 at (0, D i, Z j), i, j = 0..n-1: D the cross-stream
 spacing (the density), Z = 20 b > L along the flow (a filament started straight along z would otherwise run
 through the tethers downstream of it), started straight along z (seeded perturbation 0.01), steric sigma = b,
 k = 20, dt = 0.02.  The free rate omega_free (for rate_ratio) is one filament's of the same drag above
-the same wall (second half of a run of T_FREE).  Each run is a wavefamily.store memo, with a budget.
+the same wall (second half of a run of T_FREE).
+
+Long runs are cut into segments of ``--segment`` time units, each a wavefamily.store memo holding its
+samples and its final state (beads and tension multipliers); the next segment continues that state exactly
+(simulate_forest(initial=final)), so a kill loses at most the segment in progress and a re-run resumes.
+
+Transient test: over the window t >= T/2 the coherence (and polar order) is cut into blocks of one free
+rotation period; the means of the window's first and second halves must agree within twice their combined
+block standard error ("settled"), else the row says "not settled".
 
     OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_collective_rpy.py [OUT] [--t-max T]
+        [--spacing D] [--n-side n] [--segment S] [--drags rpy,local]
 """
 import os
 
@@ -17,8 +27,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import json
+import math
 import sys
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -30,28 +42,34 @@ from wavefamily.chain.simulate import model_of
 from wavefamily.chain.steric import Steric
 
 argv = list(sys.argv[1:])
-T = 40.0
-if "--t-max" in argv:
-    i = argv.index("--t-max")
-    T = float(argv[i + 1])
-    del argv[i:i + 2]
+
+
+def opt(name, default, cast):
+    if name in argv:
+        i = argv.index(name)
+        v = cast(argv[i + 1])
+        del argv[i:i + 2]
+        return v
+    return default
+
+
+T = opt("--t-max", 40.0, float)
+SPACINGS = [opt("--spacing", None, float)] if "--spacing" in argv else [4.0, 8.0]
+N_SIDE = opt("--n-side", 4, int)
+SEG = opt("--segment", 10.0, float)
+DRAGS = opt("--drags", "rpy,local", lambda s: s.split(","))
 args = [a for a in argv if not a.startswith("--")]
 OUT = args[0] if args else "forest_out/collective_rpy"
 memo = store.Memo(OUT, store.fingerprint("wavefamily.chain.forest", "wavefamily.hydro.filament", "wavefamily.hydro.rpy",
                                          "wavefamily.chain.steric", "wavefamily.chain.collective"))
 LINKS, H, DT, T_FREE = 16, 0.3, 0.02, 60.0
-SPACINGS = [4.0, 8.0]
 ZS = 20.0
-if "--spacing" in argv:
-    i = argv.index("--spacing")
-    SPACINGS = [float(argv[i + 1])]
-    del argv[i:i + 2]
 m = model_of(wf.paper_scene(links=LINKS, dimension=3, h=H, wall=True))
 Z = [0.0, 0.0, 1.0]
 
 
 def anchors(D):
-    return np.array([(0.0, D * i, ZS * j) for i in range(4) for j in range(4)])
+    return np.array([(0.0, D * i, ZS * j) for i in range(N_SIDE) for j in range(N_SIDE)])
 
 
 def free(drag):
@@ -64,45 +82,98 @@ def free(drag):
     return memo({"free": drag, "links": LINKS, "h": H, "dt": DT, "T": T_FREE, "wall": True}, run)["omega_free"]
 
 
+def chained(D, drag):
+    """The run to T as segments of SEG (each a memo); returns a ForestResult-like namespace and stats."""
+    anc = anchors(D)
+    F = len(anc)
+    st = Steric(np.repeat(np.arange(F), LINKS), np.tile(np.arange(LINKS), F), 1.0, 20.0)
+    nseg = int(math.ceil(T / SEG - 1e-9))
+    state, parts, seconds = None, [], 0.0
+    for k in range(nseg):
+        seg_t = min(SEG, T - k * SEG)
+
+        def run(state=state, seg_t=seg_t):
+            t0 = time.perf_counter()
+            res = simulate_forest([m] * F, anc, [Z] * F, drag=drag, steric=st, dt=DT, t_max=seg_t, sample_dt=0.5,
+                                  seed=0, amplitude=0.01, initial=state, snapshot_every=10 ** 9,
+                                  raise_on_failure=False, max_seconds=2400.0)
+            return {"status": res.status, "times": res.times.tolist(), "phases": res.phases.tolist(),
+                    "tips": res.tips.tolist(), "contacts": res.contacts.tolist(),
+                    "final": {"r": res.final["r"].tolist(), "lam": res.final["lam"].tolist()},
+                    "seconds": time.perf_counter() - t0}
+
+        key = {"D": D, "Z": ZS, "n_side": N_SIDE, "drag": drag, "links": LINKS, "h": H, "dt": DT, "steric": [1.0, 20.0],
+               "seed": 0, "segment": k, "segment_length": SEG}  # segment k continues k - 1 (same SEG): T is not in the key
+        v = memo(key, run)
+        seconds += v["seconds"]
+        parts.append(v)
+        print(f"# D {D:g} {drag}: segment {k + 1}/{nseg} {v['status']} ({v['seconds']:.0f} s)", file=sys.stderr, flush=True)
+        if v["status"] != "done":
+            break
+        state = v["final"]
+    times, phases, tips, contacts = [], [], [], []
+    for k, v in enumerate(parts):
+        t = np.asarray(v["times"]) + k * SEG
+        ph = np.asarray(v["phases"])
+        tp, c = np.asarray(v["tips"]), np.asarray(v["contacts"])
+        if k:  # the first sample repeats the previous segment's last; phases continue it (whole turns)
+            ph = ph + 2 * np.pi * np.round((phases[-1][-1] - ph[0]) / (2 * np.pi))
+            t, ph, tp, c = t[1:], ph[1:], tp[1:], c[1:]
+        times.append(t), phases.append(ph), tips.append(tp), contacts.append(c)
+    res = SimpleNamespace(times=np.concatenate(times), phases=np.concatenate(phases), tips=np.concatenate(tips),
+                          contacts=np.concatenate(contacts), anchors=anc)
+    return res, parts[-1]["status"], seconds
+
+
+def settled(t, y, t_from, block):
+    """Means of the window's two halves with block standard errors (blocks of length ``block``)."""
+    out = []
+    w_end = t[-1]
+    mid = 0.5 * (t_from + w_end)
+    for lo, hi in ((t_from, mid), (mid, w_end + 1e-9)):
+        sel = (t >= lo) & (t < hi)
+        nb = max(1, int((hi - lo) // block))
+        edges = np.linspace(lo, hi, nb + 1)
+        bm = np.array([y[(t >= a) & (t < b)].mean() for a, b in zip(edges[:-1], edges[1:])])
+        err = bm.std(ddof=1) / math.sqrt(nb) if nb > 1 else float("nan")
+        out.append((float(y[sel].mean()), float(err), nb))
+    (m1, e1, _), (m2, e2, _) = out
+    comb = math.hypot(e1, e2)
+    return {"first_half": [m1, e1], "second_half": [m2, e2], "blocks": out[0][2] + out[1][2],
+            "settled": bool(abs(m2 - m1) <= 2 * comb), "diff_over_err": abs(m2 - m1) / comb if comb > 0 else float("inf")}
+
+
 rows = []
 for D in SPACINGS:
-    for drag in ("rpy", "local"):
+    for drag in DRAGS:
         wfree = free(drag)
-
-        def run():
-            anc = anchors(D)
-            F = len(anc)
-            st = Steric(np.repeat(np.arange(F), LINKS), np.tile(np.arange(LINKS), F), 1.0, 20.0)
-            t0 = time.perf_counter()
-            res = simulate_forest([m] * F, anc, [Z] * F, drag=drag, steric=st, dt=DT, t_max=T, sample_dt=0.5, seed=0,
-                                  amplitude=0.01, snapshot_every=10 ** 9, raise_on_failure=False, max_seconds=2400.0)
-            if len(res.times) < 4:
-                return {"status": res.status, "t_end": float(res.times[-1]), "steps": res.steps, "op": None,
-                        "patterns": [], "why": {}, "seconds": time.perf_counter() - t0, "series": None}
-            op = order_parameters(res, omega_free=wfree)
-            cl = classify(op)
-            keep = {k: v for k, v in op.items() if k != "series"}
-            keep["omega"] = [float(x) for x in op["omega"]]
-            return {"status": res.status, "t_end": float(res.times[-1]), "steps": res.steps, "op": keep,
-                    "patterns": cl["patterns"], "why": cl["why"], "seconds": time.perf_counter() - t0,
-                    "series": {k: np.asarray(v).tolist() for k, v in op["series"].items()}}
-
-        v = memo({"D": D, "Z": ZS, "drag": drag, "links": LINKS, "h": H, "dt": DT, "T": T, "steric": [1.0, 20.0], "seed": 0}, run)
-        op = v["op"]
-        if op is None:
-            print(json.dumps({"D": D, "drag": drag, "status": v["status"], "t_end": v["t_end"]}), flush=True)
+        res, status, secs = chained(D, drag)
+        if len(res.times) < 4:
+            print(json.dumps({"D": D, "drag": drag, "status": status, "t_end": float(res.times[-1])}), flush=True)
             continue
-        row = dict(D=D, drag=drag, status=v["status"], t_end=v["t_end"], omega_free=wfree,
+        op = order_parameters(res, omega_free=wfree)
+        cl = classify(op)
+        period = 2 * np.pi / abs(wfree)
+        s = op["series"]
+        chk = {k: settled(s["t"], s[k], op["t_from"], period) for k in ("coherence", "polar")}
+        row = dict(D=D, n_side=N_SIDE, F=int(op["F"]), drag=drag, status=status, t_end=op["t_end"], omega_free=wfree,
                    density=LINKS ** 2 / (D * ZS), **{k: op[k] for k in ("coherence", "polar", "nematic", "swirl",
-                                                                                 "spin", "contacts", "rate_ratio")},
-                   patterns=v["patterns"], seconds=v["seconds"])
+                                                                          "spin", "contacts", "rate_ratio")},
+                   patterns=cl["patterns"], floor=cl["floor"], transient=chk, seconds=secs,
+                   running_coherence=[[float(tt), float(np.mean(s["coherence"][(s["t"] >= op["t_from"]) & (s["t"] <= tt)]))]
+                                      for tt in np.arange(op["t_from"] + period, op["t_end"] + 1e-9, period)])
         rows.append(row)
         print(json.dumps(row), flush=True)
 
-print("\n| D / b | tethers per L^2 | drag | status, t | free rate | coherence | polar | swirl | spin | contacts | rate ratio "
-      "| patterns | s |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+print("\n| n x n | D / b | tethers per L^2 | drag | status, t | free rate | coherence (halves of t >= T/2, +- block s.e.) | "
+      "polar | swirl | spin | contacts | rate ratio | patterns (floor) | settled | s |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for r in rows:
-    print(f"| {r['D']:g} | {r['density']:.2f} | {r['drag']} | {r['status']}, {r['t_end']:g} | {r['omega_free']:.4f} | "
-          f"{r['coherence']:.3f} | {r['polar']:.3f} | {r['swirl']:+.3f} | {r['spin']:.2f} | {r['contacts']:.3f} | "
-          f"{r['rate_ratio']:.3f} | {', '.join(r['patterns'])} | {r['seconds']:.0f} |")
+    c = r["transient"]["coherence"]
+    p = r["transient"]["polar"]
+    print(f"| {r['n_side']} x {r['n_side']} | {r['D']:g} | {r['density']:.2f} | {r['drag']} | {r['status']}, {r['t_end']:g} | "
+          f"{r['omega_free']:+.4f} | {r['coherence']:.3f} ({c['first_half'][0]:.3f} +- {c['first_half'][1]:.3f}, "
+          f"{c['second_half'][0]:.3f} +- {c['second_half'][1]:.3f}) | {r['polar']:.3f} | {r['swirl']:+.3f} | {r['spin']:.2f} | "
+          f"{r['contacts']:.3f} | {r['rate_ratio']:.3f} | {', '.join(r['patterns'])} ({r['floor']:.2f}) | "
+          f"coherence {'yes' if c['settled'] else 'no'} ({c['diff_over_err']:.1f} s.e.), polar "
+          f"{'yes' if p['settled'] else 'no'} ({p['diff_over_err']:.1f} s.e.) | {r['seconds']:.0f} |")

@@ -11,7 +11,11 @@
 3-D forests of 16-link paper filaments (C = 20, f_k = 2, h = 0.3) on a square lattice of spacing 3 b,
 straight along z with a seeded perturbation (0.01, as scripts/forest_cost_local.py), steric sigma = b, k = 20, dt = 0.02.  Timings:
 medians of repeated steps after one warm-up step (fewer repeats for the slow ones, stated in the
-output), the paths' steps alternated one by one at each size so that they see the same load.  Fitted power laws over the
+output), the paths' steps alternated one by one at each size so that they see the same load.  The timings are CPU seconds
+(time.process_time, one BLAS thread; wall seconds kept in the memos).  64 and 256 filaments (n = 1024, 4096)
+take one hydro step each without a warm-up (dense where memory allows: n d = 12288 at 256 filaments, ~6 GB peak;
+Krylov with FMM products where fmm3dpy is installed; the direct Krylov product at 64 only), each path its own
+memo.  Fitted power laws over the
 largest sizes of each path, and from them the largest forest each path runs 5000 steps of in ten
 minutes (0.12 s per step), extrapolated; ``--check`` then runs simulate_forest at the predicted size
 (local, dense) for CHECK_STEPS steps and compares its measured seconds per step with the law.  Each
@@ -107,43 +111,68 @@ PLAN = {  # lattice side k (F = k^2 filaments, n = 16 k^2 beads): repeats per pa
     3: {"local": 30, "dense": 10, "dense_old": 10, "krylov_fmm": 0, "krylov_direct": 0},
     4: {"local": 30, "dense": 6, "dense_old": 6, "krylov_fmm": 1, "krylov_direct": 1},
     6: {"local": 20, "dense": 3, "dense_old": 3, "krylov_fmm": 0, "krylov_direct": 0},
-    8: {"local": 20},
-    16: {"local": 10},
+    8: {"local": 20, "dense": 1, "krylov_fmm": 1, "krylov_direct": 1},   # 64 filaments: one hydro step each
+    16: {"local": 10, "dense": 1, "krylov_fmm": 1},                      # 256: dense n d = 12288 (~6 GB peak)
     32: {"local": 6},
     64: {"local": 4},
 }
 paths = ["local", "dense", "dense_old", "krylov_fmm", "krylov_direct"]
 if not fmm.available():
     print("fmm3dpy not installed: the krylov_fmm column is skipped")
+#: sizes whose hydro paths take one step each with no warm-up step (a step there costs a minute or more: the
+#: imports and first factorisations a warm-up absorbs are negligible beside it), each path its own memo (a kill
+#: loses the path in progress)
+ONE_STEP = (8, 16)
 rows = []
-for k, reps in PLAN.items():
-    def measure():
-        # one warm-up step each, then the paths' steps alternated one by one (A B C A B C ...), so that every
-        # path sees the same load; the median of each path's steps
-        run = [p for p in paths if reps.get(p, 0) > 0 and not (p == "krylov_fmm" and not fmm.available())]
-        integ, state, ts, n0 = {}, {}, {p: [] for p in run}, {}
-        for p in run:
-            integ[p], r0 = make(p, k)
-            state[p] = integ[p].step(integ[p].start(r0))  # warm-up step (imports, first factorisations)
-            n0[p] = getattr(integ[p], "n_products", 0)
-        for i in range(max(reps[p] for p in run)):
-            for p in run:
-                if i < reps[p]:
-                    t = time.perf_counter()
-                    state[p] = integ[p].step(state[p])
-                    ts[p].append(time.perf_counter() - t)
-        out = {p: {"seconds": float(np.median(ts[p])), "reps": reps[p],
-                   "products_per_step": (integ[p].n_products - n0[p]) / reps[p] if p.startswith("krylov") else None}
-               for p in run}
-        return {"n": LINKS * k * k, "F": k * k, "paths": out, "load": os.getloadavg()[0]}
 
-    v = memo({"k": k, "reps": reps, "links": LINKS, "spacing": SPACING}, measure)
+
+def measure_paths(k, reps, run):
+    # one warm-up step each (not at ONE_STEP sizes' hydro paths), then the paths' steps alternated one by one
+    # (A B C A B C ...), so that every path sees the same load; the median of each path's steps
+    integ, state, ts, cs, n0 = {}, {}, {p: [] for p in run}, {p: [] for p in run}, {}
+    for p in run:
+        integ[p], r0 = make(p, k)
+        state[p] = integ[p].start(r0)
+        if not (k in ONE_STEP and p != "local"):
+            state[p] = integ[p].step(state[p])  # warm-up step (imports, first factorisations)
+        n0[p] = getattr(integ[p], "n_products", 0)
+    for i in range(max(reps[p] for p in run)):
+        for p in run:
+            if i < reps[p]:
+                t, c = time.perf_counter(), time.process_time()
+                state[p] = integ[p].step(state[p])
+                ts[p].append(time.perf_counter() - t)
+                cs[p].append(time.process_time() - c)
+    out = {p: {"seconds": float(np.median(ts[p])), "cpu_seconds": float(np.median(cs[p])), "reps": reps[p],
+               "products_per_step": (integ[p].n_products - n0[p]) / reps[p] if p.startswith("krylov") else None,
+               "warm_up": not (k in ONE_STEP and p != "local"), "load": os.getloadavg()[0]}
+           for p in run}
+    return {"n": LINKS * k * k, "F": k * k, "paths": out, "load": os.getloadavg()[0]}
+
+
+for k, reps in PLAN.items():
+    run = [p for p in paths if reps.get(p, 0) > 0 and not (p == "krylov_fmm" and not fmm.available())]
+    if k in ONE_STEP:
+        v = {"n": LINKS * k * k, "F": k * k, "paths": {}, "load": 0.0}
+        for p in run:
+            w = memo({"k": k, "path": p, "reps": reps[p], "links": LINKS, "spacing": SPACING, "warm_up": p == "local"},
+                     lambda p=p: measure_paths(k, reps, [p]))
+            v["paths"].update(w["paths"])
+            v["load"] = max(v["load"], w["load"])
+            print(f"# k = {k}: {p} {w['paths'][p]['seconds']:.4g} s/step", file=sys.stderr, flush=True)
+    else:
+        v = memo({"k": k, "reps": reps, "links": LINKS, "spacing": SPACING}, lambda: measure_paths(k, reps, run))
     rows.append(v)
     print(json.dumps(v), flush=True)
 
 
+#: the timings fitted and tabulated: CPU seconds per step (time.process_time, one BLAS thread), which the other
+#: engineers' load inflates far less than wall seconds ("seconds", kept in the memos)
+KEY = "cpu_seconds"
+
+
 def fit(path, n_min):
-    pts = [(r["n"], r["paths"][path]["seconds"]) for r in rows if path in r["paths"] and r["n"] >= n_min]
+    pts = [(r["n"], r["paths"][path][KEY]) for r in rows if path in r["paths"] and r["n"] >= n_min]
     if len(pts) < 2:
         return None
     n, s = np.array(pts, dtype=float).T
@@ -154,6 +183,7 @@ def fit(path, n_min):
 
 fits = {"local": fit("local", 1024), "dense": fit("dense", 144), "dense_old": fit("dense_old", 144),
         "krylov_fmm": fit("krylov_fmm", 64), "krylov_direct": fit("krylov_direct", 64)}
+print("\nCPU seconds per step (time.process_time, median over the repeats):")
 print("\n| n | F | local + steric (s) | dense RPY, HydroEuler (s) | dense, before (s) | before / now | "
       "Krylov FMM (s) | Krylov direct (s) | products / step (FMM) | load |")
 print("|---|---|---|---|---|---|---|---|---|---|")
@@ -161,15 +191,15 @@ for r in rows:
     P = r["paths"]
 
     def g(p):
-        return f"{P[p]['seconds']:.4g}" if p in P else "-"
+        return f"{P[p][KEY]:.4g}" if p in P else "-"
 
-    ratio = f"{P['dense_old']['seconds'] / P['dense']['seconds']:.2f}" if "dense" in P and "dense_old" in P else "-"
+    ratio = f"{P['dense_old'][KEY] / P['dense'][KEY]:.2f}" if "dense" in P and "dense_old" in P else "-"
     pps = f"{P['krylov_fmm']['products_per_step']:.0f}" if "krylov_fmm" in P else "-"
     print(f"| {r['n']} | {r['F']} | {g('local')} | {g('dense')} | {g('dense_old')} | {ratio} | {g('krylov_fmm')} | "
           f"{g('krylov_direct')} | {pps} | {r['load']:.1f} |")
 print()
 for p, f in fits.items():
-    smallest = min(((r["paths"][p]["seconds"], r["n"]) for r in rows if p in r["paths"]), default=None, key=lambda x: x[1])
+    smallest = min(((r["paths"][p][KEY], r["n"]) for r in rows if p in r["paths"]), default=None, key=lambda x: x[1])
     if f and smallest[0] > BUDGET and f["n_max_10min"] < smallest[1]:
         print(f"fit {p}: seconds/step = {f['coef']:.3g} n^{f['exponent']:.2f} over n = {f['over'][0]}..{f['over'][1]}; "
               f"5000 steps in 10 min: no forest -- the smallest measured (n = {smallest[1]}) already costs "
@@ -189,7 +219,7 @@ labels = {"local": "local drag + steric (stacked)", "dense": "dense RPY (HydroEu
           "dense_old": "dense RPY (before: dense products)", "krylov_fmm": "HydroKrylov, FMM products",
           "krylov_direct": "HydroKrylov, direct products"}
 for i, p in enumerate(paths):
-    pts = [(r["n"], r["paths"][p]["seconds"]) for r in rows if p in r["paths"]]
+    pts = [(r["n"], r["paths"][p][KEY]) for r in rows if p in r["paths"]]
     if not pts:
         continue
     n, s = np.array(pts).T
@@ -201,7 +231,7 @@ for i, p in enumerate(paths):
 ax.axhline(BUDGET, color="k", lw=0.6)
 ax.text(20, BUDGET * 1.15, "5000 steps in 10 min", fontsize=7)
 ax.set_xlabel("beads n")
-ax.set_ylabel("seconds per step")
+ax.set_ylabel("CPU seconds per step")
 ax.set_title("forest step cost (3-D, 16-link filaments, lattice 3 b)", fontsize=9)
 ax.legend(fontsize=7)
 fig.tight_layout()
@@ -218,16 +248,17 @@ if CHECK:
 
         def check():
             F, anc, st, r0 = setup(k)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = simulate_forest([m] * F, anc, np.tile([0.0, 0.0, 1.0], (F, 1)), drag="local" if p == "local" else "rpy",
                                   steric=st, dt=DT, t_max=CHECK_STEPS * DT, sample_dt=0.5, initial=r0,
                                   snapshot_every=10 ** 9, raise_on_failure=False, max_seconds=1800.0)
-            return {"status": res.status, "steps": res.steps, "seconds": time.perf_counter() - t0, "load": os.getloadavg()[0]}
+            return {"status": res.status, "steps": res.steps, "seconds": time.perf_counter() - t0,
+                    "cpu_seconds": time.process_time() - c0, "load": os.getloadavg()[0]}
 
         v = memo({"check": p, "k": k, "steps": CHECK_STEPS}, check)
         n = LINKS * k * k
         pred = f["coef"] * n ** f["exponent"]
-        got = v["seconds"] / max(v["steps"], 1)
+        got = v[KEY] / max(v["steps"], 1)
         print(f"check {p}: n = {n} ({k * k} filaments), simulate_forest {v['steps']} steps ({v['status']}) in "
-              f"{v['seconds']:.1f} s = {got:.4f} s/step against the law's {pred:.4f} (ratio {got / pred:.2f}); "
+              f"{v[KEY]:.1f} CPU s = {got:.4f} s/step against the law's {pred:.4f} (ratio {got / pred:.2f}); "
               f"5000 steps would take {5000 * got / 60:.1f} min; load {v['load']:.1f}", flush=True)

@@ -240,3 +240,27 @@ def test_stacked_forest_step_is_the_per_filament_step(dim, wall, h, mixed):
         return
     slow = _run(ForestLocalEuler(models, 0.01, anchors=anchors, extra_force=st, stacked=False), r0, 30)
     assert np.abs(slow["r"] - ref_r).max() <= 1e-14 * np.abs(ref_r).max()  # the reference path is unchanged
+
+
+@pytest.mark.parametrize("drag", ["local", "rpy"])
+def test_continued_run_is_the_uncut_run(drag):
+    # simulate_forest(initial=<a previous result's final state>) continues that run exactly (beads and tension
+    # multipliers): two segments of 0.2 reproduce one run of 0.4 -- the same steps on the same state, so equal
+    # to rounding (1e-12 of the extent; measured: 0.0).  Restarting from the beads alone re-seeds the multipliers:
+    # measured, the final multipliers then differ by 6e-5 (local) and 4e-4 (rpy) of ~10, so the check can fail.
+    # scripts/forest_collective_rpy.py chains stored segments this way
+    m = model_of(wf.paper_scene(links=6, dimension=3, wall=True, h=0.3))
+    anc = lattice_anchors(2, 1, 3.0)
+    st = Steric(np.repeat(np.arange(2), m.N), np.tile(np.arange(m.N), 2), 1.0, 20.0)
+    kw = dict(drag=drag, steric=st, dt=0.02, sample_dt=0.1, snapshot_every=10 ** 9, seed=3)
+    whole = simulate_forest([m] * 2, anc, [[0, 0, 1.0]] * 2, t_max=0.4, **kw)
+    a = simulate_forest([m] * 2, anc, [[0, 0, 1.0]] * 2, t_max=0.2, **kw)
+    b = simulate_forest([m] * 2, anc, [[0, 0, 1.0]] * 2, t_max=0.2,
+                        initial={"r": a.final["r"].tolist(), "lam": a.final["lam"].tolist()}, **kw)
+    ext = np.abs(whole.final["r"]).max()
+    assert np.abs(b.final["r"] - whole.final["r"]).max() <= 1e-12 * ext
+    assert np.allclose(b.phases[-1] - b.phases[0], whole.phases[-1] - whole.phases[len(a.times) - 1], atol=1e-12)
+    c = simulate_forest([m] * 2, anc, [[0, 0, 1.0]] * 2, t_max=0.2, initial=a.final["r"], **kw)
+    assert np.abs(c.final["lam"] - whole.final["lam"]).max() > 1e-6  # the multipliers matter
+    with pytest.raises(ValidationError):
+        simulate_forest([m] * 2, anc, [[0, 0, 1.0]] * 2, t_max=0.2, initial={"lam": a.final["lam"]}, **kw)

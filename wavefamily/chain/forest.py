@@ -381,6 +381,10 @@ def simulate_forest(models, anchors, directions, *, drag: str = "local", steric=
     anchors : array (F, d);  directions : array (F, d) initial filament directions
     drag : "local" (O(n), :class:`ForestLocalEuler`), "rft" or "rpy" (dense, HydroEuler)
     steric : Steric or None
+    initial : None (straight start, seeded perturbation), the stacked beads (n, d), or a state dict
+        {"r": (n, d), "lam": (n,)} such as a previous result's ``final`` (JSON lists accepted): the run then
+        continues that one exactly (bead positions and tension multipliers), so a long run may be cut
+        into stored segments (scripts/forest_collective_rpy.py) and a kill loses one segment.
     max_seconds : wall-time budget; status "budget" when spent (SolverError with the result
         attached unless raise_on_failure=False).
     """
@@ -395,8 +399,15 @@ def simulate_forest(models, anchors, directions, *, drag: str = "local", steric=
         integ = ForestLocalEuler(models, dt, anchors=anchors, extra_force=steric)
     else:
         integ = HydroEuler(models, dt, drag=drag, a=a, anchors=anchors, extra_force=steric)
-    r0 = straight_state(models, directions, amplitude=amplitude, seed=seed) if initial is None else initial
-    state = integ.start(r0)
+    if isinstance(initial, dict):  # a previous run's ``final`` state: an exact continuation (beads and multipliers)
+        if "r" not in initial:
+            raise ValidationError("initial", f"<dict with keys {sorted(initial)}>", "a state dict with 'r' (and 'lam')")
+        lam0 = initial.get("lam")
+        state = integ.start(np.asarray(initial["r"], dtype=float),
+                            None if lam0 is None else np.asarray(lam0, dtype=float))
+    else:
+        state = integ.start(straight_state(models, directions, amplitude=amplitude, seed=seed) if initial is None
+                            else initial)
     per = max(1, int(round(sample_dt / integ.dt)))
     n_steps = int(round(t_max / integ.dt))
     budget = Budget(max_units=n_steps + 1, max_seconds=max_seconds, unit="steps", progress=progress).start()
