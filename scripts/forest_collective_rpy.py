@@ -16,7 +16,7 @@ samples and its final state (beads and tension multipliers); the next segment co
 
 Transient test: over the window t >= T/2 the coherence (and polar order) is cut into blocks of one free
 rotation period; the means of the window's first and second halves must agree within twice their combined
-block standard error ("settled"), else the row says "not settled".
+standard error (sigma of the block means over the window / sqrt(blocks per half)): "settled", else "no".
 
     OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_collective_rpy.py [OUT] [--t-max T]
         [--spacing D] [--n-side n] [--segment S] [--drags rpy,local]
@@ -126,20 +126,21 @@ def chained(D, drag):
 
 
 def settled(t, y, t_from, block):
-    """Means of the window's two halves with block standard errors (blocks of length ``block``)."""
-    out = []
-    w_end = t[-1]
+    """Means of the window's two halves, each +- sigma_b / sqrt(its blocks): sigma_b the spread of the means of
+    blocks of length ``block`` over the whole window (ddof 1; one pooled estimate, steadier than per half)."""
+    w_end = t[-1] + 1e-9
     mid = 0.5 * (t_from + w_end)
-    for lo, hi in ((t_from, mid), (mid, w_end + 1e-9)):
-        sel = (t >= lo) & (t < hi)
+    halves = []
+    for lo, hi in ((t_from, mid), (mid, w_end)):
         nb = max(1, int((hi - lo) // block))
         edges = np.linspace(lo, hi, nb + 1)
-        bm = np.array([y[(t >= a) & (t < b)].mean() for a, b in zip(edges[:-1], edges[1:])])
-        err = bm.std(ddof=1) / math.sqrt(nb) if nb > 1 else float("nan")
-        out.append((float(y[sel].mean()), float(err), nb))
-    (m1, e1, _), (m2, e2, _) = out
+        halves.append([y[(t >= a) & (t < b)].mean() for a, b in zip(edges[:-1], edges[1:])])
+    allb = np.array(halves[0] + halves[1])
+    sig = float(allb.std(ddof=1)) if allb.size > 1 else float("nan")
+    (m1, n1), (m2, n2) = [(float(np.mean(h)), len(h)) for h in halves]
+    e1, e2 = sig / math.sqrt(n1), sig / math.sqrt(n2)
     comb = math.hypot(e1, e2)
-    return {"first_half": [m1, e1], "second_half": [m2, e2], "blocks": out[0][2] + out[1][2],
+    return {"first_half": [m1, e1], "second_half": [m2, e2], "blocks": int(allb.size), "block_means": allb.tolist(),
             "settled": bool(abs(m2 - m1) <= 2 * comb), "diff_over_err": abs(m2 - m1) / comb if comb > 0 else float("inf")}
 
 
