@@ -13,7 +13,7 @@ straight along z with a seeded perturbation (0.01, as scripts/forest_cost_local.
 medians of repeated steps after one warm-up step (fewer repeats for the slow ones, stated in the
 output), the paths' steps alternated one by one at each size so that they see the same load.  The timings are CPU seconds
 (time.process_time, one BLAS thread; wall seconds kept in the memos).  64 and 256 filaments (n = 1024, 4096)
-take one hydro step each without a warm-up (dense where memory allows: n d = 12288 at 256 filaments, ~6 GB peak;
+take one hydro step each without a warm-up (dense where memory allows: n d = 12288 at 256 filaments, 4.9 GB peak resident;
 Krylov with FMM products where fmm3dpy is installed; the direct Krylov product at 64 only), each path its own
 memo.  Fitted power laws over the
 largest sizes of each path, and from them the largest forest each path runs 5000 steps of in ten
@@ -49,6 +49,11 @@ from wavefamily.hydro.rpy import rpy_blocks
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 OUT = args[0] if args else "forest_out/cost_paths"
 CHECK = "--check" in sys.argv
+# --only-paths a,b: at the one-step sizes measure only these paths (a second process can then run another path of
+# the same size at the same time; each path is its own memo, and a last run without the option tabulates them all)
+ONLY = sys.argv[sys.argv.index("--only-paths") + 1].split(",") if "--only-paths" in sys.argv else None
+if ONLY:
+    args = [a for a in args if a != ",".join(ONLY)]
 LINKS, SPACING, DT = 16, 3.0, 0.02
 BUDGET = 600.0 / 5000  # seconds per step for 5000 steps in ten minutes
 CHECK_STEPS = 300
@@ -112,7 +117,7 @@ PLAN = {  # lattice side k (F = k^2 filaments, n = 16 k^2 beads): repeats per pa
     4: {"local": 30, "dense": 6, "dense_old": 6, "krylov_fmm": 1, "krylov_direct": 1},
     6: {"local": 20, "dense": 3, "dense_old": 3, "krylov_fmm": 0, "krylov_direct": 0},
     8: {"local": 20, "dense": 1, "krylov_fmm": 1, "krylov_direct": 1},   # 64 filaments: one hydro step each
-    16: {"local": 10, "dense": 1, "krylov_fmm": 1},                      # 256: dense n d = 12288 (~6 GB peak)
+    16: {"local": 10, "dense": 1, "krylov_fmm": 1},                      # 256: dense n d = 12288 (4.9 GB peak resident)
     32: {"local": 6},
     64: {"local": 4},
 }
@@ -153,6 +158,7 @@ def measure_paths(k, reps, run):
 for k, reps in PLAN.items():
     run = [p for p in paths if reps.get(p, 0) > 0 and not (p == "krylov_fmm" and not fmm.available())]
     if k in ONE_STEP:
+        run = [p for p in run if ONLY is None or p in ONLY]
         v = {"n": LINKS * k * k, "F": k * k, "paths": {}, "load": 0.0}
         for p in run:
             w = memo({"k": k, "path": p, "reps": reps[p], "links": LINKS, "spacing": SPACING, "warm_up": p == "local"},
