@@ -14,8 +14,8 @@ Long runs are cut into segments of ``--segment`` time units, each a wavefamily.s
 samples and its final state (beads and tension multipliers); the next segment continues that state exactly
 (simulate_forest(initial=final)), so a kill loses at most the segment in progress and a re-run resumes.
 
-Transient test: over the window t >= T/2 the coherence (and polar order) is cut into blocks of one free
-rotation period; the means of the window's first and second halves must agree within twice their combined
+Transient test: over the window t >= T/2 the coherence (and polar order) is cut into blocks of half a free
+rotation period (at least 2 per half, else "too short"); the means of the window's first and second halves must agree within twice their combined
 standard error (sigma of the block means over the window / sqrt(blocks per half)): "settled", else "no".
 
     OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_collective_rpy.py [OUT] [--t-max T]
@@ -135,6 +135,10 @@ def settled(t, y, t_from, block):
         nb = max(1, int((hi - lo) // block))
         edges = np.linspace(lo, hi, nb + 1)
         halves.append([y[(t >= a) & (t < b)].mean() for a, b in zip(edges[:-1], edges[1:])])
+    if min(len(h) for h in halves) < 2:  # one block per half: sigma_b would be |m1 - m2| / sqrt(2) and the test void
+        m1, m2 = (float(np.mean(h)) for h in halves)
+        return {"first_half": [m1, float("nan")], "second_half": [m2, float("nan")], "blocks": len(halves[0]) + len(halves[1]),
+                "block_means": halves[0] + halves[1], "settled": None, "diff_over_err": float("nan")}
     allb = np.array(halves[0] + halves[1])
     sig = float(allb.std(ddof=1)) if allb.size > 1 else float("nan")
     (m1, n1), (m2, n2) = [(float(np.mean(h)), len(h)) for h in halves]
@@ -142,6 +146,12 @@ def settled(t, y, t_from, block):
     comb = math.hypot(e1, e2)
     return {"first_half": [m1, e1], "second_half": [m2, e2], "blocks": int(allb.size), "block_means": allb.tolist(),
             "settled": bool(abs(m2 - m1) <= 2 * comb), "diff_over_err": abs(m2 - m1) / comb if comb > 0 else float("inf")}
+
+
+def verdict(c):
+    if c["settled"] is None:
+        return f"too short ({c['blocks']} blocks: need 2 per half)"
+    return f"{'yes' if c['settled'] else 'no'} ({c['diff_over_err']:.1f} s.e., {c['blocks']} blocks)"
 
 
 rows = []
@@ -156,7 +166,7 @@ for D in SPACINGS:
         cl = classify(op)
         period = 2 * np.pi / abs(wfree)
         s = op["series"]
-        chk = {k: settled(s["t"], s[k], op["t_from"], period) for k in ("coherence", "polar")}
+        chk = {k: settled(s["t"], s[k], op["t_from"], period / 2) for k in ("coherence", "polar")}
         row = dict(D=D, n_side=N_SIDE, F=int(op["F"]), drag=drag, status=status, t_end=op["t_end"], omega_free=wfree,
                    density=LINKS ** 2 / (D * ZS), **{k: op[k] for k in ("coherence", "polar", "nematic", "swirl",
                                                                           "spin", "contacts", "rate_ratio")},
@@ -176,5 +186,4 @@ for r in rows:
           f"{r['omega_free']:+.4f} | {r['coherence']:.3f} ({c['first_half'][0]:.3f} +- {c['first_half'][1]:.3f}, "
           f"{c['second_half'][0]:.3f} +- {c['second_half'][1]:.3f}) | {r['polar']:.3f} | {r['swirl']:+.3f} | {r['spin']:.2f} | "
           f"{r['contacts']:.3f} | {r['rate_ratio']:.3f} | {', '.join(r['patterns'])} ({r['floor']:.2f}) | "
-          f"coherence {'yes' if c['settled'] else 'no'} ({c['diff_over_err']:.1f} s.e.), polar "
-          f"{'yes' if p['settled'] else 'no'} ({p['diff_over_err']:.1f} s.e.) | {r['seconds']:.0f} |")
+          f"coherence {verdict(c)}, polar {verdict(p)} | {r['seconds']:.0f} |")
