@@ -30,6 +30,8 @@ from wavefamily.filament.rotating import (
     _bvp,
     _Mode,
     _result_from,
+    SPATIAL as _SPATIAL,
+    _mesh_from_density,
     adapted_mesh,
     solve_tol,
     planar_to_spatial,
@@ -38,6 +40,33 @@ from wavefamily.filament.rotating import (
 
 __all__ = ["FilamentBranch", "BranchOptions", "onset_state", "planar_branch", "helix_branch",
            "planar_at", "helix_at", "onset_coefficient"]
+
+
+#: Largest factor by which the mesh of a helix (Eq. R3) may coarsen from one solve to the next
+#: (:func:`_mesh`).  rotating.adapted_mesh lets an interval at most double, which suits the
+#: planar branch; along the helix branch every corrector refines (solve_bvp inserts nodes where
+#: its first Newton round is still off, mostly at the free end) and its converged residuals are
+#: then ~1e-9 against tol 1e-6 there: with a factor 2 the next mesh kept most of those nodes and
+#: the meshes grew step by step, from 1300 nodes at h = 0.3 to 60000 at h = 0.9 at 128 links
+#: (a state a fresh uniform mesh resolves with 1216 nodes to the same 7e-9 in Rc_mid).  The H^3
+#: law gives the factor (0.4 tol / r)^(1/3) = 7.4 for r = 1e-9 at tol 1e-6; 10 lets the mesh
+#: return to the density the state needs in one solve.
+HELIX_COARSEN = 10.0
+
+
+def _mesh(result: RotatingResult, tol: float, L_new: float | None = None, max_nodes: int | None = None,
+          safety: float = 0.4) -> np.ndarray:
+    """The starting mesh (on x = sigma/L) of a solve from ``result``: rotating.adapted_mesh for a
+    planar state (unchanged: the planar callers keep their meshes); for a spatial one the same
+    density law, width H (safety tol / r)^(1/3) for the interval with rms residual r, with the
+    factor limited to [1/20, HELIX_COARSEN] instead of [1/20, 2], equidistributed by the same
+    rotating._mesh_from_density."""
+    if result.model != _SPATIAL:
+        return adapted_mesh(result, tol, L_new=L_new, safety=safety, max_nodes=max_nodes)
+    sig = result.sigma
+    r = np.asarray(result._rms, dtype=float)
+    fac = np.clip((safety * tol / np.maximum(r, 1e-300)) ** (1.0 / 3.0), 0.05, HELIX_COARSEN)
+    return _mesh_from_density(sig, 1.0 / (np.diff(sig) * fac), L_new or result.L, max_nodes)
 
 
 @dataclass(frozen=True)
@@ -223,7 +252,7 @@ class _RotatingKind:
     plane of the free parameter lam = L or h and the rotation rate); the arclength corrector is
     the BVP with lam free and ONE extra boundary condition <X - X(base), tau> = ds (the secant
     tangent tau), its guess the secant extrapolation y1 + s (y1 - y0) of the whole state on the
-    mesh adapted to the base state (rotating.adapted_mesh), capped at max(5000, 4 x its nodes) so
+    mesh adapted to the base state (:func:`_mesh`), capped at max(5000, 4 x its nodes) so
     that a step that is too long fails fast; a point with lam <= 0 (or h outside [0, 1)) is
     rejected.  The fixed-lam solve (the landing on lam_end) interpolates the state linearly.
     """
@@ -283,7 +312,7 @@ class _RotatingKind:
         L, h = self._Lh(zp[0])
         mode = _Mode(model=self.model, L=L, h=h, free=self.parameter, extra=extra, mj=self._mj(base))
         cap = max(5000, 4 * base.n_nodes)
-        x = adapted_mesh(base, self.options.tol, L_new=L, max_nodes=cap)
+        x = _mesh(base, self.options.tol, L_new=L, max_nodes=cap)
         sol, status = _bvp(mode, _extrap(g0, g1, s), [zp[1] / w, zp[0]], self.options, node_cap=cap, x=x,
                            budget=self.budget)
         res = _result_from(sol, status, mode, self.options)
@@ -298,7 +327,7 @@ class _RotatingKind:
         omega0 = r1.omega + s * (r1.omega - r0.omega)
         L, h = self._Lh(target)
         mode = _Mode(model=self.model, L=L, h=h, free=None, mj=self._mj(r1))
-        x = adapted_mesh(r1, solve_tol(self.options), L_new=L, max_nodes=self.options.max_nodes)
+        x = _mesh(r1, solve_tol(self.options), L_new=L, max_nodes=self.options.max_nodes)
         sol, status = _bvp(mode, _extrap(r0, r1, s), [omega0], self.options, x=x, budget=self.budget)
         res = _result_from(sol, status, mode, self.options)
         return res if res.ok else None
@@ -358,7 +387,7 @@ def _land(parameter, r0, r1, target, model, fixed, options, budget: Budget | Non
     h = target if parameter == "h" else fixed.get("h", 0.0)
     mj = int(np.argmax(np.abs(r1.t[-1]))) if model == SPATIAL else 2
     mode = _Mode(model=model, L=L, h=h, free=None, mj=mj)
-    x = adapted_mesh(r1, solve_tol(options), L_new=L, max_nodes=options.max_nodes)
+    x = _mesh(r1, solve_tol(options), L_new=L, max_nodes=options.max_nodes)
     sol, status = _bvp(mode, _extrap(r0, r1, s), [omega0], options, x=x, budget=budget)
     return _result_from(sol, status, mode, options)
 
@@ -563,13 +592,13 @@ def helix_branch(base: RotatingResult, h_end: float, options: RotatingOptions | 
     try:
         m0 = _Mode(model=SPATIAL, L=L, h=0.0, mj=2 if base.model == SPATIAL else int(np.argmax(np.abs(base.t[-1]))))
         g0 = (lambda x: planar_to_spatial(base._sol(x))) if base.model == PLANAR else base._sol
-        x0 = adapted_mesh(base, solve_tol(options), max_nodes=options.max_nodes) if base._rms is not None else None
+        x0 = _mesh(base, solve_tol(options), max_nodes=options.max_nodes) if base._rms is not None else None
         sol, st = _bvp(m0, g0, [base.omega], options, x=x0, budget=budget)
         r0 = _result_from(sol, st, m0, options)
         if not r0.ok:
             return FilamentBranch("h", (), r0.status)
         m1 = _Mode(model=SPATIAL, L=L, h=h_first, mj=int(np.argmax(np.abs(r0.t[-1]))))
-        sol, st = _bvp(m1, r0._sol, [r0.omega], options, x=adapted_mesh(r0, solve_tol(options), max_nodes=options.max_nodes),
+        sol, st = _bvp(m1, r0._sol, [r0.omega], options, x=_mesh(r0, solve_tol(options), max_nodes=options.max_nodes),
                        budget=budget)
         r1 = _result_from(sol, st, m1, options)
         if not r1.ok:
