@@ -154,3 +154,41 @@ def test_helix_end_is_the_straight_states_hopf_point():
     # at h = 0.36, 0.0064 before the end: the linear approach to the end bounds both by
     # ~ (h_end - h) / h_end ~ 0.02 (relative to the values at h = 0.2)
     assert abs(last.leading.real) < 0.02 and abs(abs(last.leading.imag) / (2 * abs(last.omega)) - 1) < 0.05
+
+
+def test_reduced_eigenproblem_equals_the_qz_of_the_pencil(planar10):
+    # _leading_reduced eliminates the boundary and tension unknowns (Schur complement) and solves a
+    # standard problem; the QZ of the full pencil (_leading) is the reference.  L = 10, n = 50:
+    # measured agreement 1e-10 on the leading 8; 1e-7 allows the rounding of two eigensolvers.
+    from wavefamily.filament.stability import _base_3d, _leading_reduced
+
+    r = planar10
+    A, B = operator_3d(r.L, *_base_3d(r, 50), r.omega, 50)
+    assert _mismatch(_leading_reduced(A, B, 8), _leading(A, B, 8)) < 1e-7
+
+
+def test_lead_error_bounds_an_independent_computation_at_128_links():
+    # Issue 10's 128-link row quoted the symmetry modes' error (5.5e-5) as its uncertainty, while
+    # the leading eigenvalues of the 128-link states scattered by 3e-4 between runs.  Cause: at
+    # L = 59.4 the eigenvalues near Re = -0.2 (the far-field circle's) have condition numbers
+    # 1e6-1e7, and at h = 0 the leading one is among them, so the noise of the BVP state (tol
+    # 1e-6, sampled at the Chebyshev points) and the rounding move it by up to 1e-2 between
+    # degrees.  lead_error is computed (a second degree, frame turned); here it must bound the
+    # difference to an independent computation: the planar theta-Lambda operator with its
+    # out-of-plane Eq. (S3) (another formulation, another eigensolver, QZ) about the same state
+    # solved at tol 1e-8, at degree 160.  Measured: Re lambda_lead = -0.19304 (3-D, tol 1e-6,
+    # n = 138) against -0.19196 (reference): 1.1e-3, lead_error 3.0e-3.
+    from wavefamily.filament.stability import degree_3d
+
+    L = 128 / 10 ** (1 / 3)
+    r = rotating_filament(L, options=FAST)
+    s = rotating_stability(r, n=degree_3d(L))
+    ref_state = rotating_filament(L, options=RotatingOptions(tol=1e-8), guess=r)
+    p = planar_stability(ref_state, n=160)
+    in_plane = p.eigenvalues[np.abs(p.eigenvalues) > 1e-3]            # the rotation zero mode out
+    out = p.out_of_plane[np.abs(np.abs(p.out_of_plane) - abs(r.omega)) > 1e-3]  # the tilt pair out
+    ref = max(in_plane.real.max(), out.real.max())
+    assert s.n_check > s.n and np.isfinite(s.lead_error)
+    assert abs(s.leading.real - ref) <= s.lead_error
+    # not vacuous: the error is far below the margin of the verdict (Re lambda ~ -0.19)
+    assert s.lead_error < 0.05 * abs(s.leading.real) and s.stable

@@ -58,11 +58,13 @@ def params(level: str) -> dict:
 def _stability(pts):
     """The 3-D linear stability (Eq. S4) of each branch point: leading non-trivial growth rate,
     multiplier per period, symmetry-mode error, verdict (JSON-able lists)."""
-    from wavefamily.filament.stability import degree_3d, rotating_stability
+    from wavefamily.filament.stability import check_degree, degree_3d, rotating_stability
 
-    out = {"lead_re": [], "lead_im": [], "mu_period": [], "symmetry_error": [], "stable": [], "n_unstable": []}
+    out = {"lead_re": [], "lead_im": [], "mu_period": [], "symmetry_error": [], "lead_error": [], "stable": [],
+           "n_unstable": []}
     for p in pts:
         st = rotating_stability(p, n=degree_3d(p.L), k=6)
+        out["lead_error"].append(float(st.lead_error))
         out["lead_re"].append(float(st.leading.real))
         out["lead_im"].append(float(st.leading.imag))
         out["mu_period"].append(float(abs(np.exp(st.leading * st.period))))
@@ -70,6 +72,7 @@ def _stability(pts):
         out["stable"].append(bool(st.stable))
         out["n_unstable"].append(int(st.n_unstable))
     out["n"] = degree_3d(pts[0].L) if pts else None
+    out["n_check"] = check_degree(out["n"]) if pts else None
     return out
 
 
@@ -116,7 +119,16 @@ def _stability_meta(r, h):
     st = np.array(sb["stable"], dtype=bool)
     lre = np.array(sb["lead_re"])
     inner = (h > 0)
-    return {"n": sb["n"], "all_stable": bool(st.all()), "n_points": int(h.size), "n_stable": int(st.sum()),
+    err = np.array(sb["lead_error"])
+    i_max = int(np.argmax(np.where(inner, lre, -np.inf))) if inner.any() else -1
+    return {"n": sb["n"], "n_check": sb["n_check"], "all_stable": bool(st.all()), "n_points": int(h.size),
+            "n_stable": int(st.sum()),
+            # the computed error of each state's leading growth rate (rotating_stability.lead_error:
+            # a second degree with the frame turned): its largest value bounds every Re lambda the
+            # verdict rests on; each verdict is safe where |Re lambda_lead| exceeds it
+            "max_lead_error": float(err.max()), "h_of_max_lead_error": float(h[int(np.argmax(err))]),
+            "lead_error_of_max_lead_re": float(err[i_max]) if i_max >= 0 else float("nan"),
+            "verdicts_exceed_error": bool(np.all(np.abs(lre) > err)),
             "changes_h": _changes(h, st, lre), "max_symmetry_error": float(np.max(sb["symmetry_error"])),
             "max_lead_re_h_gt_0": float(lre[inner].max()) if inner.any() else float("nan"),
             "h_of_max_lead_re": float(h[inner][np.argmax(lre[inner])]) if inner.any() else float("nan"),
@@ -129,16 +141,18 @@ def _stability_row(n, r, h) -> Comparison:
     m = _stability_meta(r, h)
     if m["all_stable"]:
         ours = (f"all {m['n_points']} states stable, 0 <= h <= {m['h_last']:.4f} (largest non-trivial Re lambda "
-                f"{m['max_lead_re_h_gt_0']:.2e} at h = {m['h_of_max_lead_re']:.4f}, {m['lead_re_last']:.2e} at the "
-                f"last h)")
+                f"{m['max_lead_re_h_gt_0']:.2e} +- {m['lead_error_of_max_lead_re']:.1e} at h = {m['h_of_max_lead_re']:.4f}, "
+                f"{m['lead_re_last']:.2e} at the last h; every |Re lambda_lead| above its error: "
+                f"{'yes' if m['verdicts_exceed_error'] else 'NO'})")
     else:
         ours = (f"{m['n_stable']} of {m['n_points']} states stable; the verdict changes at h = "
                 + ", ".join(f"{x:.4f}" for x in m["changes_h"]))
     return Comparison(f"(added) which helical states are stable ({n} links, L = {r['L']:.4f}): 3-D linearisation "
                       "Eq. S4 of every branch state", "- (simulations reach them: attractors)", ours,
-                      m["max_symmetry_error"],
-                      f"rotating_stability, Chebyshev n = {m['n']}; uncertainty: the largest error of the symmetry "
-                      "modes (rotation about k; tilts at h = 0)", None)
+                      m["max_lead_error"],
+                      f"rotating_stability, Chebyshev n = {m['n']}; uncertainty: the largest computed error of a "
+                      f"state's leading growth rate (at h = {m['h_of_max_lead_error']:.4f}; |Re lambda(n) - Re lambda"
+                      f"(n' = {m['n_check']}, frame turned)| and the symmetry modes' errors, lead_error)", None)
 
 
 def compute(p: dict, ctx) -> FigureData:
@@ -147,7 +161,7 @@ def compute(p: dict, ctx) -> FigureData:
     t0 = time.perf_counter()
     stab = bool(p.get("stability", False))
     keys = {n: {"fig": NAME, "links": n, "h_end": p["h_end"], "tol": p["tol"], "ds_max": p["ds_max"],
-                "shape_h": p["shape_h"], "stability": stab} for n in p["links"]}
+                "shape_h": p["shape_h"], "stability": stab, "lead_error": stab} for n in p["links"]}
     # each chain length is an independent point: stored ones are read back, the others run through
     # the package's point driver (map_points: reproduce's --jobs processes, else serially), the
     # longest (most links) first, each stored as it finishes
@@ -183,6 +197,7 @@ def compute(p: dict, ctx) -> FigureData:
             tables[f"links{n}"].update({"lead_re": np.array(sb["lead_re"]), "lead_im": np.array(sb["lead_im"]),
                                         "mu_period": np.array(sb["mu_period"]),
                                         "symmetry_error": np.array(sb["symmetry_error"]),
+                                        "lead_error": np.array(sb["lead_error"]),
                                         "stable": np.array(sb["stable"], dtype=float)})
             comps.append(_stability_row(n, r, h))
             meta[f"stability{n}"] = _stability_meta(r, h)

@@ -35,12 +35,13 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from wavefamily._validate import ValidationError, integer, real
+from wavefamily._validate import ValidationError, boolean, integer, real
 from wavefamily.filament.onset import _check_L, _cheb_on
 from wavefamily.filament.rotating import PLANAR, RotatingResult, planar_rhs
 
 __all__ = ["PlanarStability", "RotatingStability", "default_degree", "operator_3d", "out_of_plane_operator",
-           "planar_stability", "rotating_stability", "stability_operator", "helical_stability", "helix_end", "degree_3d"]
+           "planar_stability", "rotating_stability", "stability_operator", "helical_stability", "helix_end", "degree_3d",
+           "check_degree"]
 
 #: |lambda| of the rotation zero mode left by rounding (4th-order collocation, n <= 120):
 #: measured <= 2e-4; eigenvalues with Re lambda above this (other than the zero mode) count
@@ -125,6 +126,27 @@ def _leading(A, B, k):
     w = scipy.linalg.eig(A, B, right=False)
     with np.errstate(invalid="ignore"):
         w = w[np.isfinite(w) & (np.abs(w) < 1e5)]  # drop the BC rows' infinite and unresolved eigenvalues
+    return w[np.argsort(-w.real)][:k]
+
+
+def _leading_reduced(A, B, k):
+    """The leading k finite eigenvalues of lambda B X = A X when B is a 0/1 diagonal selector
+    (the 3-D operator: identity on the interior rows of (a, b), zero on the boundary rows and on
+    the tension rows), by eliminating the algebraic unknowns: with D the rows/columns where B = 1
+    and G the others, 0 = A_GD X_D + A_GG X_G gives the standard problem
+    lambda X_D = (A_DD - A_DG A_GG^-1 A_GD) X_D, solved by LAPACK geev (with balancing).  The
+    finite spectrum is that of the pencil (the Schur complement is exact); the size drops from
+    3 (n + 1) to 2 (n + 1) - 8 and no infinite eigenvalues are computed: 7-10x faster than the QZ
+    of :func:`_leading` at n = 138-160, equal to it within the rounding scatter (measured: the
+    well-conditioned modes to 1e-6)."""
+    d = np.diag(B).copy()
+    if not (np.all((d == 0.0) | (d == 1.0)) and np.count_nonzero(B) == np.count_nonzero(d)):
+        return _leading(A, B, k)  # not a selector: the general QZ
+    D, G = np.flatnonzero(d), np.flatnonzero(d == 0.0)
+    M = A[np.ix_(D, D)] - A[np.ix_(D, G)] @ np.linalg.solve(A[np.ix_(G, G)], A[np.ix_(G, D)])
+    w = scipy.linalg.eigvals(M, overwrite_a=True, check_finite=False)
+    with np.errstate(invalid="ignore"):
+        w = w[np.isfinite(w) & (np.abs(w) < 1e5)]  # drop the unresolved top of the spectrum
     return w[np.argsort(-w.real)][:k]
 
 
@@ -237,6 +259,12 @@ class RotatingStability:
         Chebyshev degree used.
     L, h, omega, period : float
         The state's length, flow, rotation rate Omega and P' = 2 pi / |Omega|.
+    lead_error : float
+        Estimated error of Re ``leading``: max of |Re lambda_lead(n) - Re lambda_lead(n_check)|
+        (the second computation at degree n_check with the normal frame turned) and the two
+        symmetry errors; NaN if not estimated.
+    n_check : int
+        The second degree (0: not estimated).
     """
 
     eigenvalues: np.ndarray
@@ -249,6 +277,8 @@ class RotatingStability:
     h: float
     omega: float
     period: float
+    lead_error: float = float("nan")
+    n_check: int = 0
 
     @property
     def leading(self) -> complex:
@@ -271,6 +301,7 @@ class RotatingStability:
                 "leading": c(self.leading), "nontrivial": [c(z) for z in self.nontrivial],
                 "symmetry_modes": [c(z) for z in self.symmetry_modes], "symmetry_error": self.symmetry_error,
                 "n_unstable": self.n_unstable, "stable": self.stable,
+                "lead_error": self.lead_error, "n_check": self.n_check,
                 "mu_lead_period": float(abs(np.exp(self.leading * self.period)))}
 
 
@@ -375,20 +406,68 @@ def operator_3d(L, t, e1, e2, T, omega, n):
     return A, B
 
 
-def rotating_stability(result: RotatingResult, n: int | None = None, k: int = 8) -> RotatingStability:
+#: The frame rotation of the check computation of :func:`rotating_stability` (radians): the
+#: normal frame (e1, e2) turned by a constant angle spans the same plane, so the spectrum is
+#: mathematically unchanged while every rounding of the operator changes.
+CHECK_ANGLE = 1.0
+
+
+def check_degree(n: int) -> int:
+    """The second Chebyshev degree of :func:`rotating_stability`'s error estimate: n + max(8, n // 8)
+    (n = 138 -> 155; higher, so that the rounding, which grows with n, is not underestimated)."""
+    return int(n + max(8, n // 8))
+
+
+def _spectrum_3d(result: RotatingResult, n: int, k: int, angle: float = 0.0):
+    """(leading eigenvalues, symmetry-mode indices, symmetry error) of Eq. (S4) at degree n with
+    the normal frame turned by ``angle``."""
+    t, e1, e2, T = _base_3d(result, n)
+    if angle:
+        c, s = np.cos(angle), np.sin(angle)
+        e1, e2 = c * e1 + s * e2, -s * e1 + c * e2
+    A, B = operator_3d(result.L, t, e1, e2, T, result.omega, n)
+    w = _leading_reduced(A, B, k + 3)
+    W = abs(result.omega)
+    exact = [0.0] + ([1j * W, -1j * W] if result.h == 0.0 else [])
+    left = list(range(w.size))
+    picked, err = [], 0.0
+    for e in exact:
+        j = min(left, key=lambda i: abs(w[i] - e))
+        err = max(err, abs(w[j] - e))
+        picked.append(j)
+        left.remove(j)
+    return w, picked, left, float(err)
+
+
+def rotating_stability(result: RotatingResult, n: int | None = None, k: int = 8, *,
+                       estimate_error: bool = True, n_check: int | None = None) -> RotatingStability:
     """Linear stability in 3-D of a converged rotating (h = 0, planar or spatial form) or helical
     (0 < h < 1) state: the leading eigenvalues of Eq. (S4) (:func:`operator_3d`), in and out of
     the plane of rotation at once.
+
+    The error of the leading growth rate is estimated, not assumed: the spectrum is computed a
+    second time at the degree ``n_check`` (default :func:`check_degree` (n)) with the normal frame
+    turned by CHECK_ANGLE (the same spectrum in exact arithmetic, every rounding changed), and
+    ``lead_error`` = max(|Re lambda_lead(n) - Re lambda_lead(n_check)|, both symmetry errors).  It
+    covers the discretisation, the rounding and the noise of the BVP state sampled at two sets of
+    points, which the eigenvalues of a long filament amplify: at 128 links (L = 59.4) the
+    eigenvalues near Re = -0.2 (the far-field circle's) have condition numbers 1e6-1e7, and at h = 0
+    the leading one is among them (docs/filament.md, "Stability in 3-D: the error of the
+    eigenvalues").
 
     Parameters
     ----------
     result : RotatingResult
         Converged (:func:`wavefamily.filament.rotating.rotating_filament`, a branch point).
     n : int, optional
-        Chebyshev degree (24 .. 400); default :func:`default_degree` (L).  The dense problem has
-        size 3 (n + 1).
+        Chebyshev degree (24 .. 400); default :func:`default_degree` (L).  The eigenproblem is
+        reduced to a standard one of size 2 (n + 1) - 8 (:func:`_leading_reduced`).
     k : int
         Number of leading eigenvalues kept (>= 4).
+    estimate_error : bool
+        Compute ``lead_error`` (a second eigenproblem; False: ``lead_error`` is NaN).
+    n_check : int, optional
+        The second degree (24 .. 400, != n).
 
     Returns
     -------
@@ -399,22 +478,23 @@ def rotating_stability(result: RotatingResult, n: int | None = None, k: int = 8)
     n = default_degree(result.L) if n is None else n
     n = integer("n", n, 24, 400)
     k = integer("k", k, 4, 3 * n)
-    t, e1, e2, T = _base_3d(result, n)
-    A, B = operator_3d(result.L, t, e1, e2, T, result.omega, n)
-    w = _leading(A, B, k + 3)
-    W = abs(result.omega)
-    exact = [0.0] + ([1j * W, -1j * W] if result.h == 0.0 else [])
-    left = list(range(w.size))
-    picked, err = [], 0.0
-    for e in exact:
-        j = min(left, key=lambda i: abs(w[i] - e))
-        err = max(err, abs(w[j] - e))
-        picked.append(j)
-        left.remove(j)
+    estimate_error = boolean("estimate_error", estimate_error)
+    if estimate_error:
+        n_check = check_degree(n) if n_check is None else integer("n_check", n_check, 24, 400)
+        if n_check == n:
+            raise ValidationError("n_check", n_check, f"a degree other than n = {n}")
+    w, picked, left, err = _spectrum_3d(result, n, k)
     rest = w[left][:k]
-    return RotatingStability(eigenvalues=w[:k], symmetry_modes=w[picked], symmetry_error=float(err), nontrivial=rest,
+    lead_error = float("nan")
+    if estimate_error:
+        w2, _, left2, err2 = _spectrum_3d(result, n_check, k, CHECK_ANGLE)
+        rest2 = w2[left2]
+        if rest.size and rest2.size:
+            lead_error = max(abs(float(rest[0].real) - float(rest2[0].real)), err, err2)
+    return RotatingStability(eigenvalues=w[:k], symmetry_modes=w[picked], symmetry_error=err, nontrivial=rest,
                              n_unstable=int(np.sum(rest.real > SYMMETRY_TOL)), n=n, L=result.L, h=result.h,
-                             omega=result.omega, period=result.period)
+                             omega=result.omega, period=result.period, lead_error=lead_error,
+                             n_check=int(n_check) if estimate_error else 0)
 
 
 def degree_3d(L: float) -> int:
