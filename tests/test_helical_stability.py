@@ -26,8 +26,13 @@ def test_figure_stability_columns_and_row(tmp_path):
     ctx = fw.Context(helical_branch.NAME, tmp_path / "cache", stream=None)
     d = helical_branch.compute(p, ctx)
     t = d.tables["links16"]
-    assert {"lead_re", "lead_im", "mu_period", "symmetry_error", "stable"} <= set(t)
+    assert {"lead_re", "lead_im", "mu_period", "symmetry_error", "lead_error", "stable"} <= set(t)
     m = d.meta["stability16"]
+    # the row's uncertainty is the largest computed error of a leading growth rate (never below
+    # the symmetry modes' errors, which lead_error includes), and every verdict stands above it
+    assert np.all(t["lead_error"] >= t["symmetry_error"])
+    assert m["max_lead_error"] == pytest.approx(float(t["lead_error"].max()), rel=1e-12)
+    assert m["verdicts_exceed_error"] == bool(np.all(np.abs(t["lead_re"]) > t["lead_error"]))
     # the symmetry modes to the state's tol 1e-5 amplified (measured <= 3e-4 at n = 40); the
     # verdict is the count of Re lambda > SYMMETRY_TOL among the others, re-derived here
     assert m["max_symmetry_error"] < 1e-2
@@ -35,6 +40,7 @@ def test_figure_stability_columns_and_row(tmp_path):
     assert np.allclose(t["mu_period"], np.abs(np.exp((t["lead_re"] + 1j * t["lead_im"]) * t["period"])))
     row = [c for c in d.comparisons if c.statement.startswith("(added) which helical states are stable")]
     assert len(row) == 1 and row[0].agrees is None and str(m["n_points"]) in row[0].ours
+    assert row[0].uncertainty == m["max_lead_error"]
     helical_branch.plot(d, tmp_path / "hb")
     assert (tmp_path / "hb.png").stat().st_size > 10_000
 

@@ -537,3 +537,28 @@ def test_analytic_jacobians_match_finite_differences():
             ap[2] += eps
             am[2] -= eps
             np.testing.assert_allclose(dh, (rhs(x, y, *ap) - rhs(x, y, *am)) / (2 * eps), atol=1e-7)
+
+
+@pytest.mark.slow
+def test_helix_branch_meshes_stay_near_what_the_state_needs():
+    # (slow: ~10 s) issue 14: along the helix branch at 64 links (L = 29.7, the figure's quick
+    # level) the meshes grew step by step (rotating.adapted_mesh lets a mesh at most halve while
+    # every corrector refines): 4524 nodes at h = 0.896 where a solve from a fresh uniform mesh
+    # needs ~620 (and 60000 against 1216 at 128 links).  continuation._mesh lets a helix mesh
+    # coarsen by up to HELIX_COARSEN.  Reference: the last state re-solved at fixed h from the
+    # fresh uniform mesh (rotating._fresh_mesh, not the adapted one).  Bounds: the branch's
+    # largest mesh within 5x the fresh solve's (measured 2042 against 620 nodes, 3.3x; before:
+    # 4524, 7.3x), and Rc_mid, P' equal to 1e-7 relative (measured 1.3e-8, 5e-9: both at tol
+    # 1e-6, whose error is ~tol/100).
+    from wavefamily.filament.rotating import _Mode, _bvp, _result_from
+
+    L = 64 / 10 ** (1 / 3)
+    br = cont.helix_branch(cont.planar_at(L, FAST), 0.9, FAST,
+                           cont.BranchOptions(ds=0.03, ds_max=0.06, ds_min=1e-5, weight=1.0))
+    assert br.status is RotatingStatus.CONVERGED
+    r = br.points[-1]
+    mode = _Mode(model=SPATIAL, L=L, h=r.h, free=None, mj=int(np.argmax(np.abs(r.t[-1]))))
+    fresh = _result_from(*_bvp(mode, r._sol, [r.omega], FAST), mode, FAST)
+    assert fresh.ok
+    assert br.max_nodes_used < 5 * fresh.n_nodes
+    assert fresh.Rc_mid == pytest.approx(r.Rc_mid, rel=1e-7) and fresh.period == pytest.approx(r.period, rel=1e-7)
