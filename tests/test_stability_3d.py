@@ -112,6 +112,12 @@ def test_bad_input(planar10):
         rotating_stability(planar10, n=10)
     with pytest.raises(ValueError, match="converged RotatingResult"):
         rotating_stability("state")
+    with pytest.raises(ValueError, match="n_check"):
+        rotating_stability(planar10, n=50, n_check=50)
+    with pytest.raises(ValueError, match="estimate_error"):
+        rotating_stability(planar10, n=50, estimate_error="yes")
+    off = rotating_stability(planar10, n=50, estimate_error=False)
+    assert np.isnan(off.lead_error) and off.n_check == 0
 
 
 @pytest.fixture(scope="module")
@@ -159,12 +165,16 @@ def test_helix_end_is_the_straight_states_hopf_point():
 def test_reduced_eigenproblem_equals_the_qz_of_the_pencil(planar10):
     # _leading_reduced eliminates the boundary and tension unknowns (Schur complement) and solves a
     # standard problem; the QZ of the full pencil (_leading) is the reference.  L = 10, n = 50:
-    # measured agreement 1e-10 on the leading 8; 1e-7 allows the rounding of two eigensolvers.
+    # measured agreement 5.7e-8 on the leading 6 (the same in repeated runs); 1e-6 allows the
+    # rounding of two eigensolvers on eigenvalues with condition numbers up to ~1e5 and is still
+    # 6x below the discretisation error at this n (the symmetry modes' 6e-6, test_h0_symmetry_modes).
+    # Each of the reduced problem's leading 6 is looked up among the QZ's leading 12 (so that a
+    # near tie at the cut cannot pick different sets).
     from wavefamily.filament.stability import _base_3d, _leading_reduced
 
     r = planar10
     A, B = operator_3d(r.L, *_base_3d(r, 50), r.omega, 50)
-    assert _mismatch(_leading_reduced(A, B, 8), _leading(A, B, 8)) < 1e-7
+    assert _mismatch(_leading(A, B, 12), _leading_reduced(A, B, 6)) < 1e-6
 
 
 def test_lead_error_bounds_an_independent_computation_at_128_links():

@@ -137,8 +137,8 @@ def _leading_reduced(A, B, k):
     lambda X_D = (A_DD - A_DG A_GG^-1 A_GD) X_D, solved by LAPACK geev (with balancing).  The
     finite spectrum is that of the pencil (the Schur complement is exact); the size drops from
     3 (n + 1) to 2 (n + 1) - 8 and no infinite eigenvalues are computed: 7-10x faster than the QZ
-    of :func:`_leading` at n = 138-160, equal to it within the rounding scatter (measured: the
-    well-conditioned modes to 1e-6)."""
+    of :func:`_leading` at n = 138-160, equal to it within the rounding scatter (measured: 6e-8 at
+    L = 10, n = 50; the well-conditioned modes at 128 links to 1e-6)."""
     d = np.diag(B).copy()
     if not (np.all((d == 0.0) | (d == 1.0)) and np.count_nonzero(B) == np.count_nonzero(d)):
         return _leading(A, B, k)  # not a selector: the general QZ
@@ -479,22 +479,23 @@ def rotating_stability(result: RotatingResult, n: int | None = None, k: int = 8,
     n = integer("n", n, 24, 400)
     k = integer("k", k, 4, 3 * n)
     estimate_error = boolean("estimate_error", estimate_error)
+    nc = 0
     if estimate_error:
-        n_check = check_degree(n) if n_check is None else integer("n_check", n_check, 24, 400)
-        if n_check == n:
+        nc = check_degree(n) if n_check is None else integer("n_check", n_check, 24, 400)
+        if nc == n:
             raise ValidationError("n_check", n_check, f"a degree other than n = {n}")
     w, picked, left, err = _spectrum_3d(result, n, k)
     rest = w[left][:k]
     lead_error = float("nan")
     if estimate_error:
-        w2, _, left2, err2 = _spectrum_3d(result, n_check, k, CHECK_ANGLE)
+        w2, _, left2, err2 = _spectrum_3d(result, nc, k, CHECK_ANGLE)
         rest2 = w2[left2]
         if rest.size and rest2.size:
             lead_error = max(abs(float(rest[0].real) - float(rest2[0].real)), err, err2)
     return RotatingStability(eigenvalues=w[:k], symmetry_modes=w[picked], symmetry_error=err, nontrivial=rest,
                              n_unstable=int(np.sum(rest.real > SYMMETRY_TOL)), n=n, L=result.L, h=result.h,
                              omega=result.omega, period=result.period, lead_error=lead_error,
-                             n_check=int(n_check) if estimate_error else 0)
+                             n_check=nc)
 
 
 def degree_3d(L: float) -> int:
