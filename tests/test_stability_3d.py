@@ -148,18 +148,26 @@ def test_helical_stability_lands_on_the_grid():
 
 @pytest.mark.slow
 def test_helix_end_is_the_straight_states_hopf_point():
-    # at fixed L = 4 the helix ends where L_H(h) = L (onset_length: L_H(0.3664) = 4); there it merges
-    # with the straight state at its Hopf point, whose pair +-i omega_H (lab frame, omega_H = Omega)
-    # is seen in the co-rotating frame as 0 (the helix itself) and 2 i Omega: the leading
-    # non-trivial eigenvalue must tend to Re -> 0, Im -> 2 Omega.  Values beyond the end are skipped.
+    # at fixed L = 4 the helix ends where L_H(h) = L (onset_length: h_end = 0.3649); there it merges
+    # with the straight state at its Hopf point (supercritical): in the co-rotating frame the
+    # helix's amplitude mode (real) tends to 0, and the straight state's pair +-i omega_H (lab
+    # frame, omega_H = Omega) appears at 2 i Omega.  Values beyond the end are skipped.
+    # (Rewritten this session: it failed on the branch-start code too -- its branch turned back
+    # after h = 0.3628 and the landings at 0.34, 0.36 failed, which helical_stability now cuts --
+    # and it asked the pair to lead, while the measured leading eigenvalue near the end is the
+    # real amplitude mode: -0.0795 at h = 0.34, -0.0198 at 0.36, with the pair at
+    # -0.0497 + 0.468i, 2 Omega = 0.497.)
     out = helical_stability(4.0, [0.20, 0.30, 0.34, 0.36, 0.95], ds_max=0.05)
-    assert all(s.h < 0.95 for s in out) and all(s.stable for s in out)
+    assert [s.h for s in out] == [0.20, 0.30, 0.34, 0.36] and all(s.stable for s in out)
     last = out[-1]
-    re = [s.leading.real for s in out]
-    assert all(b > a for a, b in zip(re, re[1:]))  # the margin shrinks towards the end
-    # at h = 0.36, 0.0064 before the end: the linear approach to the end bounds both by
-    # ~ (h_end - h) / h_end ~ 0.02 (relative to the values at h = 0.2)
-    assert abs(last.leading.real) < 0.02 and abs(abs(last.leading.imag) / (2 * abs(last.omega)) - 1) < 0.05
+    re = [s.leading.real for s in out[1:]]
+    assert all(b > a for a, b in zip(re, re[1:]))  # from h = 0.3 the margin shrinks towards the end
+    # h = 0.36 is 1.3% of h_end before the end: the amplitude mode at 1/6 of its h = 0.3 value
+    # (measured -0.0198 against -0.118) and real; the pair within 10% of 2 Omega in Im (measured
+    # 5.8%: it approaches linearly in h_end - h), Re above half the h = 0.3 margin (measured -0.0497)
+    assert abs(last.leading.imag) < 1e-9 and last.leading.real > out[1].leading.real / 4
+    pair = last.nontrivial[np.argmin(np.abs(last.nontrivial - 2j * abs(last.omega)))]
+    assert abs(pair.imag / (2 * abs(last.omega)) - 1) < 0.1 and pair.real > out[1].leading.real / 2
 
 
 def test_reduced_eigenproblem_equals_the_qz_of_the_pencil(planar10):

@@ -570,6 +570,14 @@ def helical_stability(L: float, h_values, options=None, *, n: int | None = None,
     if br.status is RotatingStatus.BUDGET:
         raise SolverError(f"helical_stability(L={L}): {br.status.message}", br)
     pts = list(br.points)
+    # keep the part of the branch that advances in h: near the end of the helix a corrector can
+    # land on another solution and the branch turn back (measured at L = 4, h_top = 0.3629: after
+    # h = 0.3628 the points ran back to 0.2235 .. 0.211 and ended STRAIGHT, on the branch-start
+    # code as well), and a landing between points of the two parts refined to max_nodes
+    k = 1
+    while k < len(pts) and pts[k].h > pts[k - 1].h:
+        k += 1
+    pts = pts[:k]
     ph = np.array([p.h for p in pts])
     out = []
     for hv in hs:
