@@ -37,7 +37,6 @@ from wavefamily.filament.rotating import (
     _Mode,
     _result_from,
     SPATIAL as _SPATIAL,
-    _mesh_from_density,
     adapted_mesh,
     solve_tol,
     planar_to_spatial,
@@ -65,14 +64,9 @@ def _mesh(result: RotatingResult, tol: float, L_new: float | None = None, max_no
     """The starting mesh (on x = sigma/L) of a solve from ``result``: rotating.adapted_mesh for a
     planar state (unchanged: the planar callers keep their meshes); for a spatial one the same
     density law, width H (safety tol / r)^(1/3) for the interval with rms residual r, with the
-    factor limited to [1/20, HELIX_COARSEN] instead of [1/20, 2], equidistributed by the same
-    rotating._mesh_from_density."""
-    if result.model != _SPATIAL:
-        return adapted_mesh(result, tol, L_new=L_new, safety=safety, max_nodes=max_nodes)
-    sig = result.sigma
-    r = np.asarray(result._rms, dtype=float)
-    fac = np.clip((safety * tol / np.maximum(r, 1e-300)) ** (1.0 / 3.0), 0.05, HELIX_COARSEN)
-    return _mesh_from_density(sig, 1.0 / (np.diff(sig) * fac), L_new or result.L, max_nodes)
+    factor limited to [1/20, HELIX_COARSEN] instead of [1/20, 2] (adapted_mesh's ``coarsen``)."""
+    return adapted_mesh(result, tol, L_new=L_new, safety=safety, max_nodes=max_nodes,
+                        coarsen=2.0 if result.model != _SPATIAL else HELIX_COARSEN)
 
 
 @dataclass(frozen=True)

@@ -444,7 +444,7 @@ class _Unscaled:
 
 
 def adapted_mesh(result: "RotatingResult", tol: float, L_new: float | None = None,
-                 safety: float = 0.4, max_nodes: int | None = None) -> np.ndarray:
+                 safety: float = 0.4, max_nodes: int | None = None, coarsen: float = 2.0) -> np.ndarray:
     """A mesh on x = sigma/L in [0, 1] sized for ``tol`` from a converged state's residuals.
 
     solve_bvp's rms residual on an interval of width H scales like H^3 (the derivative error of
@@ -454,11 +454,13 @@ def adapted_mesh(result: "RotatingResult", tol: float, L_new: float | None = Non
     instead of refining a uniform mesh 3-5 times, and the mesh is re-made for every solve (it
     never accumulates nodes along a continuation).  ``L_new``: the target length when it
     differs from result.L (the density is kept per unit sigma, so a jump in L is allowed only
-    through :func:`stretched_guess`, which inserts turns)."""
+    through :func:`stretched_guess`, which inserts turns).  ``coarsen``: the largest factor by which
+    an interval may widen in one solve (2; the helix branch allows 10, filament.continuation._mesh,
+    because its correctors over-resolve the free end and a factor 2 ratchets the meshes up)."""
     sig = result.sigma
     H = np.diff(sig)
     r = np.asarray(result._rms, dtype=float)
-    fac = np.clip((safety * tol / np.maximum(r, 1e-300)) ** (1.0 / 3.0), 0.05, 2.0)
+    fac = np.clip((safety * tol / np.maximum(r, 1e-300)) ** (1.0 / 3.0), 0.05, coarsen)
     dens = 1.0 / (H * fac)  # nodes per unit sigma on each old interval
     return _mesh_from_density(sig, dens, L_new or result.L, max_nodes)
 
