@@ -49,7 +49,8 @@ except wf.SolverError as exc:
 # test_package_type_errors_do_not_grow over `mypy -p wavefamily`; re-measured on the merged 0.4.0
 # tree: 186 errors in 43 files, 5 fewer than 0.3.0's 191; chain/cli.py, chain/collective.py and
 # chain/forest.py joined with 3, 1 and 4 Optional-field errors of the forest merge; on the merged
-# 0.5.0 tree: 183 errors in 43 files, wall_multipliers.py down from 4 to 1.)
+# 0.5.0 tree: 183 errors in 43 files, wall_multipliers.py down from 4 to 1.  Re-measured on the merged 0.6.0
+# tree: 180 errors in 42 files, figures/reproduce.py down from 3 to 0.)
 BASELINE = {
     "wavefamily/_validate.py": 5,
     "wavefamily/bvp/guesses.py": 6,
@@ -77,7 +78,6 @@ BASELINE = {
     "wavefamily/figures/r_vs_l.py": 7,
     "wavefamily/figures/rad_curv_vs_h.py": 5,
     "wavefamily/figures/report.py": 3,
-    "wavefamily/figures/reproduce.py": 3,
     "wavefamily/figures/wall_multipliers.py": 1,
     "wavefamily/figures/wall_period_vs_h.py": 3,
     "wavefamily/figures/wave_shapes.py": 1,

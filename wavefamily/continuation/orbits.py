@@ -150,7 +150,7 @@ def orbit_multipliers(system, x, T, options: OrbitOptions, *, vectors: bool = Fa
             drop = int(np.argmax(np.abs(fn @ W)))
         else:
             drop = int(np.argmin(np.abs(mu)))
-        keep = [i for i in range(n) if i != drop]
+        keep = np.array([i for i in range(n) if i != drop], dtype=int)
         mu = mu[keep]
         W = W[:, keep] if W is not None else None
     else:

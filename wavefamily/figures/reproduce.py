@@ -146,7 +146,7 @@ def _write_or_fallback(data, data_dir: Path, name: str, record: dict, stream) ->
         return alt
 
 
-def _run_isolated(module_name: str, level: str, out_dir: str, force: bool, run_id: str, quiet: bool) -> dict:
+def _run_isolated(module_name: str, level: str, out_dir: str | Path, force: bool, run_id: str, quiet: bool) -> dict:
     """:func:`run_one` with its failure caught and logged (top level, so a process pool can run it)."""
     out_dir = Path(out_dir)
     name = short_name(module_name)
