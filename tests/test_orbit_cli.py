@@ -18,8 +18,8 @@ C = 20.0
 f_k = 2.0
 nu = 1.0
 [effects]
-dimension = 2
-[initial]
+dimension = {dimension}
+{effects}[initial]
 kind = "straight"
 amplitude = 0.01
 seed = 0
@@ -33,9 +33,9 @@ steady = {{ rtol = 0.0001 }}
 """
 
 
-def _scene(tmp_path, name, links, t_max=200.0):
+def _scene(tmp_path, name, links, t_max=200.0, dimension=2, effects=""):
     p = tmp_path / f"{name}.toml"
-    p.write_text(SCENE.format(name=name, links=links, t_max=t_max))
+    p.write_text(SCENE.format(name=name, links=links, t_max=t_max, dimension=dimension, effects=effects))
     return p
 
 
@@ -89,7 +89,7 @@ def test_orbit_equilibrium_and_usage_errors(tmp_path, capsys):
         assert what in capsys.readouterr().err, argv
     assert main(["orbit", str(tmp_path / "nope.toml")]) == 2
     forest = tmp_path / "forest.toml"
-    forest.write_text(SCENE.format(name="f", links=8, t_max=1.0) + "[forest]\nkind = \"lattice\"\n")
+    forest.write_text(SCENE.format(name="f", links=8, t_max=1.0, dimension=2, effects="") + "[forest]\nkind = \"lattice\"\n")
     assert main(["orbit", str(forest)]) == 2
     assert "forest" in capsys.readouterr().err
 
@@ -109,8 +109,8 @@ def test_orbit_refine_meets_the_trivial_multiplier_contract(tmp_path, capsys):
     # ~15 CPU s.  A 16-link wall scene: no symmetry pins the time-translation multiplier, which the
     # discrete SBDF2 map has at 1 only to O(dt^2) (1.6e-6 at the scene's dt = 0.02, measured).
     # --refine halves the step until it is 1 to the default 1e-6.
-    scene = tmp_path / "wall16.toml"
-    scene.write_text(WALL16)
+    scene = _scene(tmp_path, "wall16", 16, t_max=300.0, dimension=3,
+                   effects="flow = { h = 0.4 }\nwall = { strength = 1.0, width = 1.0 }\n")
     assert main(["orbit", str(scene), "--refine", "3", "-q"]) == 0
     s = json.loads((tmp_path / "wall16.orbit.json").read_text())
     shots = s["refinements"]
@@ -123,27 +123,3 @@ def test_orbit_refine_meets_the_trivial_multiplier_contract(tmp_path, capsys):
         assert abs(shots[2]["P"] - shots[1]["P"]) < abs(shots[1]["P"] - shots[0]["P"])
     assert s["P"] == shots[-1]["P"]
 
-
-WALL16 = """name = "wall16"
-[filament]
-links = 16
-b = 1.0
-C = 20.0
-f_k = 2.0
-nu = 1.0
-[effects]
-dimension = 3
-flow = { h = 0.4 }
-wall = { strength = 1.0, width = 1.0 }
-[initial]
-kind = "straight"
-amplitude = 0.01
-seed = 0
-[run]
-integrator = "sbdf2"
-dt = 0.02
-t_max = 300.0
-sample_dt = 0.1
-window = 30.0
-steady = { rtol = 0.0001 }
-"""

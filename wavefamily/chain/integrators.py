@@ -32,6 +32,22 @@ __all__ = ["RK4", "IMEXEuler", "SBDF2", "AdaptiveSBDF2", "INTEGRATORS", "StepToo
            "sbdf2_coefficients", "lagrange_weights"]
 
 
+def _compiled(model, kernel, make):
+    """The compiled step an integrator asked for: ``(handle, kernel, note)``, where ``make(accel)``
+    builds the handle (:class:`wavefamily.chain.accel.CRK4` or ``CStep``) and ``kernel`` is "c" or
+    "numpy"; ``note`` says why the numpy path runs where "c" was requested (a term the compiled
+    step does not know, or the build / load failure)."""
+    from wavefamily.chain import accel
+
+    if accel.requested(kernel) != "c":
+        return None, "numpy", ""
+    if not model._fast_ok:
+        return None, "numpy", "the model has terms the compiled step does not know"
+    try:
+        return make(accel), "c", ""
+    except OSError as exc:
+        return None, "numpy", str(exc)
+
 class StepTooLarge(ValueError):
     """dt exceeds an explicit scheme's linear stability limit."""
 
@@ -139,20 +155,7 @@ class RK4(_Base):
                 f"dt = {self.dt:g} exceeds the RK4 stability limit {limit:.4g} "
                 f"(= 2.785 / max eig(W^-1 K) = {limit * model.C / (model.nu * model.b**4):.4g} nu b^4 / C "
                 f"for N = {model.N}); use dt <= {limit:.4g} or an implicit integrator (sbdf2)")
-        from wavefamily.chain import accel
-
-        self._crun = None
-        self.kernel = "numpy"
-        self.kernel_note = ""
-        if accel.requested(kernel) == "c":
-            if not model._fast_ok:
-                self.kernel_note = "the model has terms the compiled step does not know"
-            else:
-                try:
-                    self._crun = accel.CRK4(self)
-                    self.kernel = "c"
-                except OSError as exc:
-                    self.kernel_note = str(exc)
+        self._crun, self.kernel, self.kernel_note = _compiled(model, kernel, lambda accel: accel.CRK4(self))
 
     def start(self, r0: np.ndarray) -> dict:
         return {"r": np.array(r0, dtype=float)}
@@ -241,20 +244,7 @@ class SBDF2(_Base):
         w = model.w[:, None]
         self._w4, self._w1, self._two_dt, self._c = 4.0 * w, w.copy(), 2.0 * self.dt, 2.0 * self.dt / 3.0
         self._flow = (2.0 * self.dt * model._v_s) * model.w if model._v_s != 0.0 else None
-        from wavefamily.chain import accel
-
-        self._cstep = None
-        self.kernel = "numpy"
-        self.kernel_note = ""
-        if accel.requested(kernel) == "c":
-            if not model._fast_ok:
-                self.kernel_note = "the model has terms the compiled step does not know"
-            else:
-                try:
-                    self._cstep = accel.CStep(self)
-                    self.kernel = "c"
-                except OSError as exc:
-                    self.kernel_note = str(exc)
+        self._cstep, self.kernel, self.kernel_note = _compiled(model, kernel, lambda accel: accel.CStep(self))
 
     def start(self, r0: np.ndarray, lam: np.ndarray | None = None) -> dict:
         """Initial state (the first step will be IMEX Euler); ``lam`` as in IMEXEuler.start."""
