@@ -96,8 +96,10 @@ def test_orbit_equilibrium_and_usage_errors(tmp_path, capsys):
 
 def test_orbit_budget_covers_the_transient(tmp_path, capsys):
     # a budget far below the transient's cost: the call returns (exit 1, the transient's budget
-    # status named) instead of running the scene to t_max first
-    scene = _scene(tmp_path, "spiral", 16)
+    # status named) instead of running the scene to t_max first.  The transient cannot end early:
+    # t_max = 1e5 is 5e6 steps (seconds on any machine) and a steady rtol of 1e-12 is never met
+    scene = _scene(tmp_path, "spiral", 16, t_max=1e5)
+    scene.write_text(scene.read_text().replace("rtol = 0.0001", "rtol = 1e-12"))
     assert main(["orbit", str(scene), "--max-seconds", "0.2"]) == 1
     # the transient itself stopped on the budget (before, it ran to t_max and only the shooting
     # after it was budgeted)
