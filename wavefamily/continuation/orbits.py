@@ -27,17 +27,17 @@ fold, up to 1e-3) -- so that status would call resolved orbits unresolved.
 
 Test functions, for each class c of non-trivial multipliers:
 
-* ``mu_plus`` (a real multiplier through +1): g = (-1)^(N_+) * min |mu - 1| over the non-trivial
-  multipliers that are real positive or complex, N_+ = number of real multipliers > 1.  It is
-  continuous when a complex pair meets the real axis and splits into two real ones (N_+ is unchanged
+* ``mu_plus`` (a real multiplier through +1): g = (-1)^(N+) * min |mu - 1| over the non-trivial
+  multipliers that are real positive or complex, N+ = number of real multipliers > 1.  It is
+  continuous when a complex pair meets the real axis and splits into two real ones (N+ is unchanged
   there, or changes by 2 if they meet outside the unit circle) and changes sign exactly when a real
   multiplier crosses +1.  (The former g = (-1)^N min |log |mu|| over the real positive multipliers
   alone is nan while that class is empty, so a pair that became real between two points with one of
   them already outside -- the 64-link wall branch near h = 0.03 -- gave no sign change; see
   :func:`test_values`.)
-* ``mu_minus`` (through -1): the same with |mu + 1|, real negative or complex, N_- real < -1;
-* ``mu_complex`` (a pair through the unit circle): g = (-1)^(N_c) * min_{mu complex} |log |mu||,
-  N_c = number of complex multipliers outside (nan while no complex multiplier exists).
+* ``mu_minus`` (through -1): the same with |mu + 1|, real negative or complex, N- real < -1;
+* ``mu_complex`` (a pair through the unit circle): g = (-1)^(Nc) * min_{mu complex} |log |mu||,
+  Nc = number of complex multipliers outside (nan while no complex multiplier exists).
 
 Labels:
 ``mu_plus`` -> ``"branch_point"`` (a real multiplier through +1 without a turning point; at a

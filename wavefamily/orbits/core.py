@@ -712,11 +712,12 @@ def refine_orbit(family_of_steps, lam, orbit: PeriodicOrbit, *, options: OrbitOp
 
     Without a symmetry that pins it, the time-translation multiplier of a discrete flow map of M
     steps is 1 only to the integrator's order (docs/orbits.md), so refining M is how the status's
-    contract |mu_trivial - 1| <= 1e-6 is met.
+    contract ``|mu_trivial - 1| <= 1e-6`` is met.
 
-    family_of_steps : callable (lam, steps) -> FlowSystem (e.g. ``lambda h, M: chain_family(scene,
-        steps=M)(h)``); a system with ``start_vector(state, dt)`` is started from the orbit's
-        physical state, any other from its vector.
+    family_of_steps : callable (lam, steps) -> FlowSystem
+        E.g. ``lambda h, M: chain_family(scene, steps=M)(h)``; a system with
+        ``start_vector(state, dt)`` is started from the orbit's physical state, any other from its
+        vector.
     shots : list, optional
         Every re-shot orbit is appended (the caller's record of the refinement).
     """
