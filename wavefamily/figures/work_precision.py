@@ -349,6 +349,9 @@ def compute(p: dict, ctx) -> FigureData:
             table["section"].append(title)
         md.append("")
     chain = sections["bead chain"]
+    # the verdict's ratio is against the numpy RK4 (the comparison every earlier run made); the ratio
+    # against the RK4 of the same kind of step (compiled against compiled under reproduce) is reported
+    # beside it: at N = 16 it is ~17-33x, near the 30x bound, and moves with the machine's load
     best = [r for r in chain if r["error"] <= 5e-3 and "speedup" in r and r["speedup"] > 0
             and not r["setting"].startswith("rk4 dt 0.001")  # the reference itself
             and "continuum" not in r["setting"] and "simulate_to_accuracy" not in r["setting"]]  # fixed steps
