@@ -55,14 +55,13 @@ def _start_state(path: Path) -> np.ndarray:
     """The bead positions stored in ``path`` (``final_state`` or ``state``), shape (N, d)."""
     try:
         with np.load(path, allow_pickle=False) as z:
-            for key in ("final_state", "state"):
-                if key in z.files:
-                    return np.array(z[key], dtype=float)
-            raise ValueError(f"--start {path}: holds neither final_state nor state (keys: {sorted(z.files)})")
+            arrays = {key: np.array(z[key], dtype=float) for key in ("final_state", "state") if key in z.files}
+            keys = sorted(z.files)
     except (OSError, EOFError, ValueError) as exc:
-        if isinstance(exc, ValueError) and str(exc).startswith("--start"):
-            raise
         raise ValueError(f"--start {path}: not a readable .npz ({exc})") from exc
+    if not arrays:
+        raise ValueError(f"--start {path}: holds neither final_state nor state (keys: {keys})")
+    return arrays["final_state"] if "final_state" in arrays else arrays["state"]
 
 
 def run(args) -> int:
