@@ -23,13 +23,29 @@ def _run(model, cls, dt, r0, T):
     return s["r"], integ
 
 
-@pytest.mark.parametrize("cls", [RK4, SBDF2, IMEXEuler])
-def test_observed_order_matches_the_declared_order(cls):
+@pytest.fixture(scope="module")
+def order_problem():
     # 8 links of b = 2 (dt_max(RK4) = 0.15) with flow, from a bent planar start, to T = 2;
-    # reference: RK4 at dt = 1.25e-4 (its error ~1e-15, far below the errors measured here)
+    # reference: RK4 at dt = 1.25e-4 (its error ~1e-15, far below the errors measured here),
+    # computed once for the three integrators, by the compiled RK4 where it builds (the numpy
+    # step's trajectory to the bit, tests/test_chain_accel.py; 16000 numpy steps cost ~10 s)
     model = build_model(links=8, b=2.0, C=20.0, f_k=2.0, nu=1.0, dimension=2, v_s=0.5)
     r0 = _bent_start(8, 2.0)
-    ref, _ = _run(model, RK4, 1.25e-4, r0, 2.0)
+    integ = RK4(model, 1.25e-4, kernel="c")
+    if integ.can_run(integ.start(r0)):
+        rows = np.arange(len(r0))
+        out = np.empty((1, len(r0), 2))
+        _, done, _ = integ.run_samples(integ.start(r0), 1, 16000, rows, out)
+        assert done == 1
+        ref = out[0]
+    else:
+        ref, _ = _run(model, RK4, 1.25e-4, r0, 2.0)
+    return model, r0, ref
+
+
+@pytest.mark.parametrize("cls", [RK4, SBDF2, IMEXEuler])
+def test_observed_order_matches_the_declared_order(cls, order_problem):
+    model, r0, ref = order_problem
     dts = np.array([0.04, 0.02, 0.01])
     errs = np.array([np.abs(_run(model, cls, dt, r0, 2.0)[0] - ref).max() for dt in dts])
     slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]

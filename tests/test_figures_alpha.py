@@ -43,22 +43,17 @@ def test_alpha_vs_e_bvp_overlay(ctx, tmp_path):
     assert data.meta["bvp_max_relative_deviation"] < 1e-5 and data.tables["bvp"]["alpha"].size >= 10
 
 
-def test_alpha_vs_e_plot_accepts_bvp_table(ctx, tmp_path):
-    p = dict(alpha_vs_e.params("quick"), n_per_branch=40, n_mp_check=3, bvp_level=None)
-    data = alpha_vs_e.compute(p, ctx)
-    tables = dict(data.tables, bvp={"energy_ratio": np.array([-0.5, 2.0]), "alpha": np.array([-0.74, 0.135])})
-    stem = tmp_path / "with_bvp"
-    alpha_vs_e.plot(fw.FigureData(tables=tables, meta=data.meta), stem)
-    assert stem.with_suffix(".png").exists()
-
-
-def test_alpha_vs_e_round_trips_through_csv(ctx, tmp_path):
+def test_alpha_vs_e_round_trips_through_csv_and_plots_with_a_bvp_table(ctx, tmp_path):
+    # plot() works from the stored data alone, with the optional BVP table beside it (one plot for both)
     p = dict(alpha_vs_e.params("quick"), n_per_branch=40, n_mp_check=3, bvp_level=None)
     data = alpha_vs_e.compute(p, ctx)
     fw.write_data(data, tmp_path, "alpha_vs_e", {"key": "k"})
     back, _ = fw.read_data(tmp_path, "alpha_vs_e")
     np.testing.assert_array_equal(back.tables["closed_form"]["alpha"], data.tables["closed_form"]["alpha"])
-    alpha_vs_e.plot(back, tmp_path / "again")  # plot() works from the cached data alone
+    tables = dict(back.tables, bvp={"energy_ratio": np.array([-0.5, 2.0]), "alpha": np.array([-0.74, 0.135])})
+    stem = tmp_path / "again"
+    alpha_vs_e.plot(fw.FigureData(tables=tables, meta=back.meta), stem)
+    assert stem.with_suffix(".png").stat().st_size > 10_000
 
 
 def test_prolate_compute_and_plot(ctx, tmp_path):

@@ -45,11 +45,9 @@ def test_r_vs_l_figure_and_chain_overlay(tmp_path):
     comps = {c.statement[:20]: c for c in d.comparisons}
     assert all(c.agrees in (True, None) for c in d.comparisons), [c for c in d.comparisons if c.agrees is False]
     assert len(comps) >= 8
-    # plot() accepts the optional chain table the lead will add
-    chain = {"L": np.array([10.0, 20.0]), "Rc_mid": np.array([2.5, 2.7]), "period": np.array([17.0, 17.1])}
-    d2 = fw.FigureData(tables={**d.tables, "chain": chain}, meta=d.meta, comparisons=d.comparisons)
-    r_vs_l.plot(d2, tmp_path / "with_chain")
-    assert (tmp_path / "with_chain.png").exists()
+    # the chain overlay is part of the data that _run plotted: one straight (inf) and one moving length
+    chain = d.tables["chain"]
+    assert np.isinf(chain["period"][0]) and np.isfinite(chain["period"][1])
 
 
 def test_helical_branch_figure_small(tmp_path):

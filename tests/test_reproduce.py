@@ -18,7 +18,7 @@ from wavefamily.figures import FIGURES, short_name
 ROOT = Path(__file__).resolve().parents[1]
 
 
-CHEAP = ["prolate", "wave_shapes"]  # a paper figure and an addition, about 2 s of computing each
+CHEAP = ["prolate", "onset"]  # a paper figure and an addition, under 1 s of computing each
 
 
 @pytest.fixture(scope="module")

@@ -57,10 +57,12 @@ def test_wrong_small_G_term_fails():
     assert not symbolic.verify("wrong leading", quad - (G / 2 + sp.Rational(9, 128) * G**3)).passed
 
 
-def test_cli_prints_pass_and_exits_zero(capsys):
-    # in-process (the subprocess route is covered by tests/test_cli.py); the slow derivations are
-    # cached, so this reuses the fixture's work
+def test_cli_prints_pass_and_exits_zero(capsys, identities, monkeypatch):
+    # in-process (the subprocess route is covered by tests/test_cli.py); the identities are the
+    # fixture's (test_every_identity_passes checks them), so this checks what run() prints and returns
     import argparse
+
+    monkeypatch.setattr(symbolic, "check_identities", lambda: identities)
 
     parser = argparse.ArgumentParser()
     symbolic.add_arguments(parser)
