@@ -95,3 +95,38 @@ def test_wall_multipliers_rows_at_two_chain_sizes(monkeypatch, tmp_path):
     rows = [c for c in data.comparisons if c.statement.endswith("128 links against 64 links")]
     assert len(rows) == 2 and rows[0].ours == pytest.approx(1e-4, abs=1e-15)
     assert rows[0].uncertainty == pytest.approx(2e-5 + 2e-6, rel=1e-12)
+
+
+def test_wall_multipliers_hysteresis_uses_the_whole_flat_branch(monkeypatch, tmp_path):
+    """Issue 10 (a): the hysteresis row reads the flat branch with its part traced below the start
+    (``flat_down``), each branch only up to where it leaves its family (a "jump" transition, a removed
+    point): synthetic numbers, so the expected interval follows by hand from the rule."""
+    from wavefamily.orbits import wall
+
+    def study(N):
+        s = _summary(0.3832, 0.41)
+        mk = s["branches"]["flat"]["points"][0]
+        pt = lambda h, st: {**mk, "h": h, "stability": "stable" if st else "unstable"}  # noqa: E731
+        # flat_down from 0.37 down: stable to 0.20, a jump at 0.15 onto another orbit, then an unstable
+        # point and a stable one (0.12) that must not count as the flat family's
+        s["branches"]["flat_down"] = {"status": "done", "message": "", "points": [pt(h, st) for h, st in (
+            (0.37, 1), (0.30, 1), (0.20, 1), (0.14, 0), (0.12, 1))], "end": None,
+            "transitions": [{"kind": "jump", "h": 0.15, "error": 1e-3, "bracket": [0.14, 0.16], "multiplier": [1, 0],
+                             "P": 20.0, "located": False, "method": "jump", "branch": "flat_down"}]}
+        # the out-of-plane branch down to 0.25, a point removed at 0.23 (another orbit), a stable 0.22 after it
+        s["branches"]["down"]["points"] = [pt(h, 1) for h in (0.40, 0.36, 0.25, 0.22)]
+        s["branches"]["down"]["removed_points"] = [{"index": 3, "point": pt(0.23, 0), "why": "another orbit"}]
+        return s
+    monkeypatch.setattr(wall, "load_study", lambda N, folder=None: study(N) if N == 64 else None)
+    s = study(64)
+    fam = wm.family_points(s, "flat")
+    # flat's 0.35, 0.36, 0.37 and flat_down's 0.37 (traced twice: kept once), 0.30, 0.20; not 0.14, 0.12
+    assert [q["h"] for q in fam] == [0.20, 0.30, 0.35, 0.36, 0.37]
+    assert [q["h"] for q in wm.family_points(s, "down")] == [0.25, 0.36, 0.40]
+    data = wm.compute(wm.params("quick"), Context("t", tmp_path, stream=None, fingerprint="t"))
+    # both stable from the out-of-plane branch's lowest stable point of its family (0.25; the flat one
+    # reaches 0.20) to the flat branch's located fold
+    assert data.meta["hysteresis"]["64"] == (0.25, 0.3832)
+    assert data.meta["stable_ranges"]["64"] == {"flat": (0.20, 0.37), "out_of_plane": (0.25, 0.405)}
+    row = [c for c in data.comparisons if c.statement.startswith("hysteresis")][0]
+    assert row.ours.startswith("[0.25, 0.3832]") and "out-of-plane branch" in row.ours

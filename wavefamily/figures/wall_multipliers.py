@@ -87,6 +87,46 @@ def studies(p: dict, ctx) -> dict:
     return out
 
 
+#: branches traced as parts of another (their points belong to that branch's family): the flat branch
+#: below its start (scripts/wall_flat_down.py, from the flat control orbit at 0.38) is the flat branch
+PART_OF = {"flat_down": "flat", "flat_down_unstable": "flat_unstable"}
+
+
+def family_points(summary: dict, branch: str) -> list:
+    """The points of ``branch`` and of every branch traced as a part of it (:data:`PART_OF`), sorted by h,
+    a point traced twice (|dh| <= 1e-9) kept once; per part only the points before the part leaves its
+    family: before its first "jump" transition (the corrector passed onto another orbit,
+    :func:`wavefamily.orbits.wall.jump_ratio`) and before the first of its ``removed_points`` (a point found
+    to be another orbit, e.g. the planar orbit of the wall plane, scripts/wall_low_h.py), in branch order:
+    beyond either the points' family is not established."""
+    out = []
+    for name in (branch,) + tuple(k for k, v in PART_OF.items() if v == branch):
+        b = summary["branches"].get(name)
+        if not b:
+            continue
+        pts = list(b.get("points", []))
+        if len(pts) >= 2:
+            d = 1.0 if pts[-1]["h"] >= pts[0]["h"] else -1.0
+            cuts = [t["h"] for t in b.get("transitions", []) if t["kind"] == "jump"]
+            cuts += [q.get("point", q)["h"] for q in b.get("removed_points", [])]  # {"index", "point", "why"}
+            if cuts:
+                cut = min(cuts, key=lambda c: d * c)  # the first in branch order
+                pts = [q for q in pts if d * (q["h"] - cut) < 0]
+        out.extend(pts)
+    out.sort(key=lambda q: q["h"])
+    kept = []
+    for q in out:
+        if not kept or abs(q["h"] - kept[-1]["h"]) > 1e-9:
+            kept.append(q)
+    return kept
+
+
+def stable_range(points) -> tuple | None:
+    """(min h, max h) of the stable points, or None."""
+    hs = [q["h"] for q in points if q["stability"] == "stable"]
+    return (min(hs), max(hs)) if hs else None
+
+
 def located(summary: dict, branch: str):
     """The transition ending (or destabilising) ``branch``: its first located transition where the
     branch leaves stability, or its end; None if the branch has neither."""
@@ -114,7 +154,7 @@ def compute(p: dict, ctx) -> FigureData:
     trs: dict[str, list] = {k: [] for k in ("links", "branch", "kind", "h", "error", "P")}
     num = {"links": sorted(st)}
     comps = []
-    hyst, bounded = {}, {}
+    hyst, bounded, ends = {}, {}, {}
     for N, s in sorted(st.items()):
         for name, b in s["branches"].items():
             for q in b["points"]:
@@ -131,11 +171,13 @@ def compute(p: dict, ctx) -> FigureData:
         for key, target, branch, label in TRANSITIONS:
             t = located(s, branch)
             num[f"{key}_{N}"] = None if t is None else [float(t["h"]), total_error(t)]
-        # the hysteresis: where both the flat and the out-of-plane orbit are stable
-        flat = [q["h"] for q in s["branches"].get("flat", {}).get("points", []) if q["stability"] == "stable"]
-        oop = [q["h"] for nm in ("up", "down") for q in s["branches"].get(nm, {}).get("points", [])
-               if q["stability"] == "stable"]
-        hy = (max(min(flat), min(oop)), min(max(flat), max(oop))) if flat and oop else None
+        # the hysteresis: where both the flat and the out-of-plane orbit are stable; the whole flat branch
+        # (flat with flat_down, family_points) and the out-of-plane one (up with down), each up to where
+        # its family is established
+        fr = stable_range(family_points(s, "flat"))
+        orr = stable_range(family_points(s, "up") + family_points(s, "down"))
+        hy = (max(fr[0], orr[0]), min(fr[1], orr[1])) if fr and orr else None
+        ends[N] = {"flat": fr, "out_of_plane": orr}
         # bounded by the located ends where the study has them: the out-of-plane branch's lower end
         # (the 'down' branch's transition) and the flat branch's upper end
         lo_t, hi_t = located(s, "down"), located(s, "flat")
@@ -173,15 +215,22 @@ def compute(p: dict, ctx) -> FigureData:
                     method="the located h within the bracket (SWEEP_BRACKETS: provenance in the module)",
                     agrees=v[f"{key}_{N}_in_sweep"]))
         hy = hyst[N]
+        fr, orr = ends[N]["flat"], ends[N]["out_of_plane"]
+        whose = ("" if hy is None or fr is None or orr is None else
+                 " of the " + ("flat" if fr[0] >= orr[0] else "out-of-plane") + " branch")
         comps.append(Comparison(
             statement=f"hysteresis: h where a flat and an out-of-plane orbit are both stable, {N} links "
                       "(the paper does not say)", paper="not stated",
             ours="none among the computed points" if hy is None else (f"[{hy[0]:.6g}, {hy[1]:.6g}] (" + (
                 "computed points" if N not in bounded else
-                "lower end: " + ("located" if bounded[N][0] else "last stable point") + ", upper end: "
+                "lower end: " + ("located" if bounded[N][0] else f"last stable point{whose}") + ", upper end: "
                 + ("located" if bounded[N][1] else "last stable point")) + ")"),
-            uncertainty=None, method="stable points of the branches, bounded by the located transitions where found "
-                                     "(the out-of-plane branch's lower end, the flat branch's upper end)",
+            uncertainty=None, method="stable points of the whole branches (flat: 'flat' with 'flat_down' below its "
+                                     "start; out of plane: 'up' with 'down'; each up to a jump onto another orbit), "
+                                     "bounded by the located transitions where found (the out-of-plane branch's "
+                                     "lower end, the flat branch's upper end); stable ranges: flat "
+                                     + ("none" if fr is None else f"[{fr[0]:.6g}, {fr[1]:.6g}]") + ", out of plane "
+                                     + ("none" if orr is None else f"[{orr[0]:.6g}, {orr[1]:.6g}]"),
             agrees=None))
         fd = s["branches"].get("flat_down")
         if fd and fd.get("points"):  # the flat branch traced below its start (scripts/wall_flat_down.py)
@@ -215,6 +264,7 @@ def compute(p: dict, ctx) -> FigureData:
                                                   "transitions": b["transitions"]}
                                               for n, b in s["branches"].items()}} for N, s in st.items()},
             "hysteresis": {str(N): hy for N, hy in hyst.items()},
+            "stable_ranges": {str(N): e for N, e in ends.items()},
             "verdict_numbers": num}
     tables = {"multipliers": {k: np.array(v, dtype=float) for k, v in mul.items()},
               "points": {k: np.array(v, dtype=float) for k, v in pts.items()},
@@ -227,13 +277,15 @@ def plot(data: FigureData, stem) -> None:
 
     m = data.tables["multipliers"]
     names = {v: k for k, v in BRANCH_IDS.items()}
-    present = sorted({(int(N), int(b)) for N, b in zip(m["links"], m["branch"])}) if m["h"].size else []
+    panel = {BRANCH_IDS[k]: BRANCH_IDS[v] for k, v in PART_OF.items()}  # a part of a branch in its panel
+    fam = np.array([panel.get(int(b), int(b)) for b in m["branch"]], dtype=float)
+    present = sorted({(int(N), int(b)) for N, b in zip(m["links"], fam)}) if m["h"].size else []
     n = max(1, len(present))
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.4), squeeze=False)
     th = np.linspace(0, 2 * np.pi, 400)
     for ax, (N, b) in zip(axes[0], present or [(0, 0)]):
         ax.plot(np.cos(th), np.sin(th), color="k", lw=0.8)
-        sel = (m["links"] == N) & (m["branch"] == b)
+        sel = (m["links"] == N) & (fam == b)
         if sel.any():
             sc = ax.scatter(m["re"][sel], m["im"][sel], c=m["h"][sel], cmap="viridis", s=14)
             fig.colorbar(sc, ax=ax, fraction=0.046, pad=0.04, label="h")

@@ -168,7 +168,7 @@ def compute(p: dict, ctx) -> FigureData:
 def plot(data: FigureData, stem) -> None:
     import matplotlib.pyplot as plt
 
-    from wavefamily.figures.wall_multipliers import BRANCH_IDS, KIND_IDS
+    from wavefamily.figures.wall_multipliers import BRANCH_IDS, KIND_IDS, PART_OF
 
     t = data.tables["points"]
     fig, (a, b) = plt.subplots(2, 1, figsize=(6.5, 7), sharex=True)
@@ -189,7 +189,7 @@ def plot(data: FigureData, stem) -> None:
                 ls = "-" if st[i] and st[i + 1] else "--"
                 a.plot(h[i:i + 2], P[i:i + 2], ls, color=colours[names[bid]], lw=lw)
                 b.plot(h[i:i + 2], fl[i:i + 2], ls, color=colours[names[bid]], lw=lw * 0.7)
-            if not names[bid].endswith("_unstable"):
+            if not names[bid].endswith("_unstable") and names[bid] not in PART_OF:  # a part: its branch's label
                 a.plot([], [], "-", color=colours[names[bid]], lw=lw,
                        label=f"orbits, {N} links: {names[bid]} (dashed: unstable)")
         bf = data.tables["bifurcations"]
