@@ -26,7 +26,8 @@ BRANCH_IDS = {"flat": 0, "up": 1, "down": 2, "up_unstable": 3, "flat_unstable": 
               "down_unstable": 5,  # *_unstable: beyond a fold
               "planar_wall": 6,  # the orbit in the wall plane x = 0 (scripts/wall_low_h.py)
               "down_scan": 7,  # the down branch near h = 0.03 by natural steps (scripts/wall_low_h.py)
-              "flat_down": 8, "flat_down_unstable": 9}  # the flat branch below 0.38 (scripts/wall_flat_down.py)
+              "flat_down": 8, "flat_down_unstable": 9,  # the flat branch below 0.38 (scripts/wall_flat_down.py)
+              "low_h_down": 10, "low_h_flat": 11}  # both below h ~ 0.06 (scripts/wall_low_h_families.py)
 KIND_IDS = {"fold": 0, "branch_point": 1, "period_doubling": 2, "torus": 3, "none": 4,
             "jump": 5}  # jump: a discontinuity of a test function (wall.jump_ratio), not a bifurcation
 H_TOL = 0.01  # "h ~ 0.385": the paper's h read as +- 0.01 (as in Fig. WallPeriodVSh), on top of our error
@@ -89,7 +90,7 @@ def studies(p: dict, ctx) -> dict:
 
 #: branches traced as parts of another (their points belong to that branch's family): the flat branch
 #: below its start (scripts/wall_flat_down.py, from the flat control orbit at 0.38) is the flat branch
-PART_OF = {"flat_down": "flat", "flat_down_unstable": "flat_unstable"}
+PART_OF = {"flat_down": "flat", "flat_down_unstable": "flat_unstable", "low_h_flat": "flat", "low_h_down": "down"}
 
 
 def family_points(summary: dict, branch: str) -> list:
@@ -137,6 +138,29 @@ def located(summary: dict, branch: str):
         if t["kind"] not in ("none", "jump") and math.isfinite(t["h"]):
             return t
     return None
+
+
+def reverification_note(r: dict, prov: dict | None) -> str:
+    """The sentence of the REPORT row for a study's ``reverification`` (scripts/wall_reverify.py): what it
+    computed, under which fingerprint, and whether that is the current source's."""
+    s = r["summary"]
+    cur = prov.get("current_fingerprint") if prov else None
+    fmt = lambda x: "-" if x is None else f"{x:.2g}"  # noqa: E731
+    return (f"re-verified by scripts/wall_reverify.py at {r['created'][:10]} under solver fingerprint "
+            f"{r['fingerprint']}" + (" (the current source)" if r["fingerprint"] == cur else
+                                     f" (not the current {cur}: rerun it)")
+            + f": {s['reproduced']} of {s['points']} sampled points re-shot to their stated error, max |dP'|/P' "
+            f"{fmt(s['max_dP_rel'])}, max |d mu| {fmt(s['max_dmu'])}, max |dx|/|x| {fmt(s['max_dx_rel'])} over "
+            f"{s['states_compared']} stored states (each a fixed point of the current flow map to residual <= "
+            f"{fmt(s.get('max_residual_own_state'))}), refinement to 2 M tried at {len(s['refined'])} (trivial "
+            f"multiplier brought to <= 1e-6 at {sum(1 for q in s['refined'] if q[5] == 'converged')})"
+            + (f"; P' moved beyond its error at " + ", ".join(f"{b}[{i}] h = {h:.6g}" for b, i, h, _ in s["moved_P"])
+               if s.get("moved_P") else "")
+            + (f"; P' and state within their error but the multipliers moved beyond 5e-3 at "
+               + ", ".join(f"{b}[{i}] h = {h:.6g} ({d:.2g})" for b, i, h, d in s["moved_mu"])
+               + " (the earlier source's deflated Arnoldi)" if s.get("moved_mu") else "")
+            + (f"; {len(s['other_orbit'])} walked points reached no stored orbit" if s.get("other_orbit") else "")
+            + "; the current values stored, the earlier ones under 'previous'")
 
 
 def total_error(t: dict) -> float:
@@ -253,12 +277,17 @@ def compute(p: dict, ctx) -> FigureData:
                 method=f"h_f(128) - h_f(64) = {b[0]:.7f} - {a[0]:.7f}, errors added", agrees=None))
     prov = {str(N): s.get("provenance") for N, s in st.items()}
     stale = [N for N, pr in prov.items() if pr is not None and not pr["current"]]
+    rever = {str(N): s["reverification"] for N, s in st.items() if s.get("reverification")}
     meta = {"level_note": ((f"the committed studies at {', '.join(map(str, sorted(st)))} links (no orbit computed "
                             "in this run; made by scripts/wall_bifurcations.py)"
                             + (f"; computed by an earlier solver source at {', '.join(stale)} links "
-                               "(fingerprints in meta['provenance']): rerun the script to recompute" if stale else ""))
+                               "(fingerprints in meta['provenance'])" if stale else "")
+                            + "".join(f"; {N} links " + reverification_note(r, prov.get(N)) for N, r in rever.items())
+                            + ("; rerun scripts/wall_reverify.py (or the study) to recompute"
+                               if any(N not in rever for N in stale) else ""))
                            if p["source"] == "committed" else "the study computed at 64 and 128 links"),
             "provenance": prov,
+            "reverification": {N: r["summary"] for N, r in rever.items()},
             "studies": {str(N): {"end_drag": s["end_drag"], "dt": s["dt"], "dh": s["dh"],
                                  "branches": {n: {"status": b["status"], "message": b["message"],
                                                   "transitions": b["transitions"]}
