@@ -241,7 +241,8 @@ def compute(p: dict, ctx) -> FigureData:
         hy = hyst[N]
         fr, orr = ends[N]["flat"], ends[N]["out_of_plane"]
         whose = ("" if hy is None or fr is None or orr is None else
-                 " of the " + ("flat" if fr[0] >= orr[0] else "out-of-plane") + " branch")
+                 " of both branches" if fr[0] == orr[0] else
+                 " of the " + ("flat" if fr[0] > orr[0] else "out-of-plane") + " branch")
         comps.append(Comparison(
             statement=f"hysteresis: h where a flat and an out-of-plane orbit are both stable, {N} links "
                       "(the paper does not say)", paper="not stated",
