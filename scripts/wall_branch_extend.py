@@ -39,6 +39,11 @@ def main(argv=None):
     ap.add_argument("--out", default="wall_study")
     ap.add_argument("--max-hours", type=float, default=1.0)
     ap.add_argument("--commit", action="store_true")
+    ap.add_argument("--as-part", default=None, metavar="NAME",
+                    help="with --commit: store the new points as a branch NAME of their own (a part of BRANCH, "
+                         "e.g. down_low; Fig. wall_multipliers' PART_OF) with this run's solver fingerprint, the "
+                         "study's other branches and its fingerprint unchanged")
+    ap.add_argument("--max-points", type=int, default=40)
     a = ap.parse_args(argv)
     out = Path(a.out) / f"N{a.links}"
     out.mkdir(parents=True, exist_ok=True)
@@ -77,7 +82,8 @@ def main(argv=None):
     o0 = wall._orbit_from_record(rec0)
     br = wall.trace_branch(a.branch, family_of_steps, o0, last["h"], a.h_stop, a.dh, memo=memo,
                            key={"links": a.links, "end_drag": a.end_drag, "h_start": last["h"], "extend": True},
-                           options=opts, dh_min=a.dh_min, max_seconds=a.max_hours * 3600, progress=say)
+                           options=opts, dh_min=a.dh_min, max_seconds=a.max_hours * 3600, progress=say,
+                           max_points=a.max_points)
     parts = wall.branch_summaries(br, {"simulation": old.get("start_simulation")})
     new = parts[a.branch]
     merged = dict(new)
@@ -86,7 +92,18 @@ def main(argv=None):
     merged["extended_from"] = {"h": last["h"], "P_restart": rec0["P"], "residual_restart": rec0["residual"]}
     store.write_json(out / f"extend_{a.branch}.json", {"summary": merged}, indent=1)
     print(json.dumps({k: v for k, v in merged.items() if k not in ("last_vector",)}, indent=1))
-    if a.commit:
+    if a.commit and a.as_part:
+        summ = dict(committed["summary"])
+        part = dict(new, made_by="scripts/wall_branch_extend.py " + " ".join(sys.argv[1:]),
+                    solver_fingerprint=store.fingerprint(*wall.SOLVER_MODULES), created=store.utc_now(),
+                    extended_from=merged["extended_from"], part_of=a.branch)
+        summ["branches"] = {**summ["branches"], a.as_part: part,
+                            **{a.as_part + k[len(a.branch):]: v for k, v in parts.items() if k != a.branch}}
+        store.write_json(path, {**{k: v for k, v in committed.items() if k not in ("summary", "checksum")},
+                                "summary": summ, "made_by": committed.get("made_by", "")
+                                + "; scripts/wall_branch_extend.py " + " ".join(sys.argv[1:])}, indent=1)
+        say(f"committed {path} ({a.as_part}: {len(new['points'])} points)")
+    elif a.commit:
         summ = dict(committed["summary"])
         summ["branches"] = {**summ["branches"], a.branch: merged,
                             **{k: v for k, v in parts.items() if k != a.branch}}  # the side past a fold

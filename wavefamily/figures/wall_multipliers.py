@@ -27,7 +27,8 @@ BRANCH_IDS = {"flat": 0, "up": 1, "down": 2, "up_unstable": 3, "flat_unstable": 
               "planar_wall": 6,  # the orbit in the wall plane x = 0 (scripts/wall_low_h.py)
               "down_scan": 7,  # the down branch near h = 0.03 by natural steps (scripts/wall_low_h.py)
               "flat_down": 8, "flat_down_unstable": 9,  # the flat branch below 0.38 (scripts/wall_flat_down.py)
-              "low_h_down": 10, "low_h_flat": 11}  # both below h ~ 0.06 (scripts/wall_low_h_families.py)
+              "low_h_down": 10, "low_h_flat": 11,  # both below h ~ 0.06 (scripts/wall_low_h_families.py)
+              "down_low": 12, "down_low_unstable": 13}  # 128 links: down below 0.334 (wall_branch_extend.py --as-part)
 KIND_IDS = {"fold": 0, "branch_point": 1, "period_doubling": 2, "torus": 3, "none": 4,
             "jump": 5}  # jump: a discontinuity of a test function (wall.jump_ratio), not a bifurcation
 H_TOL = 0.01  # "h ~ 0.385": the paper's h read as +- 0.01 (as in Fig. WallPeriodVSh), on top of our error
@@ -90,7 +91,8 @@ def studies(p: dict, ctx) -> dict:
 
 #: branches traced as parts of another (their points belong to that branch's family): the flat branch
 #: below its start (scripts/wall_flat_down.py, from the flat control orbit at 0.38) is the flat branch
-PART_OF = {"flat_down": "flat", "flat_down_unstable": "flat_unstable", "low_h_flat": "flat", "low_h_down": "down"}
+PART_OF = {"flat_down": "flat", "flat_down_unstable": "flat_unstable", "low_h_flat": "flat", "low_h_down": "down",
+           "down_low": "down", "down_low_unstable": "down_unstable"}
 
 
 def family_points(summary: dict, branch: str) -> list:

@@ -176,7 +176,8 @@ def plot(data: FigureData, stem) -> None:
     names = {v: k for k, v in BRANCH_IDS.items()}
     colours = {"flat": "green", "up": "purple", "down": "purple", "up_unstable": "purple", "flat_unstable": "green",
                "down_unstable": "purple", "planar_wall": "grey", "down_scan": "purple",
-               "flat_down": "green", "flat_down_unstable": "green", "low_h_down": "purple", "low_h_flat": "green"}
+               "flat_down": "green", "flat_down_unstable": "green", "low_h_down": "purple", "low_h_flat": "green",
+               "down_low": "purple", "down_low_unstable": "purple"}
     if ob is not None and ob["h"].size:
         lk = ob["links"] if "links" in ob else np.full(ob["h"].size, data.meta.get("links", 0), dtype=float)
         for N, bid in sorted({(int(n), int(b_)) for n, b_ in zip(lk, ob["branch"])}):
