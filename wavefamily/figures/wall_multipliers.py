@@ -117,7 +117,7 @@ def family_points(summary: dict, branch: str) -> list:
                 pts = [q for q in pts if d * (q["h"] - cut) < 0]
         out.extend(pts)
     out.sort(key=lambda q: q["h"])
-    kept = []
+    kept: list = []
     for q in out:
         if not kept or abs(q["h"] - kept[-1]["h"]) > 1e-9:
             kept.append(q)
