@@ -146,3 +146,53 @@ def test_figure_workers_leave_room_for_the_figures_waiting_on_their_points():
     from wavefamily.figures.reproduce import figure_workers
 
     assert figure_workers(2, 16) == 4 and figure_workers(2, 3) == 3 and figure_workers(1, 0) == 1
+
+
+def _rows_of(text: str) -> dict:
+    """The comparison rows of a REPORT.md: statement -> (the row without its last column, that column)."""
+    out = {}
+    for line in text.splitlines():
+        if line.startswith("| ") and not line.startswith("| statement") and line.count(" | ") >= 5:
+            cells = line.strip("|").split(" | ")
+            out[cells[0].strip()] = (" | ".join(cells[:-1]), cells[-1].strip())
+    return out
+
+
+def test_only_keeps_the_other_figures_rows(tmp_path, monkeypatch):
+    """issue 14's bug: `reproduce --only NAME` rewrote REPORT.md with that figure alone.  After a run of two
+    cheap figures and a rerun of one of them, REPORT.md still holds the other figure's rows, the
+    same values and verdicts, marked as kept from the earlier run (when, by which fingerprint), and says so
+    when the kept figure's source has changed since (its stored key no longer matches)."""
+    from wavefamily.cli import main
+    from wavefamily.figures import alpha_vs_e, prolate, reproduce
+
+    def no_plot(data, stem):  # the report is under test, not the plots (matplotlib's text layout is ~80% of the cost)
+        for suffix in (".png", ".pdf"):
+            stem.with_suffix(suffix).write_bytes(b"")
+
+    for mod in (prolate, alpha_vs_e):
+        monkeypatch.setattr(mod, "plot", no_plot)
+    base = ["reproduce", "--quick", "--jobs", "1", "--out", str(tmp_path), "--only"]
+    assert main(base + ["prolate", "alpha_vs_e"]) == 0
+    first = (tmp_path / "REPORT.md").read_text()
+    rows1 = _rows_of(first)
+    assert main(base + ["prolate"]) == 0
+    second = (tmp_path / "REPORT.md").read_text()
+    rows2 = _rows_of(second)
+    # every row of the first report is still there, with the same statement, values and verdict
+    assert set(rows1) <= set(rows2) and len(rows1) >= 2
+    for k, (body, origin) in rows1.items():
+        assert rows2[k][0] == body, k
+    origins = {rows2[k][1] for k in rows1}
+    assert any(o.startswith("reused (") for o in origins), origins  # prolate's rows, replayed
+    assert any(o.startswith("kept from an earlier run (") for o in origins), origins
+    assert "](alpha_vs_e.png)" in second and "](prolate.png)" in second
+    assert second.count("**Kept from an earlier run, not part of this run**") == 1
+    assert "its key (inputs and source fingerprint) matches the current checkout" in second
+    assert "restricted to 1 figure(s) (`--only`)" in second
+    # the kept figure's source "changes": its stored key no longer matches the current one
+    monkeypatch.setattr(reproduce, "figure_key", lambda name, params, fp: "changed")
+    assert main(base + ["prolate"]) == 0
+    third = (tmp_path / "REPORT.md").read_text()
+    assert "**its key does not match the current checkout**" in third
+    assert "the source of alpha_vs_e has changed since (stale)" in third

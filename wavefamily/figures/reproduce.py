@@ -433,9 +433,11 @@ def run(args) -> int:
                       "finished_at": store.utc_now(), "environment": store.environment(),
                       "figures": results}, indent=2)
     if not args.no_report:
-        from wavefamily.figures.report import write_report
+        from wavefamily.figures.report import kept_results, write_report
 
-        path = write_report(out, args.level, results, seconds=seconds)
+        # a run restricted by --only keeps the other figures' rows (from their stored records)
+        kept = kept_results(out, args.level, [r["name"] for r in results]) if args.only else []
+        path = write_report(out, args.level, results + kept, seconds=seconds)
         print(f"report: {path}", file=sys.stderr)
     bad = [r["name"] for r in results if r["status"] in ("failed", "missing")]
     if bad:
