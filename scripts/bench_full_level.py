@@ -137,12 +137,90 @@ def whole_runs(folders) -> dict:
     return out
 
 
+#: per figure: its full-level settings (summary), its units, and how its CPU is estimated from the
+#: measurements: ("whole", None) the figure's own run; ("units", [(unit, count), ...]) timed units times
+#: their counts; ("prior", seconds, source) a number measured earlier; ("stages", seconds, source).
+INVENTORY = {
+    "prolate": ("2000 samples per period, 3 periods", "1", ("whole",)),
+    "alpha_vs_e": ("3000 e per branch, 200 mpmath checks, BVP continuation (full)", "1", ("whole",)),
+    "onset": ("231 L in [0.5, 12], n = 64, k = 8, 7 omegas, tol 1e-10", "1", ("whole",)),
+    "wave_shapes": ("6 waves, tol 1e-9", "6 BVPs (serial)", ("whole",)),
+    "wall_multipliers": ("the committed wall orbit studies (64, 128 links), not recomputed", "1", ("whole",)),
+    "selection": ("S = 40, L 15..60 every 0.25, tol 1e-8, root 2, 11 matched L", "181 branch points (serial)", ("whole",)),
+    "r_vs_l": ("BVP branch to L = 60 at tol 1e-8, ds <= 0.2; 16 chain points dt 0.02 rtol 1e-4",
+               "1 branch + 16 chain points", ("whole",)),
+    "rad_curv_vs_h": ("N = 64, 128; h = 0..0.9 every 0.05 (19); SBDF2 dt 0.02, t_max 6000, rtol 1e-4",
+                      "38 chain points (parallel)", ("whole",)),
+    "period_vs_h": ("the same 38 points (reuses rad_curv_vs_h's memos)", "0", ("whole",)),
+    "wall_period_vs_h": ("N = 128, wall, 29 h (0.05..0.6, fine 0.36..0.45), continuation in h; committed orbits",
+                         "29 chain points (serial: each starts from the previous)", ("whole",)),
+    "chain_convergence": ("L' = 15, N = 16..128 (7), dt = refinement_dt(b), t_max 4000, rtol 1e-6",
+                          "7 chain points (parallel)", ("whole",)),
+    "helical_branch": ("64 and 128 links, helix branch to h = 0.995 at tol 1e-8, ds <= 0.02, 3-D stability of "
+                       "every state", "2 branches (parallel)", ("whole",)),
+    "work_precision": ("1e6 alpha points, 200 mpmath, BVP tols to 1e-10, branch 1.001..100 to 1e-9, "
+                       "64-link 3-D chain: RK4 dt 0.001 reference + 10 fixed-step settings + 3 accuracies",
+                       "2 units (chain, methods)", ("whole",)),
+    "obstacles_chaos": ("29 points (12 posts, 6 square, 6 hexagonal, 4 random, free), k = 2, transient 200, "
+                        "Lyapunov 150, series 200, dt 0.05, implicit repulsion",
+                        "29 Lyapunov points (parallel)",
+                        ("units", [("obstacle_post4", 12 + 1), ("obstacle_square6", 12 + 4)])),
+    "forest_flow": ("RPY forest flow + mixing at 4 spacings (4 x 4 forests)", "mixing points",
+                    ("prior", 371, "the previous session, full level, figure alone")),
+    "forest_states": ("collective states against density", "collective points",
+                      ("prior", 293, "the previous session, full level, figure alone")),
+    "hydro_alpha": ("6 h x 3 drags (local, RFT, RPY), N = 32, t_max 600", "18 points (serial)",
+                    ("prior", 374, "the previous session, full level, figure alone")),
+    "wall_nearly_flat": ("64 links, 5 h, every stage: series t_long 6000, sim, orbit, on_orbit, Lyapunov k = 3 "
+                         "over 2000, flat t_flat 3000", "5 h x 6 stages (serial)",
+                         ("stages", None, "the stage seconds recorded in wavefamily/dynamics/nearly_flat_N64.json "
+                          "(wall seconds on the loaded machine of 2026-12-16; its flat stage not recorded)")),
+}
+
+
+def committed_stage_seconds() -> float:
+    """Sum of the stage seconds recorded in the committed 64-link nearly-flat study (wall seconds)."""
+    rec = json.loads((Path(__file__).resolve().parents[1] / "wavefamily" / "dynamics" / "nearly_flat_N64.json").read_text())
+    return sum(v["seconds"] for p in rec["points"] for v in p.values() if isinstance(v, dict) and "seconds" in v)
+
+
+def table(records: list[dict]) -> str:
+    units = {r["unit"]: r for r in records if "unit" in r and "error" not in r}
+    whole = {r["figure"]: r for r in records if "figure" in r}
+    lines = ["| figure | full-level settings | units | CPU s | longest unit CPU s | how |", "|---|---|---|---|---|---|"]
+    total = 0.0
+    for name, (settings, nunits, how) in INVENTORY.items():
+        cpu, longest, note = None, None, ""
+        if how[0] == "whole" and name in whole:
+            cpu, note = whole[name]["cpu_seconds"], f"whole figure, reproduce --full --force --jobs 1 ({whole[name]['folder']})"
+        elif how[0] == "units" and all(u in units for u, _ in how[1]):
+            cpu = sum(units[u]["cpu_process"] * n for u, n in how[1])
+            longest = max(units[u]["cpu_process"] for u, _ in how[1])
+            note = " + ".join(f"{n} x {u} ({units[u]['cpu_process']:.1f} s)" for u, n in how[1])
+        elif how[0] == "prior":
+            cpu, note = how[1], how[2]
+        elif how[0] == "stages":
+            cpu, note = committed_stage_seconds(), how[2]
+        if cpu is None:
+            lines.append(f"| {name} | {settings} | {nunits} | not measured | | |")
+            continue
+        total += cpu
+        lines.append(f"| {name} | {settings} | {nunits} | {cpu:.0f} | {'' if longest is None else f'{longest:.0f}'} | {note} |")
+    lines.append(f"| **total** | | | **{total:.0f}** | | |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--unit", choices=sorted(UNITS), help="run one unit in this process and print its JSON line")
     ap.add_argument("--units", nargs="*", default=[], help="units to time, each in a subprocess")
     ap.add_argument("--whole", nargs="*", default=[], help="reproduce --full output folders to read")
+    ap.add_argument("--table", help="a file of this script's JSON lines: print the inventory table from them")
     args = ap.parse_args(argv)
+    if args.table:
+        recs = [json.loads(x) for x in Path(args.table).read_text().splitlines() if x.startswith("{")]
+        print(table(recs))
+        return 0
     if args.unit:
         print(json.dumps(run_unit(args.unit)))
         return 0

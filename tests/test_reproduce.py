@@ -196,3 +196,20 @@ def test_only_keeps_the_other_figures_rows(tmp_path, monkeypatch):
     third = (tmp_path / "REPORT.md").read_text()
     assert "**its key does not match the current checkout**" in third
     assert "the source of alpha_vs_e has changed since (stale)" in third
+
+
+def test_full_level_order_uses_the_full_levels_costs(tmp_path):
+    """At the full level with no record of a previous full run, the order is COST_HINT_FULL's (the measured
+    full-level CPU of scripts/bench_full_level.out), not the quick level's times 10: the quick level ranks
+    helical_branch (150 s) above obstacles_chaos (29 s); at the full level obstacles_chaos (29 Lyapunov points)
+    and the forest figures come first."""
+    from wavefamily.figures.reproduce import COST_HINT, COST_HINT_FULL, _order, measured_costs
+
+    names = ["prolate", "helical_branch", "obstacles_chaos", "forest_flow"]
+    tasks = [[f"wavefamily.figures.{n}"] for n in names]
+    quick = [t[0].rsplit(".", 1)[1] for t in _order(tasks, "quick", measured_costs(tmp_path, "quick"))]
+    full = [t[0].rsplit(".", 1)[1] for t in _order(tasks, "full", measured_costs(tmp_path, "full"))]
+    assert quick == sorted(names, key=lambda n: -COST_HINT[n])
+    assert full == sorted(names, key=lambda n: -COST_HINT_FULL[n])
+    assert quick.index("helical_branch") < quick.index("obstacles_chaos")
+    assert full.index("obstacles_chaos") < full.index("helical_branch") and full[-1] == "prolate"

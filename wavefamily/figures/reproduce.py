@@ -202,6 +202,16 @@ COST_HINT = {"helical_branch": 150, "work_precision": 30, "obstacles_chaos": 29,
              "r_vs_l": 11.5, "selection": 6.4, "forest_states": 6.3, "chain_convergence": 5.1, "wave_shapes": 3.8,
              "rad_curv_vs_h": 2.2, "wall_period_vs_h": 2.2, "onset": 0.7, "alpha_vs_e": 0.7, "hydro_alpha": 0.5,
              "wall_multipliers": 0.2, "wall_nearly_flat": 0.2, "prolate": 0.1, "period_vs_h": 0.05}
+# CPU seconds of each figure from scratch at the full level (scripts/bench_full_level.py and its .out,
+# 2026-12-17, 0.6.0 + this branch, compiled chain step, one BLAS thread: small figures run whole,
+# the long ones as one or two timed units times their number of units, the forest figures from the
+# previous session's measurement).  As COST_HINT: only to start the longest first when the folder
+# holds no record of a previous full run; never a limit.  A figure not listed: COST_HINT x 10.
+COST_HINT_FULL = {"wall_nearly_flat": 4000, "obstacles_chaos": 760, "hydro_alpha": 374, "forest_flow": 371,
+                  "forest_states": 293, "helical_branch": 600, "work_precision": 400, "rad_curv_vs_h": 150,
+                  "wall_period_vs_h": 150, "chain_convergence": 90, "selection": 63, "r_vs_l": 30,
+                  "wave_shapes": 21, "wall_multipliers": 10, "onset": 5, "alpha_vs_e": 4.4, "prolate": 2.7,
+                  "period_vs_h": 1}
 #: figures that measure wall times: run alone, after the parallel ones.  None today:
 #: work_precision, the one figure that times methods, measures CPU time (time.process_time of the
 #: measuring process), which a neighbour on the other core does not enter, so it runs in the pool
@@ -231,13 +241,17 @@ def measured_costs(out_dir: Path, level: str) -> dict:
 
 def _order(tasks: list[list[str]], level: str, measured: dict | None = None) -> list[list[str]]:
     """Longest tasks first (the makespan of greedy scheduling on a few workers): a figure's cost is
-    its CPU time in the last run of this level (``measured``, :func:`measured_costs`), else COST_HINT."""
+    its CPU time in the last run of this level (``measured``, :func:`measured_costs`), else COST_HINT_FULL
+    at the full level, else COST_HINT (times 10 at the full level)."""
     measured = measured or {}
+    hint = COST_HINT_FULL if level == "full" else {}
     scale = 1.0 if level == "quick" else 10.0
 
     def one(m):
         n = short_name(m)
-        return measured[n] if n in measured else COST_HINT.get(n, COST_DEFAULT) * scale
+        if n in measured:
+            return measured[n]
+        return hint[n] if n in hint else COST_HINT.get(n, COST_DEFAULT) * scale
 
     return sorted(tasks, key=lambda t: sum(one(m) for m in t), reverse=True)
 
