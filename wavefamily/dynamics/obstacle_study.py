@@ -96,6 +96,21 @@ def point(geometry: str, value, *, k: int = 2, t_transient: float = 300.0, t_max
     return out
 
 
+def point_cost(geometry: str, value) -> float:
+    """A point's relative cost, only to start the longest first (never a limit): the wall seconds per
+    point of scripts/obstacle_chaos_study.out (full level, 21 points) are ~180-240 s for posts at
+    d <= 5.5, the lattices at a = 6 and the denser random field, ~120-150 s at a = 8-10 and ~70 s at
+    a = 12 (fewer repulsion pairs per step), so: 1 for a post, (6 / a) for a lattice spacing a,
+    25 x density for a random field, 0.3 for the free filament."""
+    if geometry == "post":
+        return 1.0
+    if geometry in ("square", "hexagonal"):
+        return 6.0 / float(value)
+    if geometry == "random":
+        return 25.0 * float(value)
+    return 0.3
+
+
 def point_key(geometry: str, value, settings: dict, seed: int = 0) -> dict:
     """The store key of one point: its geometry, value, seed and every setting of :func:`point`."""
     return {"geometry": geometry, "value": value, "seed": seed, **settings}
@@ -154,6 +169,8 @@ def run_points(points, settings: dict, memo, *, executor=None, max_workers: int 
             todo.append(i)
             continue
         say(i)
+
+    todo.sort(key=lambda i: -point_cost(pts[i][0], pts[i][1]))  # the longest first: the workers finish together
 
     def ck(i):
         return None if checkpoint_dir is None else str(Path(checkpoint_dir) / f"ck-{store.key_of(keys[i])}.json")
