@@ -51,10 +51,17 @@ class TipSeries:
 
 def tip_series(scene, *, t_transient: float, t_max: float, sample_dt: float | None = None, start=None,
                integrator: str | None = None, max_seconds: float | None = None, progress=None,
-               raise_on_failure: bool = True, treatment: str = "implicit") -> TipSeries:
+               raise_on_failure: bool = True, treatment: str = "implicit", _compiled: bool = True) -> TipSeries:
     """Sample the free end of ``scene``'s chain every ``sample_dt`` (default run.sample_dt) for t_max
     after a transient t_transient (simulation time units).  ``start``: bead positions (N, d).
-    ``treatment``: the obstacle repulsion's, as in :func:`wavefamily.lyapunov`."""
+    ``treatment``: the obstacle repulsion's, as in :func:`wavefamily.lyapunov`.
+
+    A scene without obstacles whose step is compiled (``WAVEFAMILY_CHAIN_KERNEL=c``, SBDF2 or RK4) is
+    sampled by the compiled sampling loop (:meth:`wavefamily.chain.integrators.SBDF2.run_samples`:
+    the very compiled step, 64 samples per call, ~8x less CPU at sample_dt = dt on 64 links); the
+    per-sample flow maps (``_compiled=False``) are the reference: the two differ only in that the
+    reference rebuilds the step's derived state (link vectors, the previous force) from (r, r_old)
+    at every sample, i.e. to rounding (tests/test_tip_series_compiled.py compares them)."""
     from wavefamily.chain.simulate import initial_state
     from wavefamily.dynamics.lyapunov import chain_system, start_vector
     from wavefamily.scene import Scene
@@ -77,7 +84,12 @@ def tip_series(scene, *, t_transient: float, t_max: float, sample_dt: float | No
     status, info, k = "done", {}, 0
     try:
         x = start_vector(system, scene, r0)
-        for i in range(n_tr + n):
+        i = 0
+        if _compiled:
+            # the compiled sampling loop (the same compiled step, called in C, 64 samples a call); the
+            # per-sample path below is the reference and finishes whatever this one does not
+            i, k, x = _compiled_samples(system, x, M, sample_dt, n_tr, n, tips, ang, budget)
+        while i < n_tr + n:
             budget.tick(1)
             x = system.flow(x, sample_dt)
             if i >= n_tr:
@@ -86,6 +98,7 @@ def tip_series(scene, *, t_transient: float, t_max: float, sample_dt: float | No
                 t = r[-1] - r[-2]
                 ang[k] = math.atan2(t[0], t[-1])
                 k += 1
+            i += 1
     except BudgetExceeded:
         status = "budget"
     except FlowFailed as exc:
@@ -97,6 +110,41 @@ def tip_series(scene, *, t_transient: float, t_max: float, sample_dt: float | No
     if raise_on_failure and status != "done":
         raise SolverError(f"tip_series({scene.name!r}): {status}" + (f": {info['failure']}" if info else ""), res)
     return res
+
+
+def _compiled_samples(system, x, M: int, sample_dt: float, n_tr: int, n: int, tips, ang, budget):
+    """The samples of :func:`tip_series` by the compiled sampling loop where it applies (a plain
+    :class:`wavefamily.orbits.ChainSystem`, its step compiled): (samples done, samples kept, packed
+    state).  Stops at the first chunk with a failed step and returns the state before that chunk
+    (the caller's per-sample path redoes it and raises or rescues as it always did)."""
+    from wavefamily.orbits.chain import ChainSystem
+
+    if type(system) is not ChainSystem:  # obstacle systems: contact-checked steps, per sample
+        return 0, 0, x
+    integ = system._stepper(sample_dt / system.steps)
+    state = system.unpack(np.asarray(x, dtype=float))
+    if getattr(integ, "can_run", None) is None or not integ.can_run(state):
+        return 0, 0, x
+    N = system.N
+    rows = np.array([N - 2, N - 1], dtype=np.int64)
+    buf = np.empty((64, 2, system.d))
+    i = k = 0
+    while i < n_tr + n:
+        m = min(64, n_tr + n - i)
+        budget.tick(m)
+        new, done, _ = integ.run_samples(state, m, M, rows, buf[:m])
+        if done < m or not np.all(np.isfinite(new["r"])):
+            break
+        keep = np.arange(m) + i >= n_tr
+        if np.any(keep):
+            b = buf[:m][keep]
+            t = b[:, 1] - b[:, 0]
+            tips[k:k + b.shape[0]] = b[:, 1]
+            ang[k:k + b.shape[0]] = np.arctan2(t[:, 0], t[:, -1])
+            k += b.shape[0]
+        state, x = new, system.pack(new)
+        i += m
+    return i, k, x
 
 
 @dataclass(frozen=True)
