@@ -86,7 +86,29 @@ def _obstacle(geo, value):
     return {"status": r["status"], "verdict": r.get("verdict"), "lambda": r["lambda"]}
 
 
+def _nearly_flat(h):
+    from wavefamily.dynamics import nearly_flat as nf
+    from wavefamily.figures import wall_nearly_flat
+
+    p = wall_nearly_flat.params("full")
+    t = {}
+    last = [time.process_time()]
+
+    def say(msg):  # the stage's CPU seconds from its "done" line
+        if msg.endswith(")") and " done (" in msg:
+            name = msg.split(": ", 1)[1].split(" done", 1)[0]
+            now = time.process_time()
+            t[name] = round(now - last[0], 1)
+            last[0] = now
+        elif msg.endswith("..."):
+            last[0] = time.process_time()
+
+    pt = nf.run_point(p["links"], h, t_long=p["t_long"], t_flat=p["t_flat"], lyap_t=p["lyap_t"], progress=say)
+    return {"stage_cpu": t, "stages": sorted(k for k in pt if isinstance(pt[k], dict))}
+
+
 UNITS = {
+    "nearly_flat_h0.42": lambda: _nearly_flat(0.42),
     "chain64_h0.3": lambda: _rad_curv(64, 0.3),
     "chain128_h0.3": lambda: _rad_curv(128, 0.3),
     "chain128_h0.8": lambda: _rad_curv(128, 0.8),
@@ -173,8 +195,7 @@ INVENTORY = {
                     ("prior", 374, "the previous session, full level, figure alone")),
     "wall_nearly_flat": ("64 links, 5 h, every stage: series t_long 6000, sim, orbit, on_orbit, Lyapunov k = 3 "
                          "over 2000, flat t_flat 3000", "5 h x 6 stages (serial)",
-                         ("stages", None, "the stage seconds recorded in wavefamily/dynamics/nearly_flat_N64.json "
-                          "(wall seconds on the loaded machine of 2026-12-16; its flat stage not recorded)")),
+                         ("units", [("nearly_flat_h0.42", 5)])),
 }
 
 
@@ -207,6 +228,8 @@ def table(records: list[dict]) -> str:
         total += cpu
         lines.append(f"| {name} | {settings} | {nunits} | {cpu:.0f} | {'' if longest is None else f'{longest:.0f}'} | {note} |")
     lines.append(f"| **total** | | | **{total:.0f}** | | |")
+    lines += ["", f"(For comparison: the stage seconds recorded in wavefamily/dynamics/nearly_flat_N64.json, wall seconds "
+              f"on the loaded machine of 2026-12-16 before the compiled tip series, sum to {committed_stage_seconds():.0f} s.)"]
     return "\n".join(lines)
 
 
@@ -232,5 +255,28 @@ def main(argv=None) -> int:
     return 0
 
 
+
+def tip_series_ratio(t_max: float = 200.0, repeat: int = 3) -> dict:
+    """CPU of tip_series on the wall study's scene (64 links, h = 0.42, sampled every step) by the compiled
+    sampling loop and by the per-sample reference, side by side in this process (min of ``repeat``)."""
+    os.environ.setdefault("WAVEFAMILY_CHAIN_KERNEL", "c")
+    from wavefamily.dynamics.diagnostics import tip_series
+    from wavefamily.orbits.wall import wall_scene
+
+    sc = wall_scene(64, 0.42)
+    best = {True: float("inf"), False: float("inf")}
+    for _ in range(repeat):
+        for comp in (True, False):
+            c0 = time.process_time()
+            tip_series(sc, t_transient=0.0, t_max=t_max, sample_dt=sc.run.dt, _compiled=comp)
+            best[comp] = min(best[comp], time.process_time() - c0)
+    steps = round(t_max / sc.run.dt)
+    return {"tip_series_steps": steps, "compiled_us_per_step": 1e6 * best[True] / steps,
+            "reference_us_per_step": 1e6 * best[False] / steps, "ratio": best[False] / best[True]}
+
+
 if __name__ == "__main__":
+    if "--tip-series" in sys.argv:
+        print(json.dumps(tip_series_ratio()))
+        sys.exit(0)
     sys.exit(main())
