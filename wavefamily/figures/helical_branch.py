@@ -212,7 +212,14 @@ def compute(p: dict, ctx) -> FigureData:
                              "max_nodes_used": r["max_nodes_used"], "n_points": int(h.size),
                              "max_alpha_minus_h_h_le_0.7": dev_alpha, "max_rel_PvsRc_alpha_h_le_0.7": dev_P,
                              "max_rel_PvsRc_h_h_le_0.7": dev_Ph, "Rc_spread_h_le_0.7": Rc_spread}
-        if r["status"] != "CONVERGED" and h.size:
+        from wavefamily.filament.onset import H_MAX_ONSET
+
+        if r["status"] != "CONVERGED" and h.size and float(h[-1]) > H_MAX_ONSET:
+            # onset_length cannot resolve the straight state beyond H_MAX_ONSET (the full level's
+            # 128-link branch ends on the straight state at h = 0.984): no Hopf-length row, the reason recorded
+            meta[f"links{n}"]["L_H_at_h_last"] = (f"not computed: h_last = {float(h[-1]):.6f} > {H_MAX_ONSET}, "
+                                                  "beyond onset_length's range")
+        elif r["status"] != "CONVERGED" and h.size:
             # the branch ended before h_end: it should end on the Hopf point of the straight
             # state, L_H(h_last) = L with omega_H = Omega (docs/filament.md)
             from wavefamily.filament.onset import onset_length
