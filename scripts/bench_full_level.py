@@ -175,11 +175,14 @@ INVENTORY = {
                       "38 chain points (parallel)", ("whole",)),
     "period_vs_h": ("the same 38 points (reuses rad_curv_vs_h's memos)", "0", ("whole",)),
     "wall_period_vs_h": ("N = 128, wall, 29 h (0.05..0.6, fine 0.36..0.45), continuation in h; committed orbits",
-                         "29 chain points (serial: each starts from the previous)", ("whole",)),
+                         "57 chain points (h up, 29, then down, 28; serial: each starts from the previous)", ("whole",)),
     "chain_convergence": ("L' = 15, N = 16..128 (7), dt = refinement_dt(b), t_max 4000, rtol 1e-6",
                           "7 chain points (parallel)", ("whole",)),
     "helical_branch": ("64 and 128 links, helix branch to h = 0.995 at tol 1e-8, ds <= 0.02, 3-D stability of "
-                       "every state", "2 branches (parallel)", ("whole",)),
+                       "every state", "2 branches (parallel; 128 links ~370 s, 64 links ~150 s from ps samples)",
+                       ("prior", 518, "this session: reproduce --full --force --jobs 1 --only helical_branch under "
+                        "/usr/bin/time -v (user 450.6 + sys 67.4 s); the figure then failed in its post-processing "
+                        "(onset_length at h = 0.984 > 0.98; fixed on this branch, replayed from the run's memos)")),
     "work_precision": ("1e6 alpha points, 200 mpmath, BVP tols to 1e-10, branch 1.001..100 to 1e-9, "
                        "64-link 3-D chain: RK4 dt 0.001 reference + 10 fixed-step settings + 3 accuracies",
                        "2 units (chain, methods)", ("whole",)),

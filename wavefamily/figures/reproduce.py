@@ -207,11 +207,10 @@ COST_HINT = {"helical_branch": 150, "work_precision": 30, "obstacles_chaos": 29,
 # the long ones as one or two timed units times their number of units, the forest figures from the
 # previous session's measurement).  As COST_HINT: only to start the longest first when the folder
 # holds no record of a previous full run; never a limit.  A figure not listed: COST_HINT x 10.
-COST_HINT_FULL = {"wall_nearly_flat": 4000, "obstacles_chaos": 760, "hydro_alpha": 374, "forest_flow": 371,
-                  "forest_states": 293, "helical_branch": 600, "work_precision": 400, "rad_curv_vs_h": 150,
-                  "wall_period_vs_h": 150, "chain_convergence": 90, "selection": 63, "r_vs_l": 30,
-                  "wave_shapes": 21, "wall_multipliers": 10, "onset": 5, "alpha_vs_e": 4.4, "prolate": 2.7,
-                  "period_vs_h": 1}
+COST_HINT_FULL = {"obstacles_chaos": 834, "helical_branch": 518, "hydro_alpha": 374, "forest_flow": 371,
+                  "work_precision": 350, "wall_period_vs_h": 308, "forest_states": 293, "wall_nearly_flat": 270,
+                  "selection": 63, "chain_convergence": 62, "rad_curv_vs_h": 43, "r_vs_l": 30, "wave_shapes": 21,
+                  "wall_multipliers": 10, "onset": 5, "alpha_vs_e": 4.4, "prolate": 2.7, "period_vs_h": 1.3}
 #: figures that measure wall times: run alone, after the parallel ones.  None today:
 #: work_precision, the one figure that times methods, measures CPU time (time.process_time of the
 #: measuring process), which a neighbour on the other core does not enter, so it runs in the pool
