@@ -185,7 +185,8 @@ INVENTORY = {
                         "(onset_length at h = 0.984 > 0.98; fixed on this branch, replayed from the run's memos)")),
     "work_precision": ("1e6 alpha points, 200 mpmath, BVP tols to 1e-10, branch 1.001..100 to 1e-9, "
                        "64-link 3-D chain: RK4 dt 0.001 reference + 10 fixed-step settings + 3 accuracies",
-                       "2 units (chain, methods)", ("whole",)),
+                       "2 units (parallel; methods ~440 s, of it the six branch traces 1.001..100 ~406 s; chain ~55 s)",
+                       ("whole",)),
     "obstacles_chaos": ("29 points (12 posts, 6 square, 6 hexagonal, 4 random, free), k = 2, transient 200, "
                         "Lyapunov 150, series 200, dt 0.05, implicit repulsion",
                         "29 Lyapunov points (parallel)",

@@ -208,7 +208,7 @@ COST_HINT = {"helical_branch": 150, "work_precision": 30, "obstacles_chaos": 29,
 # previous session's measurement).  As COST_HINT: only to start the longest first when the folder
 # holds no record of a previous full run; never a limit.  A figure not listed: COST_HINT x 10.
 COST_HINT_FULL = {"obstacles_chaos": 834, "helical_branch": 518, "hydro_alpha": 374, "forest_flow": 371,
-                  "work_precision": 350, "wall_period_vs_h": 308, "forest_states": 293, "wall_nearly_flat": 270,
+                  "work_precision": 506, "wall_period_vs_h": 308, "forest_states": 293, "wall_nearly_flat": 270,
                   "selection": 63, "chain_convergence": 62, "rad_curv_vs_h": 43, "r_vs_l": 30, "wave_shapes": 21,
                   "wall_multipliers": 10, "onset": 5, "alpha_vs_e": 4.4, "prolate": 2.7, "period_vs_h": 1.3}
 #: figures that measure wall times: run alone, after the parallel ones.  None today:
