@@ -35,33 +35,27 @@ from types import SimpleNamespace
 import numpy as np
 
 import wavefamily as wf
-from wavefamily import store
 from wavefamily.chain.collective import classify, order_parameters
 from wavefamily.chain.forest import simulate_forest
 from wavefamily.chain.simulate import model_of
 from wavefamily.chain.steric import Steric
 
-argv = list(sys.argv[1:])
+import _args
 
-
-def opt(name, default, cast):
-    if name in argv:
-        i = argv.index(name)
-        v = cast(argv[i + 1])
-        del argv[i:i + 2]
-        return v
-    return default
-
-
-T = opt("--t-max", 40.0, float)
-SPACINGS = [opt("--spacing", None, float)] if "--spacing" in argv else [4.0, 8.0]
-N_SIDE = opt("--n-side", 4, int)
-SEG = opt("--segment", 10.0, float)
-DRAGS = opt("--drags", "rpy,local", lambda s: s.split(","))
-args = [a for a in argv if not a.startswith("--")]
-OUT = args[0] if args else "forest_out/collective_rpy"
-memo = store.Memo(OUT, store.fingerprint("wavefamily.chain.forest", "wavefamily.hydro.filament", "wavefamily.hydro.rpy",
-                                         "wavefamily.chain.steric", "wavefamily.chain.collective"))
+A = _args.parse(__doc__, "forest_out/collective_rpy",
+                subsets={"--drags": (str, "the drags to run (default rpy,local)")},
+                options={"--t-max": (float, 40.0, "the end time T of every run"),
+                         "--spacing": (float, None, "one cross-stream spacing D (default: 4 and 8)"),
+                         "--n-side": (int, 4, "n: an n x n forest"),
+                         "--segment": (float, 10.0, "the length of a stored segment")})
+T = A.t_max
+SPACINGS = [A.spacing] if A.spacing is not None else [4.0, 8.0]
+N_SIDE = A.n_side
+SEG = A.segment
+DRAGS = A.drags if A.drags is not None else ["rpy", "local"]
+OUT = A.out
+memo = _args.memo(OUT, "wavefamily.chain.forest", "wavefamily.hydro.filament", "wavefamily.hydro.rpy",
+                  "wavefamily.chain.steric", "wavefamily.chain.collective")
 LINKS, H, DT, T_FREE = 16, 0.3, 0.02, 60.0
 ZS = 20.0
 m = model_of(wf.paper_scene(links=LINKS, dimension=3, h=H, wall=True))

@@ -23,17 +23,10 @@ from wavefamily.chain.forest import ForestLocalEuler, lattice_anchors, straight_
 from wavefamily.chain.simulate import model_of
 from wavefamily.chain.steric import Steric
 
+from _args import median_step
+
 LINKS = 16
 m = model_of(wf.paper_scene(links=LINKS, dimension=3, h=0.3))
-
-
-def median_step(integ, s, reps):
-    ts = []
-    for _ in range(reps):
-        t = time.perf_counter()
-        s = integ.step(s)
-        ts.append(time.perf_counter() - t)
-    return float(np.median(ts)), s
 
 
 rows = []

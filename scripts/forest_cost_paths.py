@@ -37,7 +37,6 @@ import numpy as np
 import scipy.linalg as sla
 
 import wavefamily as wf
-from wavefamily import store
 from wavefamily.chain.forest import ForestLocalEuler, lattice_anchors, simulate_forest, straight_state
 from wavefamily.chain.simulate import model_of
 from wavefamily.chain.steric import Steric
@@ -46,20 +45,23 @@ from wavefamily.hydro.filament import HydroEuler, _embed
 from wavefamily.hydro.implicit import HydroKrylov
 from wavefamily.hydro.rpy import rpy_blocks
 
-args = [a for a in sys.argv[1:] if not a.startswith("--")]
-OUT = args[0] if args else "forest_out/cost_paths"
-CHECK = "--check" in sys.argv
-# --only-paths a,b: at the one-step sizes measure only these paths (a second process can then run another path of
-# the same size at the same time; each path is its own memo, and a last run without the option tabulates them all)
-ONLY = sys.argv[sys.argv.index("--only-paths") + 1].split(",") if "--only-paths" in sys.argv else None
-if ONLY:
-    args = [a for a in args if a != ",".join(ONLY)]
+import _args
+
+A = _args.parse(__doc__, "forest_out/cost_paths",
+                # --only-paths a,b: at the one-step sizes measure only these paths (a second process can then run another
+                # path of the same size at the same time; each path is its own memo, and a last run without the option
+                # tabulates them all)
+                subsets={"--only-paths": (str, "at the one-step sizes, only these paths")},
+                flags={"--check": "run simulate_forest at the predicted ten-minute sizes"})
+OUT = A.out
+CHECK = A.check
+ONLY = A.only_paths
 LINKS, SPACING, DT = 16, 3.0, 0.02
 BUDGET = 600.0 / 5000  # seconds per step for 5000 steps in ten minutes
 CHECK_STEPS = 300
 m = model_of(wf.paper_scene(links=LINKS, dimension=3, h=0.3))
-memo = store.Memo(OUT, store.fingerprint("wavefamily.chain.forest", "wavefamily.hydro.filament", "wavefamily.hydro.implicit",
-                                         "wavefamily.hydro.rpy", "wavefamily.hydro.fmm", "wavefamily.chain.steric"))
+memo = _args.memo(OUT, "wavefamily.chain.forest", "wavefamily.hydro.filament", "wavefamily.hydro.implicit",
+                  "wavefamily.hydro.rpy", "wavefamily.hydro.fmm", "wavefamily.chain.steric")
 
 
 class OldDense(HydroEuler):
@@ -99,15 +101,6 @@ def make(path, k):
         return OldDense([m] * F, DT, anchors=anc, extra_force=st), r0
     prod = "fmm" if path == "krylov_fmm" else "direct"
     return HydroKrylov([m] * F, DT, anchors=anc, extra_force=st, product=prod, eps=1e-6, rtol=1e-8, tol=1e-10), r0
-
-
-def median_step(integ, s, reps):
-    ts = []
-    for _ in range(reps):
-        t = time.perf_counter()
-        s = integ.step(s)
-        ts.append(time.perf_counter() - t)
-    return float(np.median(ts)), s
 
 
 PLAN = {  # lattice side k (F = k^2 filaments, n = 16 k^2 beads): repeats per path (0: not run)

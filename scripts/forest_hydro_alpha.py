@@ -16,7 +16,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import json
-import sys
 import time
 
 import numpy as np
@@ -25,6 +24,8 @@ from wavefamily import store
 from wavefamily.chain.sweep import map_points
 from wavefamily.figures.hydro_alpha import case
 from wavefamily.figures.hydro_alpha import point as compute  # one point: the figure's (top level, picklable)
+
+import _args
 
 HS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
 DRAGS = ("local_sbdf2", "rft", "rpy")
@@ -51,28 +52,13 @@ def cases_n64() -> list:
 
 
 def main():
-    argv = list(sys.argv[1:])
-    jobs = 1
-    if "--jobs" in argv:
-        i = argv.index("--jobs")
-        jobs = int(argv[i + 1])
-        del argv[i:i + 2]
-    drags = None
-    if "--drags" in argv:  # e.g. a second process for the cheap drags: --drags local_sbdf2,rft
-        i = argv.index("--drags")
-        drags = argv[i + 1].split(",")
-        del argv[i:i + 2]
-    names = None
-    if "--names" in argv:  # e.g. a second process for one case: --names planar_N64_wall
-        i = argv.index("--names")
-        names = argv[i + 1].split(",")
-        del argv[i:i + 2]
-    quick = "--quick" in argv
-    n64 = "--n64" in argv
-    args = [a for a in argv if not a.startswith("--")]
-    out = args[0] if args else "forest_out/hydro_alpha"
-    memo = store.Memo(out, store.fingerprint("wavefamily.hydro.filament", "wavefamily.hydro.implicit",
-                                             "wavefamily.chain.simulate"))
+    A = _args.parse(__doc__, "forest_out/hydro_alpha", jobs=True,
+                    subsets={"--drags": (str, "a subset of the drags, e.g. a second process for the cheap ones: local_sbdf2,rft"),
+                             "--names": (str, "a subset of the cases, e.g. a second process for one: planar_N64_wall")},
+                    flags={"--quick": "h = 0.2, 0.4 to t = 200", "--n64": "the steady N = 64 states at h = 0",
+                           "--report": "only the table of the finished points"})
+    jobs, drags, names, quick, n64, out = A.jobs, A.drags, A.names, A.quick, A.n64, A.out
+    memo = _args.memo(out, "wavefamily.hydro.filament", "wavefamily.hydro.implicit", "wavefamily.chain.simulate")
     todo, results = [], {}
     for c in (cases_n64() if n64 else cases(quick)):
         if (drags is not None and c["drag"] not in drags) or (names is not None and c["name"] not in names):
@@ -90,7 +76,7 @@ def main():
         print(json.dumps({"case": c["name"], "drag": c["drag"], **{k: v for k, v in value.items() if k not in ("windows", "final_state")}}),
               flush=True)
 
-    if "--report" in argv:  # only the table of the finished points
+    if A.report:  # only the table of the finished points
         todo = []
     map_points(compute, [(c["name"] + "/" + c["drag"], (c,)) for c in todo], done, max_workers=jobs)
     print("\n| h | drag | status | Rc' | P' | alpha | beta = Rc'^-3 | t_end | s |\n|---|---|---|---|---|---|---|---|---|")

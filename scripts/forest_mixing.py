@@ -14,33 +14,25 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import sys
-
 from wavefamily.figures.forest_flow import mixing_markdown, mixing_specs
 from wavefamily.hydro.mixing import mixing_spec, mixing_sweep
 
+import _args
+
 
 def main():
-    argv = list(sys.argv[1:])
-    jobs = 1
-    if "--jobs" in argv:
-        i = argv.index("--jobs")
-        jobs = int(argv[i + 1])
-        del argv[i:i + 2]
-    only = None
-    if "--spacings" in argv:  # a subset, e.g. a second process for other points: --spacings 8,16
-        i = argv.index("--spacings")
-        only = [float(x) for x in argv[i + 1].split(",")]
-        del argv[i:i + 2]
-    args = [a for a in argv if not a.startswith("--")]
-    out = args[0] if args else "forest_out/mixing"
-    specs = mixing_specs("quick" if "--quick" in argv else "full")
-    if "--report" in argv:  # the table of the points stored in OUT (any source fingerprint: each is printed)
+    A = _args.parse(__doc__, "forest_out/mixing", jobs=True,
+                    subsets={"--spacings": (float, "a subset of the points, e.g. a second process for other points: 8,16")},
+                    flags={"--quick": "the quick level's points", "--check": "the densest point at twice the tracer step",
+                           "--report": "only the table of the points stored in OUT"})
+    jobs, only, out = A.jobs, A.spacings, A.out
+    specs = mixing_specs("quick" if A.quick else "full")
+    if A.report:  # the table of the points stored in OUT (any source fingerprint: each is printed)
         report(out)
         return
     if only is not None:
         specs = [s for s in specs if s["forest"]["spacing"] in only]
-    if "--check" in argv:
+    if A.check:
         base = specs[-1]
         f = base["forest"]
         specs = [mixing_spec(spacing=f["spacing"], n_side=f["n_side"], t_warm=f["t_max"], t_track=base["t_track"],

@@ -16,26 +16,23 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import json
 import math
-import sys
 import time
 
 import numpy as np
 
 import wavefamily as wf
-from wavefamily import store
 from wavefamily.chain.forest import lattice_anchors, simulate_forest
 from wavefamily.chain.simulate import model_of
 from wavefamily.chain.steric import Steric
 
-_sp = None
-if "--spacings" in sys.argv:
-    _i = sys.argv.index("--spacings")
-    _sp = [float(v) for v in sys.argv[_i + 1].split(",")]
-    del sys.argv[_i:_i + 2]
-args = [a for a in sys.argv[1:] if not a.startswith("--")]
-OUT = args[0] if args else "forest_out/sync"
-quick = "--quick" in sys.argv
-memo = store.Memo(OUT, store.fingerprint("wavefamily.chain.forest", "wavefamily.hydro.filament"))
+import _args
+
+A = _args.parse(__doc__, "forest_out/sync", subsets={"--spacings": (float, "the tether spacings D (default 16,32)")},
+                flags={"--quick": "N = 16, T = 40, D = 8"})
+_sp = A.spacings
+OUT = A.out
+quick = A.quick
+memo = _args.memo(OUT, "wavefamily.chain.forest", "wavefamily.hydro.filament")
 N = 16 if quick else 32
 T = 40.0 if quick else 200.0
 T_WARM = 30.0 if quick else 100.0

@@ -27,30 +27,29 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import json
 import math
-import sys
 import time
 
 import numpy as np
 
 import wavefamily as wf
-from wavefamily import store
-from wavefamily.chain.collective import phase_sync
+from wavefamily.chain.collective import SYNC_TOLERANCES, phase_sync
 from wavefamily.chain.forest import simulate_forest
 from wavefamily.chain.simulate import model_of
 from wavefamily.chain.steric import Steric
 
-argv = list(sys.argv[1:])
-only = None
-if "--only" in argv:
-    i = argv.index("--only")
-    only = argv[i + 1].split(",")
-    del argv[i:i + 2]
-quick = "--quick" in argv
-plot = "--plot" in argv
-args = [a for a in argv if not a.startswith("--")]
-OUT = args[0] if args else "forest_out/sync_many"
-memo = store.Memo(OUT, store.fingerprint("wavefamily.chain.forest", "wavefamily.hydro.filament",
-                                         "wavefamily.hydro.rpy", "wavefamily.chain.steric"))
+import _args
+
+A = _args.parse(__doc__, "forest_out/sync_many",
+                subsets={"--only": (str, "run only these layouts (names from the table)")},
+                options={"--set": (str, "far", "the layouts: 'far' (the rows at 24-32 b, square, triangle) or 'close' "
+                                               "(rows of 3 and 4 at D <= 16 b, rotation planes in and out of the row)")},
+                flags={"--quick": "one small row (a smoke run)", "--plot": "write the png from the memos"})
+only = A.only
+quick = A.quick
+plot = A.plot
+OUT = A.out
+memo = _args.memo(OUT, "wavefamily.chain.forest", "wavefamily.hydro.filament", "wavefamily.hydro.rpy",
+                  "wavefamily.chain.steric")
 DT = 0.02
 SEED = 1
 
@@ -68,7 +67,32 @@ CONFIGS = {
     "square_D16": (3, 16, 0.3, np.array([[0.0, 0, 0], [16.0, 0, 0], [0.0, 16.0, 0], [16.0, 16.0, 0]]), 200.0, 60.0),
     "triangle_D8": (3, 16, 0.3, _tri(8.0), 200.0, 60.0),
 }
-if quick:
+def _row(D, F, along):
+    """F tethers D apart along coordinate ``along`` (2-D: x; 3-D: z, normal to the rotation plane (x, y))."""
+    if along == "x2":
+        return np.array([[D * k, 0.0] for k in range(F)])
+    return np.array([[0.0, 0.0, D * k] for k in range(F)])
+
+
+# The close rows (--set close): planar N = 32 paper filaments at h = 0, no wall, D <= 16 b.
+#   in:  rotation planes = the plane of the row: 2-D (x, z) filaments tethered along x (the rows above);
+#   out: 3-D filaments rotating in the planes z = z_f, tethered along z: the row is normal to the planes.
+# Each filament starts from the same planar warm state (a 2-D run; for "out" embedded as (x, z) -> (x, y, 0)),
+# rotated by psi_f in its plane.  name: (dimension, links, h, anchors, t_max, t_warm, warm dimension)
+CLOSE = {}
+for _D in (16.0, 8.0, 12.0):
+    for _F in (3, 4):
+        CLOSE[f"row{_F}_in_D{_D:g}"] = (2, 32, 0.0, _row(_D, _F, "x2"), 200.0, 100.0, 2)
+        CLOSE[f"row{_F}_out_D{_D:g}"] = (3, 32, 0.0, _row(_D, _F, "z3"), 200.0, 100.0, 2)
+CLOSE_SET = A.set == "close"
+if A.set not in ("far", "close"):
+    raise SystemExit(f"forest_sync_many.py: --set must be 'far' or 'close', not {A.set!r}")
+if CLOSE_SET:
+    CONFIGS = CLOSE
+if quick and CLOSE_SET:  # a smoke run of the close set's code path: two short rows of 12-link filaments
+    CONFIGS = {"quick_row3_in_D8": (2, 12, 0.0, _row(8.0, 3, "x2"), 10.0, 10.0, 2),
+               "quick_row3_out_D8": (3, 12, 0.0, _row(8.0, 3, "z3"), 10.0, 10.0, 2)}
+elif quick:
     CONFIGS = {"quick_row3": (2, 12, 0.0, np.array([[0.0, 0.0], [12.0, 0.0], [24.0, 0.0]]), 20.0, 10.0)}
 DRAGS = ["rpy", "local"]
 
@@ -82,7 +106,55 @@ def rotate(r, psi):
     return out
 
 
+def warm_state(dim, N, h, T_warm, drag):
+    """One filament alone from the straight start (seeded), run for T_warm: its last beads (N, dim) and its
+    rotation rate over the second half (a store memo of its own: shared by the close rows)."""
+    z = [0.0] * (dim - 1) + [1.0]
+
+    def run():
+        m = model_of(wf.paper_scene(links=N, dimension=dim, h=h))
+        warm = simulate_forest([m], np.zeros((1, dim)), [z], drag=drag, dt=DT, t_max=T_warm, sample_dt=0.5,
+                               seed=SEED, snapshot_every=10 ** 9, raise_on_failure=True, max_seconds=3000.0)
+        half = warm.times >= warm.times[-1] / 2
+        return {"r": warm.final["r"].tolist(), "omega_free": float(np.polyfit(warm.times[half], warm.phases[half, 0], 1)[0])}
+
+    v = memo(dict(warm=drag, dim=dim, N=N, h=h, T_warm=T_warm, dt=DT, seed=SEED), run)
+    return np.array(v["r"]), v["omega_free"]
+
+
+def run_close(name, drag):
+    """A close row: filaments from the shared planar warm state, embedded in 3-D for the 'out' rows."""
+    dim, N, h, anc, T, T_warm, wdim = CONFIGS[name]
+    F = len(anc)
+    key = dict(name=name, dim=dim, N=N, h=h, anchors=anc.tolist(), T=T, T_warm=T_warm, drag=drag, dt=DT,
+               seed=SEED, steric=[1.0, 50.0], start="rotated_planar_warm")
+
+    def run():
+        t0 = time.perf_counter()
+        r_w, omega_free = warm_state(wdim, N, h, T_warm, drag)
+        if dim == 3:  # the planar (x, z) state in the plane (x, y) of a 3-D filament
+            r_w = np.column_stack([r_w[:, 0], r_w[:, 1], np.zeros(len(r_w))])
+        m = model_of(wf.paper_scene(links=N, dimension=dim, h=h))
+        psi = np.random.default_rng(SEED).uniform(0.0, 2 * np.pi, F)
+        init = np.concatenate([rotate(r_w, p) for p in psi])
+        st = Steric(np.repeat(np.arange(F), N), np.tile(np.arange(N), F), 1.0, 50.0)
+        res = simulate_forest([m] * F, anc, [[0.0] * (dim - 1) + [1.0]] * F, drag=drag, steric=st, dt=DT, t_max=T,
+                              sample_dt=0.5, initial=init, snapshot_every=20, raise_on_failure=False, progress=None,
+                              max_seconds=4000.0)
+        out = dict(status=res.status, omega_free=omega_free, psi=psi.tolist(), times=res.times.tolist(),
+                   phases=res.phases.tolist(), contacts=res.contacts.tolist(), steps=res.steps,
+                   seconds=time.perf_counter() - t0)
+        if dim == 3:  # how far the beads leave their filament's plane z = z_f (every 10 time units)
+            dz = res.snapshots[:, :, 2] - np.repeat(anc[:, 2], N)[None, :]
+            out["out_of_plane"] = {"t": res.snapshot_times.tolist(), "max_dz": np.abs(dz).max(axis=1).tolist()}
+        return out
+
+    return memo(key, run)
+
+
 def run_config(name, drag):
+    if CLOSE_SET:
+        return run_close(name, drag)
     dim, N, h, anc, T, T_warm = CONFIGS[name]
     F = len(anc)
     key = dict(name=name, dim=dim, N=N, h=h, anchors=anc.tolist(), T=T, T_warm=T_warm, drag=drag, dt=DT,
@@ -109,6 +181,13 @@ def run_config(name, drag):
     return memo(key, run)
 
 
+def verdict(s):
+    """The locking verdict: 'in phase' / 'antiphase' (phase-locked, SYNC_TOLERANCES) or 'none'."""
+    if s["locked"] and s["pattern"] in ("in phase", "antiphase"):
+        return s["pattern"]
+    return "none"
+
+
 rows = []
 for name in CONFIGS:
     if only and name not in only:
@@ -122,19 +201,81 @@ for name in CONFIGS:
                    locking_time=s["locking_time"], dphi_late=[round(float(x), 3) for x in s["dphi_late"]],
                    pairs=s["pairs"], omega=[round(float(x), 4) for x in s["omega"]], omega_free=v["omega_free"],
                    rate_ratio=s["rate_ratio"], contacts=float(np.mean(v["contacts"])), seconds=v["seconds"])
+        if CLOSE_SET:
+            late = t >= s["t_from"]
+            row.update(verdict=verdict(s), drift=s["drift"], t_end=float(t[-1]),
+                       contacts_late=float(np.mean(np.array(v["contacts"])[late])))
+            if "out_of_plane" in v:
+                oo = v["out_of_plane"]
+                row["max_dz_late"] = float(max(d for tt, d in zip(oo["t"], oo["max_dz"]) if tt >= s["t_from"]))
         rows.append(row)
         print(json.dumps(row), flush=True)
 
-print("\n| layout | drag | pattern | min pair lock | R(0) | R late | locking time | late dphi (pairs) | rates (rad/t) "
-      "| free rate | contacts | s |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-for r in rows:
-    lt = "-" if r["locking_time"] is None else f"{r['locking_time']:.1f}"
-    print(f"| {r['name']} | {r['drag']} | {r['pattern']} | {r['lock_min']:.3f} | {r['R0']:.3f} | {r['R_late']:.3f} | {lt} | "
-          f"{', '.join(f'{p[0]}{p[1]}: {d:+.2f}' for p, d in zip(r['pairs'], r['dphi_late']))} | "
-          f"{', '.join(f'{w:.3f}' for w in r['omega'])} | {r['omega_free']:.4f} | {r['contacts']:.3f} | {r['seconds']:.0f} |")
+if CLOSE_SET:
+    print(f"\n# verdict: 'in phase' / 'antiphase' when phase-locked (chain.collective.phase_sync, SYNC_TOLERANCES = "
+          f"{SYNC_TOLERANCES}: over the last 20 % every pair's |<exp(i dphi)>| > lock and the rates' spread x window "
+          "<= settle), else 'none' (pattern says why); locking time: the last exit of any pair from +-settle of its late "
+          "difference; max |dz|: the beads' largest distance from their filament's plane over the window ('out' rows)")
+    print("\n| layout | drag | verdict | pattern | locking time | min pair lock | drift (rad) | R(0) | R late | late dphi (pairs) "
+          "| rates (rad/t) | free rate | contacts late | max abs dz late | status, t | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        lt = "-" if r["locking_time"] is None else f"{r['locking_time']:.1f}"
+        dz = f"{r['max_dz_late']:.3f}" if "max_dz_late" in r else "-"
+        print(f"| {r['name']} | {r['drag']} | {r['verdict']} | {r['pattern']} | {lt} | {r['lock_min']:.3f} | {r['drift']:.3g} | "
+              f"{r['R0']:.3f} | {r['R_late']:.3f} | "
+              f"{', '.join(f'{p[0]}{p[1]}: {d:+.2f}' for p, d in zip(r['pairs'], r['dphi_late']))} | "
+              f"{', '.join(f'{w:.3f}' for w in r['omega'])} | {r['omega_free']:.4f} | {r['contacts_late']:.3f} | {dz} | "
+              f"{r['status']}, {r['t_end']:g} | {r['seconds']:.0f} |")
+else:
+    print("\n| layout | drag | pattern | min pair lock | R(0) | R late | locking time | late dphi (pairs) | rates (rad/t) "
+          "| free rate | contacts | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        lt = "-" if r["locking_time"] is None else f"{r['locking_time']:.1f}"
+        print(f"| {r['name']} | {r['drag']} | {r['pattern']} | {r['lock_min']:.3f} | {r['R0']:.3f} | {r['R_late']:.3f} | {lt} | "
+              f"{', '.join(f'{p[0]}{p[1]}: {d:+.2f}' for p, d in zip(r['pairs'], r['dphi_late']))} | "
+              f"{', '.join(f'{w:.3f}' for w in r['omega'])} | {r['omega_free']:.4f} | {r['contacts']:.3f} | {r['seconds']:.0f} |")
 
-if plot and rows:
+if plot and rows and CLOSE_SET:  # the close rows: one panel per layout, D down, (F, plane) across
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [n for n in CONFIGS if not only or n in only]
+    Ds = sorted({float(n.rsplit("_D", 1)[1]) for n in names}, reverse=True)
+    kinds = [k for k in ("row3_in", "row3_out", "row4_in", "row4_out", "quick_row3_in", "quick_row3_out")
+             if any(n.startswith(k + "_D") for n in names)]
+    fig, axes = plt.subplots(len(Ds), len(kinds), figsize=(3.3 * len(kinds), 2.5 * len(Ds)), squeeze=False, sharex=True)
+    for name in names:
+        ax = axes[Ds.index(float(name.rsplit("_D", 1)[1])), kinds.index(name.rsplit("_D", 1)[0])]
+        axr = ax.twinx()
+        for drag, ls in (("rpy", "-"), ("local", ":")):
+            v = run_config(name, drag)  # served from the memo
+            t, ph = np.array(v["times"]), np.array(v["phases"])
+            s = phase_sync(t, ph, omega_free=v["omega_free"])
+            for k, (i, j) in enumerate(s["pairs"]):
+                if j == i + 1:
+                    ax.plot(t, s["dphi"][:, k], ls, lw=0.7, color=f"C{k}", label=f"{i}-{j}" if drag == "rpy" else None)
+            axr.plot(t, s["kuramoto"], ls, color="k", lw=1.1 if drag == "rpy" else 0.8,
+                     label=f"R, {drag}: {verdict(s)}")
+        ax.set_ylim(-math.pi, math.pi)
+        axr.set_ylim(0, 1.05)
+        ax.set_title(name, fontsize=8)
+        ax.legend(fontsize=5, loc="lower left")
+        axr.legend(fontsize=5, loc="lower right")
+    for ax in axes[-1]:
+        ax.set_xlabel("t")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("dphi of neighbours")
+    fig.suptitle("rows at D <= 16 b: neighbour phase differences (colours) and R(t) (black, right axis); "
+                 "RPY solid, local drag dotted", fontsize=8)
+    fig.tight_layout()
+    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "forest_sync_rows.png")
+    fig.savefig(out, dpi=110)
+    print("wrote", out)
+elif plot and rows:
     import matplotlib
 
     matplotlib.use("Agg")
