@@ -17,8 +17,16 @@ in 2-D, (x, y) about the flow axis z in 3-D: a symmetry of the single filament, 
 free limit cycle with the phase offset psi_f exactly).  Steric repulsion sigma = b, k = 50; dt = 0.02.
 Each run is a wavefamily.store memo (a kill loses the run in progress only), with a budget.
 
+``--set close``: rows of 3 and 4 planar N = 32 filaments (h = 0, free space) at D = 16, 8, 12 b, each with
+its rotation planes in the plane of the row ("in": 2-D (x, z) filaments tethered along x) and out of it ("out":
+3-D filaments, each rotating in its own plane z = z_f, tethered D apart along z, i.e. the row normal to the
+planes); every filament starts from one planar warm state (a 2-D run of T_warm = 100, its own memo, embedded as
+(x, z) -> (x, y, 0) for "out") rotated by psi_f in its plane.  The table adds the locking verdict ("in phase" /
+"antiphase" when phase_sync finds the run phase-locked, else "none"), the drift, and for "out" the beads' largest
+distance from their plane over the window; --plot writes scripts/forest_sync_rows.png.
+
     OMP_NUM_THREADS=1 PYTHONPATH=$PWD nice -n 10 python3 scripts/forest_sync_many.py [OUT] [--only NAME,..]
-        [--quick] [--plot]
+        [--set far|close] [--quick] [--plot]
 """
 import os
 
