@@ -211,7 +211,8 @@ for name in CONFIGS:
                    rate_ratio=s["rate_ratio"], contacts=float(np.mean(v["contacts"])), seconds=v["seconds"])
         if CLOSE_SET:
             late = t >= s["t_from"]
-            row.update(verdict=verdict(s), drift=s["drift"], t_end=float(t[-1]),
+            row.update(verdict=verdict(s) if v["status"] == "done" else f"n/a ({v['status']} at t = {t[-1]:g})",
+                       drift=s["drift"], t_end=float(t[-1]),
                        contacts_late=float(np.mean(np.array(v["contacts"])[late])))
             if "out_of_plane" in v:
                 oo = v["out_of_plane"]
