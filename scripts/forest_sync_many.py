@@ -48,9 +48,11 @@ from wavefamily.chain.steric import Steric
 import _args
 
 A = _args.parse(__doc__, "forest_out/sync_many",
-                subsets={"--only": (str, "run only these layouts (names from the table)")},
+                subsets={"--only": (str, "run only these layouts (names from the table)"),
+                         "--drags": (str, "run only these drags (default rpy,local)")},
                 options={"--set": (str, "far", "the layouts: 'far' (the rows at 24-32 b, square, triangle) or 'close' "
-                                               "(rows of 3 and 4 at D <= 16 b, rotation planes in and out of the row)")},
+                                               "(rows of 3 and 4 at D <= 16 b, rotation planes in and out of the row)"),
+                         "--dt": (float, 0.02, "the time step (part of every run's key)")},
                 flags={"--quick": "one small row (a smoke run)", "--plot": "write the png from the memos"})
 only = A.only
 quick = A.quick
@@ -58,7 +60,7 @@ plot = A.plot
 OUT = A.out
 memo = _args.memo(OUT, "wavefamily.chain.forest", "wavefamily.hydro.filament", "wavefamily.hydro.rpy",
                   "wavefamily.chain.steric")
-DT = 0.02
+DT = A.dt
 SEED = 1
 
 
@@ -102,7 +104,7 @@ if quick and CLOSE_SET:  # a smoke run of the close set's code path: two short r
                "quick_row3_out_D8": (3, 12, 0.0, _row(8.0, 3, "z3"), 10.0, 10.0, 2)}
 elif quick:
     CONFIGS = {"quick_row3": (2, 12, 0.0, np.array([[0.0, 0.0], [12.0, 0.0], [24.0, 0.0]]), 20.0, 10.0)}
-DRAGS = ["rpy", "local"]
+DRAGS = A.drags if A.drags is not None else ["rpy", "local"]
 
 
 def rotate(r, psi):
