@@ -18,8 +18,10 @@ import sys
 from wavefamily.chain.collective import collective_sweep
 from wavefamily.figures.forest_states import specs
 
-out = sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("--") else "scripts/forest_collective_points"
-jobs = int(sys.argv[sys.argv.index("--jobs") + 1]) if "--jobs" in sys.argv else 1
+import _args
+
+A = _args.parse(__doc__, "scripts/forest_collective_points", jobs=True)
+out, jobs = A.out, A.jobs
 got = collective_sweep(specs("full"), out, max_workers=jobs, progress=lambda s: print(s, file=sys.stderr, flush=True))
 print("| layout | F | spacing / extent | tethers per L^2 | coherence | polar | swirl | spin | contacts | rate ratio | patterns | run s |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|")
