@@ -50,7 +50,8 @@ except wf.SolverError as exc:
 # tree: 186 errors in 43 files, 5 fewer than 0.3.0's 191; chain/cli.py, chain/collective.py and
 # chain/forest.py joined with 3, 1 and 4 Optional-field errors of the forest merge; on the merged
 # 0.5.0 tree: 183 errors in 43 files, wall_multipliers.py down from 4 to 1.  Re-measured on the merged 0.6.0
-# tree: 180 errors in 42 files, figures/reproduce.py down from 3 to 0.)
+# tree: 180 errors in 42 files, figures/reproduce.py down from 3 to 0; on the merged 0.7.0 tree: 179 in 42,
+# figures/helical_branch.py down from 3 to 2.)
 BASELINE = {
     "wavefamily/_validate.py": 5,
     "wavefamily/bvp/guesses.py": 6,
@@ -72,7 +73,7 @@ BASELINE = {
     "wavefamily/dynamics/obstacle_study.py": 3,
     "wavefamily/figures/alpha_vs_e.py": 3,
     "wavefamily/figures/forest_flow.py": 3,
-    "wavefamily/figures/helical_branch.py": 3,
+    "wavefamily/figures/helical_branch.py": 2,
     "wavefamily/figures/obstacles_chaos.py": 4,
     "wavefamily/figures/onset.py": 4,
     "wavefamily/figures/r_vs_l.py": 7,

@@ -121,6 +121,8 @@ def _compiled_samples(system, x, M: int, sample_dt: float, n_tr: int, n: int, ti
 
     if type(system) is not ChainSystem:  # obstacle systems: contact-checked steps, per sample
         return 0, 0, x
+    if system.steps is None:  # a flow map without a fixed number of steps: per sample
+        return 0, 0, x
     integ = system._stepper(sample_dt / system.steps)
     state = system.unpack(np.asarray(x, dtype=float))
     if getattr(integ, "can_run", None) is None or not integ.can_run(state):

@@ -208,16 +208,17 @@ def compute(p: dict, ctx) -> FigureData:
         dev_P = float(np.max(np.abs(P[low] - P_alpha[low]) / P[low]))
         dev_Ph = float(np.max(np.abs(P[low] - P_h[low]) / P[low]))
         Rc_spread = float((Rc[low].max() - Rc[low].min()) / Rc[low].mean())
-        meta[f"links{n}"] = {"L": r["L"], "status": r["status"], "h_last": r["h_last"], "folds": r["folds"],
-                             "max_nodes_used": r["max_nodes_used"], "n_points": int(h.size),
-                             "max_alpha_minus_h_h_le_0.7": dev_alpha, "max_rel_PvsRc_alpha_h_le_0.7": dev_P,
-                             "max_rel_PvsRc_h_h_le_0.7": dev_Ph, "Rc_spread_h_le_0.7": Rc_spread}
+        meta_n: dict = {"L": r["L"], "status": r["status"], "h_last": r["h_last"], "folds": r["folds"],
+                        "max_nodes_used": r["max_nodes_used"], "n_points": int(h.size),
+                        "max_alpha_minus_h_h_le_0.7": dev_alpha, "max_rel_PvsRc_alpha_h_le_0.7": dev_P,
+                        "max_rel_PvsRc_h_h_le_0.7": dev_Ph, "Rc_spread_h_le_0.7": Rc_spread}
+        meta[f"links{n}"] = meta_n
         from wavefamily.filament.onset import H_MAX_ONSET
 
         if r["status"] != "CONVERGED" and h.size and float(h[-1]) > H_MAX_ONSET:
             # onset_length cannot resolve the straight state beyond H_MAX_ONSET (the full level's
             # 128-link branch ends on the straight state at h = 0.984): no Hopf-length row, the reason recorded
-            meta[f"links{n}"]["L_H_at_h_last"] = (f"not computed: h_last = {float(h[-1]):.6f} > {H_MAX_ONSET}, "
+            meta_n["L_H_at_h_last"] = (f"not computed: h_last = {float(h[-1]):.6f} > {H_MAX_ONSET}, "
                                                   "beyond onset_length's range")
         elif r["status"] != "CONVERGED" and h.size:
             # the branch ended before h_end: it should end on the Hopf point of the straight
@@ -225,7 +226,7 @@ def compute(p: dict, ctx) -> FigureData:
             from wavefamily.filament.onset import onset_length
 
             L_H, w_H = onset_length(float(h[-1]))
-            meta[f"links{n}"].update({"L_H_at_h_last": L_H, "omega_H_at_h_last": w_H,
+            meta_n.update({"L_H_at_h_last": L_H, "omega_H_at_h_last": w_H,
                                       "omega_last": float(r["omega"][-1])})
             comps.append(Comparison(f"(added) the helix ({n} links) ends where the straight state's Hopf length "
                                     f"L_H(h) equals L: L_H(h_last = {h[-1]:.6f})", f"L = {r['L']:.6f}", L_H, 1e-4,
