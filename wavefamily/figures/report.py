@@ -28,9 +28,11 @@ def _fmt(x) -> str:
     return str(x)
 
 
-def provenance(status: str, record: dict) -> str:
-    """One sentence: were this figure's numbers computed in this run or reused, and if reused,
-    when, by which source fingerprint and on what platform."""
+def provenance(status: str, record: dict, current: bool | None = None) -> str:
+    """One sentence: were this figure's numbers computed in this run, reused, or kept from an earlier
+    run (status ``"kept"``: ``--only`` named other figures; ``current``: whether its key matches the
+    current source and inputs, None: could not be checked), and if not computed, when, by which source
+    fingerprint and on what platform."""
     env = record.get("environment") or {}
     where = (f"{env.get('platform', 'an unrecorded platform')} (Python {env.get('python', '?')}, numpy "
              f"{env.get('numpy', '?')}, scipy {env.get('scipy', '?')})")
@@ -39,25 +41,17 @@ def provenance(status: str, record: dict) -> str:
         return (f"**Computed in this run** at {record.get('computed_at', '?')} in {record.get('compute_seconds', 0):.1f} s "
                 f"on {where}; source fingerprint `{fp}`; point memos: {record.get('memo_misses', 0)} computed, "
                 f"{record.get('memo_hits', 0)} reused from earlier runs of the same source.")
+    if status == "kept":
+        state = {True: "its key (inputs and source fingerprint) matches the current checkout",
+                 False: "**its key does not match the current checkout** (its source or inputs changed since: "
+                        "`wavefamily reproduce --only " + str(record.get("name", "NAME")) + "` recomputes it)",
+                 None: "whether its key matches the current checkout could not be checked"}[current]
+        return (f"**Kept from an earlier run, not part of this run** (`--only` named other figures): computed at "
+                f"{record.get('computed_at', '?')} on {where} by source fingerprint `{fp}`, "
+                f"at level `{record.get('level')}`; {state}.")
     return (f"**Reused, not recomputed in this run**: computed at {record.get('computed_at', '?')} on {where} by "
             f"source fingerprint `{fp}` (the same source as now: the key matched), at level "
             f"`{record.get('level')}`. `--force` recomputes it.")
-
-
-def kept_provenance(record: dict, current: bool | None) -> str:
-    """The provenance sentence of a figure kept in the report from its stored record (not run in this
-    run: ``--only`` named other figures); ``current``: whether its key matches the current source and
-    inputs (None: could not be checked)."""
-    env = record.get("environment") or {}
-    where = (f"{env.get('platform', 'an unrecorded platform')} (Python {env.get('python', '?')}, numpy "
-             f"{env.get('numpy', '?')}, scipy {env.get('scipy', '?')})")
-    state = {True: "its key (inputs and source fingerprint) matches the current checkout",
-             False: "**its key does not match the current checkout** (its source or inputs changed since: "
-                    "`wavefamily reproduce --only " + str(record.get("name", "NAME")) + "` recomputes it)",
-             None: "whether its key matches the current checkout could not be checked"}[current]
-    return (f"**Kept from an earlier run, not part of this run** (`--only` named other figures): computed at "
-            f"{record.get('computed_at', '?')} on {where} by source fingerprint `{record.get('fingerprint', 'unrecorded')}`, "
-            f"at level `{record.get('level')}`; {state}.")
 
 
 def kept_results(out_dir: Path, level: str, ran: list[str]) -> list[dict]:
@@ -68,6 +62,7 @@ def kept_results(out_dir: Path, level: str, ran: list[str]) -> list[dict]:
 
     from wavefamily import store
     from wavefamily.figures import FIGURES, short_name
+    from wavefamily.figures.reproduce import figure_key
 
     out = []
     for module in FIGURES:
@@ -78,8 +73,6 @@ def kept_results(out_dir: Path, level: str, ran: list[str]) -> list[dict]:
         if got is None or got[1].get("level") != level:
             continue
         try:
-            from wavefamily.figures.reproduce import figure_key
-
             mod = importlib.import_module(module)
             current = got[1].get("key") == figure_key(name, mod.params(level), store.fingerprint(module))
         except Exception:  # noqa: BLE001 - a module that no longer imports: say so, keep the stored rows
@@ -97,8 +90,7 @@ def comparison_row(c, origin: str = "this run") -> str:
 def _figure_section(name: str, data, record: dict, status: str, current: bool | None = None) -> list[str]:
     label = record.get("paper_label")
     head = f"### {record.get('title', name)}" + (f" (`{label}`)" if label else "")
-    prov = kept_provenance(record, current) if status == "kept" else provenance(status, record)
-    out = [head, "", f"![{name}]({name}.png)", "", prov, ""]
+    out = [head, "", f"![{name}]({name}.png)", "", provenance(status, record, current), ""]
     for key, prefix in (("summary", ""), ("level_note", "*This level:* ")):
         if data.meta.get(key):
             out += [prefix + str(data.meta[key]), ""]
