@@ -3,8 +3,8 @@
 ``parse(doc, default_out, ...)`` builds one argparse parser: the positional store folder OUT (default
 ``default_out``), ``--jobs J`` (worker processes for wavefamily.chain.sweep.map_points) where the script
 runs points in parallel, subset options given as comma-separated lists (``--spacings 8,16``,
-``--drags rpy,local``, ``--only row3_D32``), valued options and on/off flags.  A bad value exits with
-argparse's usage message and status 2 before anything is computed.
+``--drags rpy,local``, ``--only row3_D32``), valued options and on/off flags.  A bad value, or an OUT that
+cannot be made or written, exits with argparse's usage message and status 2 before anything is computed.
 
 ``memo(out, *modules)`` is the store memo of a script's runs: ``wavefamily.store.Memo`` keyed by the source
 fingerprint of the named modules (so an edit to a simulator recomputes, an edit to the script does not).
@@ -70,7 +70,14 @@ def parse(doc: str, default_out: str, *, jobs: bool = False, subsets: dict | Non
         p.add_argument(name, type=cast, default=default, help=f"{text} (default {default})")
     for name, text in (flags or {}).items():
         p.add_argument(name, action="store_true", help=text)
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    from wavefamily._validate import ValidationError, path_writable
+
+    try:  # OUT made and checked once the options are valid: an unwritable folder is a usage error, not a traceback
+        path_writable("OUT", args.out)
+    except ValidationError as exc:
+        p.error(str(exc))
+    return args
 
 
 def memo(out, *modules):
