@@ -21,6 +21,8 @@ import time
 
 import numpy as np
 
+from wavefamily._validate import argtype, integer
+
 
 def csv(cast=str):
     """An argparse type: a comma-separated list of ``cast`` values ('8,16' -> [8.0, 16.0])."""
@@ -37,14 +39,8 @@ def csv(cast=str):
     return convert
 
 
-def positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = 0
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return v
+#: ``--jobs J``: the package's one option converter (wavefamily._validate.argtype)
+positive_int = argtype(integer, "--jobs", parse=int, lo=1)
 
 
 def parse(doc: str, default_out: str, *, jobs: bool = False, subsets: dict | None = None,

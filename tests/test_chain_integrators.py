@@ -1,6 +1,8 @@
 """Integrators: observed order slopes against the declared order, costs, checkpoints, and the
 steady state of a short chain against a converged reference (provenance below)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -151,7 +153,10 @@ def test_a_step_that_fails_even_as_substeps_is_a_step_failed_error(monkeypatch):
 
 def test_resuming_a_finished_run_from_its_checkpoint_does_no_work(tmp_path):
     ck = tmp_path / "done.npz"
+    # a loose stopping rule ends the run sooner (t = 200 instead of 300): what is tested is that a
+    # finished run resumed from its checkpoint takes no step, not the steady values
     scene = _short_scene(0.0)
+    scene = scene.with_(run=dataclasses.replace(scene.run, steady=Steady(rtol=1e-3)))
     first = simulate(scene, checkpoint=ck)
     again = simulate(scene, checkpoint=ck)
     assert again.status.code == "steady" and again.steps == first.steps and again.Rc_mid == first.Rc_mid

@@ -88,7 +88,7 @@ def _args_module():
 
 @pytest.mark.parametrize("argv, message", [
     (["--only", ""], "expected a comma-separated list"),
-    (["--jobs", "0"], "expected a positive integer"),
+    (["--jobs", "0"], "argument --jobs: must be an integer >= 1, got 0"),
     (["--spacings", "8,x"], "comma-separated list of float"),
     (["--t-max", "ten"], "invalid float value"),
 ])

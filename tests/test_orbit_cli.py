@@ -81,9 +81,9 @@ def test_orbit_equilibrium_and_usage_errors(tmp_path, capsys):
                        (["--start", str(bad)], "not a readable"),
                        (["--start", str(tmp_path / "other.npz")], "neither final_state nor state"),
                        (["--start", str(tmp_path / "shape.npz")], "start"),
-                       (["--tol", "-1"], "tol"),
-                       (["--multipliers", "-2"], "n_multipliers"),
-                       (["--max-seconds", "0"], "max_seconds"),
+                       (["--tol", "-1"], "argument --tol: must be a finite real number in (0, 0.01]"),
+                       (["--multipliers", "-2"], "argument --multipliers: must be an integer in [0, 200]"),
+                       (["--max-seconds", "0"], "argument --max-seconds: must be a finite real number > 0"),
                        (["--out", "/proc/no/such/stem"], "--out")]:
         assert main(["orbit", str(scene), *argv]) == 2, argv
         assert what in capsys.readouterr().err, argv

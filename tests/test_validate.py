@@ -1,6 +1,7 @@
 """The shared validation layer and budget (wavefamily._validate)."""
 
 import math
+import re
 
 import pytest
 
@@ -63,3 +64,29 @@ def test_budget_wall_time():
     with pytest.raises(BudgetExceeded, match="wall-time"):
         for _ in range(10**7):
             b.tick()
+
+
+def test_argtype_is_the_validators_wording():
+    """argtype: an argparse type whose refusal is the ValidationError sentence (so a CLI option and
+    the API refuse a value in the same words) and whose acceptance returns the checked value."""
+    import argparse
+
+    from wavefamily._validate import argtype, integer, real
+
+    tol = argtype(real, "--tol", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    assert tol("1e-8") == 1e-8
+    for bad, said in [("0", "must be a finite real number in (0, 1), got 0.0"),
+                      ("nan", "must be a finite real number in (0, 1), got nan"),
+                      ("x", "must be a number, got 'x'")]:
+        with pytest.raises(argparse.ArgumentTypeError, match=re.escape(said)):
+            tol(bad)
+    jobs = argtype(integer, "--jobs", parse=int, lo=1)
+    assert jobs("2") == 2 and isinstance(jobs("2"), int)
+    with pytest.raises(argparse.ArgumentTypeError, match="must be an integer, got '1.5'"):
+        jobs("1.5")
+    # through a parser: exit status 2 and the one sentence on stderr
+    p = argparse.ArgumentParser(prog="x")
+    p.add_argument("--jobs", type=jobs)
+    with pytest.raises(SystemExit) as e:
+        p.parse_args(["--jobs", "0"])
+    assert e.value.code == 2

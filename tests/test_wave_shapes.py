@@ -121,11 +121,11 @@ def test_cli_branch_rotating_short(tmp_path):
 @pytest.mark.parametrize("argv,match", [
     (["branch", "wobbly"], "invalid family"),
     (["branch", "1/3"], "invalid family"),
-    (["branch", "helix", "--tol", "0"], "--tol must be in"),
-    (["branch", "helix", "--tol", "abc"], "not a number"),
-    (["branch", "helix", "--min", "nan"], "not a finite number"),
-    (["branch", "helix", "--max-steps", "1"], "must be an integer >= 2"),
-    (["branch", "helix", "--max-seconds", "-1"], "--max-seconds must be > 0"),
+    (["branch", "helix", "--tol", "0"], "argument --tol: must be a finite real number in (0, 1), got 0.0"),
+    (["branch", "helix", "--tol", "abc"], "argument --tol: must be a number, got 'abc'"),
+    (["branch", "helix", "--min", "nan"], "argument --min: must be a finite real number, got nan"),
+    (["branch", "helix", "--max-steps", "1"], "argument --max-steps: must be an integer >= 2, got 1"),
+    (["branch", "helix", "--max-seconds", "-1"], "argument --max-seconds: must be a finite real number > 0, got -1.0"),
 ])
 def test_cli_branch_bad_arguments(argv, match, capsys):
     # bad arguments are argparse usage errors (exit 2, one line on stderr), never a traceback

@@ -33,6 +33,7 @@ __all__ = [
     "choice",
     "array_real",
     "path_writable",
+    "argtype",
 ]
 
 
@@ -157,6 +158,38 @@ def path_writable(name: str, path, *, create: bool = True):
     except OSError as exc:
         raise ValidationError(name, str(path), "a folder that can be written", exc.strerror or str(exc)) from None
     return p
+
+
+def argtype(check: Callable[..., Any], name: str, *, parse: Callable[[str], Any] = float,
+            **bounds: Any) -> Callable[[str], Any]:
+    """An argparse ``type=`` made from a validator of this module (:func:`real`, :func:`integer`, ...).
+
+    The option's text is parsed by ``parse`` (``float``, ``int``, or a function of the text) and the
+    value checked by ``check(name, value, **bounds)``; either failure becomes
+    ``argparse.ArgumentTypeError`` worded as a :class:`ValidationError` words it, without the name,
+    which argparse puts first ("argument --tol: must be a finite real number in (0, 1), got 0.0"), so
+    that a bad option is a usage error (exit 2, one line) before anything is computed.  One converter for
+    every command line of the package and its scripts.
+
+    ``argtype(real, "--tol", lo=0, hi=1, lo_open=True, hi_open=True)``;
+    ``argtype(integer, "--jobs", parse=int, lo=1)``.
+    """
+    import argparse
+
+    kind = {float: "a number", int: "an integer"}.get(parse, "valid")
+
+    def convert(text: str) -> Any:
+        try:
+            value = parse(text)
+        except (TypeError, ValueError):
+            raise argparse.ArgumentTypeError(f"must be {kind}, got {text!r}") from None
+        try:
+            return check(name, value, **bounds)
+        except ValidationError as exc:
+            raise argparse.ArgumentTypeError(str(exc)[len(name) + 1:]) from None
+
+    convert.__name__ = getattr(parse, "__name__", "value")
+    return convert
 
 
 class BudgetExceeded(RuntimeError):

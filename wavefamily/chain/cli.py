@@ -22,6 +22,8 @@ import numpy as np
 
 
 def add_arguments(parser) -> None:
+    from wavefamily._validate import argtype, real
+
     parser.add_argument("scene", type=Path,
                         help="scene file (TOML), see docs/chain.md; a scene with [[filaments]] or a [forest] table "
                              "(lattice, random field, steric, drag) runs a forest, see docs/forest.md")
@@ -31,7 +33,7 @@ def add_arguments(parser) -> None:
                         help="save the state after every window to OUT.ckpt.npz and resume from it")
     parser.add_argument("--json", action="store_true",
                         help="print the result summary (OUT.json's content) on stdout instead of the one line")
-    parser.add_argument("--max-seconds", type=float, default=None, metavar="S",
+    parser.add_argument("--max-seconds", type=argtype(real, "--max-seconds", lo=0.0, lo_open=True), default=None, metavar="S",
                         help="wall-time budget of the run (status 'budget' when spent; the partial result is written)")
 
 

@@ -11,13 +11,13 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 import time
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
+from wavefamily._validate import argtype, integer, real
 from wavefamily.bvp.guesses import pq_bifurcation_alpha
 from wavefamily.bvp.problem import parse_family
 
@@ -31,53 +31,23 @@ def _family(text: str) -> str:
     return text
 
 
-def _finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return v
-
-
-def _tol(text: str) -> float:
-    v = _finite(text)
-    if not 0 < v < 1:
-        raise argparse.ArgumentTypeError(f"--tol must be in (0, 1), got {text}")
-    return v
-
-
-def _positive_int(lo: int):
-    def conv(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if v < lo:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {lo}, got {text}")
-        return v
-    return conv
-
-
-def _seconds(text: str) -> float:
-    v = _finite(text)
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"--max-seconds must be > 0, got {text}")
-    return v
+# the options' converters: wavefamily._validate.argtype, the one converter of every command line
+_tol = argtype(real, "--tol", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+_max_steps = argtype(integer, "--max-steps", parse=int, lo=2)
+_seconds = argtype(real, "--max-seconds", lo=0.0, lo_open=True)
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("family", type=_family, help="librating | rotating | helix | p/q (e.g. 2/3)")
-    parser.add_argument("--min", dest="lam_min", type=_finite, default=None,
+    parser.add_argument("--min", dest="lam_min", type=argtype(real, "--min"), default=None,
                         help="lower end of the parameter (default: librating -0.99, rotating 1.001 in E/g; "
                              "helix -0.95; p/q alpha* + 0.01 in alpha)")
-    parser.add_argument("--max", dest="lam_max", type=_finite, default=None,
+    parser.add_argument("--max", dest="lam_max", type=argtype(real, "--max"), default=None,
                         help="upper end (default: librating 0.999, rotating 100; helix -0.05; p/q 0.5)")
     parser.add_argument("--parameter", choices=("alpha", "energy_ratio"), default=None,
                         help="continuation parameter (default: energy_ratio for planar, alpha otherwise)")
     parser.add_argument("--tol", type=_tol, default=1e-8, help="solve_bvp tolerance in (0, 1) (default 1e-8)")
-    parser.add_argument("--max-steps", type=_positive_int(2), default=400, help="maximum number of points (default 400)")
+    parser.add_argument("--max-steps", type=_max_steps, default=400, help="maximum number of points (default 400)")
     parser.add_argument("--max-seconds", type=_seconds, default=1800.0,
                         help="wall-time budget in seconds (default 1800); the points so far are written")
     parser.add_argument("--out", type=Path, default=Path("branches"), help="output folder (default ./branches)")

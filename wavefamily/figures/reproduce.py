@@ -17,7 +17,7 @@ import traceback
 from pathlib import Path
 
 from wavefamily import store
-from wavefamily._validate import ValidationError, choice, integer, path_writable
+from wavefamily._validate import ValidationError, argtype, choice, integer, path_writable
 from wavefamily.figures import FIGURES, GROUPS, short_name
 from wavefamily.figures._framework import LEVELS, Context, key_of, read_data, write_data
 
@@ -383,12 +383,12 @@ def add_run_arguments(parser) -> None:
     lvl.add_argument("--quick", dest="level", action="store_const", const="quick",
                      help="coarse sweeps and shorter chains, a few minutes on 2 cores (default)")
     lvl.add_argument("--full", dest="level", action="store_const", const="full",
-                     help="the paper's settings (about an hour); resumable")
+                     help="the paper's settings (about half an hour on two cores); resumable")
     parser.set_defaults(level="quick")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default: paper_figures)")
     parser.add_argument("--force", action="store_true",
                         help="recompute everything, point memos included (stored data is not reused)")
-    parser.add_argument("--jobs", type=int, default=None, metavar="N",
+    parser.add_argument("--jobs", type=argtype(integer, "--jobs", parse=int, lo=1, hi=256), default=None, metavar="N",
                         help="worker processes for independent figures (default: the CPUs available)")
 
 

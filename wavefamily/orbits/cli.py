@@ -24,22 +24,24 @@ KINDS = ("auto", "periodic", "relative_equilibrium", "equilibrium")
 
 
 def add_arguments(parser) -> None:
+    from wavefamily._validate import argtype, integer, real
+
     parser.add_argument("scene", type=Path, help="bead-chain scene file (TOML), see docs/chain.md")
     parser.add_argument("--start", type=Path, default=None, metavar="NPZ",
                         help="start state: an .npz with final_state (from `wavefamily simulate`) or state (from "
                              "`wavefamily orbit`); default: run the scene's transient first")
     parser.add_argument("--kind", choices=KINDS, default="auto",
                         help="auto: equilibrium if at rest, relative equilibrium in 3-D without a wall, else periodic")
-    parser.add_argument("--period", type=float, default=None, metavar="T",
+    parser.add_argument("--period", type=argtype(real, "--period", lo=0.0, lo_open=True), default=None, metavar="T",
                         help="period guess in simulation time units (default: measured)")
-    parser.add_argument("--tol", type=float, default=1e-9,
+    parser.add_argument("--tol", type=argtype(real, "--tol", lo=0.0, hi=1e-2, lo_open=True), default=1e-9,
                         help="relative residual |phi^T(x) - x| / |x| to reach (default 1e-9)")
-    parser.add_argument("--multipliers", type=int, default=6, metavar="K",
+    parser.add_argument("--multipliers", type=argtype(integer, "--multipliers", parse=int, lo=0, hi=200), default=6, metavar="K",
                         help="leading Floquet multipliers to compute (default 6; 0: none, stability unknown)")
-    parser.add_argument("--refine", type=int, default=0, metavar="N",
+    parser.add_argument("--refine", type=argtype(integer, "--refine", parse=int, lo=0, hi=8), default=0, metavar="N",
                         help="up to N halvings of the step while the trivial multiplier is off by more than 1e-6 "
                              "(a wall scene: the discrete map's time-translation error, O(dt^2)); default 0")
-    parser.add_argument("--max-seconds", type=float, default=None, metavar="S",
+    parser.add_argument("--max-seconds", type=argtype(real, "--max-seconds", lo=0.0, lo_open=True), default=None, metavar="S",
                         help="wall-time budget of the transient and the shooting together (status 'budget')")
     parser.add_argument("--out", type=Path, default=None,
                         help="output path stem (default: the scene path without .toml, plus .orbit)")
