@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["available", "load", "load_adaptive", "load_rk4", "KERNEL_ENV", "KERNELS", "CStep", "CAdaptive", "CRK4"]
+__all__ = ["available", "load", "load_adaptive", "load_rk4", "load_obstacle", "KERNEL_ENV", "KERNELS", "CStep", "CAdaptive", "CRK4"]
 
 KERNEL_ENV = "WAVEFAMILY_CHAIN_KERNEL"
 KERNELS = ("numpy", "c")
@@ -55,6 +55,9 @@ _SRC = Path(__file__).with_name("_sbdf2_kernel.c")
 #: computes.  A kernel whose hash differs is not loaded (the numpy step runs) and
 #: tests/test_chain_accel.py fails until this line is updated with the new source.
 SOURCE_SHA256 = "97273f61ed5e440f4aca65e9ba9b2340f09209927ce67a6de4c354cb7aa88bf8"
+#: the obstacle step (``_obstacle_kernel.c``, :func:`load_obstacle`), recorded alike
+_OBST_SRC = Path(__file__).with_name("_obstacle_kernel.c")
+OBSTACLE_SOURCE_SHA256 = "32e977a1522501da53d028cc703c7800a8e23fef6ef0327be9288a5067a22eb2"
 _state: dict = {}
 
 
@@ -77,15 +80,20 @@ def _compiler() -> list[str] | None:
     return None
 
 
-def _build() -> ctypes.CDLL:
-    src = _SRC.read_bytes()
+def _compile(src_path: Path, expected: str, stem: str, also=()) -> ctypes.CDLL:
+    """The one builder: ``src_path`` (whose SHA-256 must be ``expected``) compiled once into the cache
+    as ``<stem>_<tag>.so``, the tag hashing it and the sources it includes (``also``), and loaded."""
+    src = src_path.read_bytes()
     digest = hashlib.sha256(src).hexdigest()
-    if digest != SOURCE_SHA256:
-        raise OSError(f"{_SRC.name} has SHA-256 {digest}, not the {SOURCE_SHA256} that "
-                      "wavefamily.chain.accel.SOURCE_SHA256 records (update it with the kernel: cached "
+    if digest != expected:
+        raise OSError(f"{src_path.name} has SHA-256 {digest}, not the {expected} that "
+                      "wavefamily.chain.accel records (update it with the kernel: cached "
                       "results are keyed by the Python sources)")
-    tag = digest[:16]
-    out = _cache_dir() / f"sbdf2_kernel_{tag}.so"
+    h = hashlib.sha256(src)
+    for extra in also:
+        h.update(extra.read_bytes())
+    tag = h.hexdigest()[:16]
+    out = _cache_dir() / f"{stem}_{tag}.so"
     if not out.exists():
         cc = _compiler()
         if cc is None:
@@ -94,13 +102,18 @@ def _build() -> ctypes.CDLL:
         fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
         os.close(fd)
         # -O2 without -ffast-math: IEEE arithmetic in the written order (agreement to rounding)
-        cmd = cc + ["-O2", "-std=c99", "-fPIC", "-shared", "-o", tmp, str(_SRC), "-lm"]
+        cmd = cc + ["-O2", "-std=c99", "-fPIC", "-shared", "-o", tmp, str(src_path), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             os.unlink(tmp)
             raise OSError(f"building the chain kernel failed ({' '.join(cmd)}): {proc.stderr.strip()[:500]}")
         os.replace(tmp, out)  # atomic: concurrent workers never load a half-written library
-    lib = ctypes.CDLL(str(out))
+    return ctypes.CDLL(str(out))
+
+
+def _build() -> ctypes.CDLL:
+    # (the tag of this library is the first 16 hex digits of the source's hash, as before)
+    lib = _compile(_SRC, SOURCE_SHA256, "sbdf2_kernel")
     P, I, Dbl = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
     fn = lib.sbdf2_step
     fn.restype = I
@@ -131,6 +144,26 @@ def load():
                                f"(set WAVEFAMILY_CACHE to a writable folder); the numpy step runs")
             raise OSError(_state["error"]) from exc
     return _state["fn"]
+
+
+def load_obstacle():
+    """The obstacle step's ctypes function (``obstacle_run`` of ``_obstacle_kernel.c``, which includes
+    the fixed step's source for its projection and banded solves), built on first use by the same
+    builder into the same cache; raises OSError if it cannot be (then the numpy obstacle step runs)."""
+    if "ofn" not in _state:
+        if "oerror" in _state:
+            raise OSError(_state["oerror"])
+        try:
+            lib = _compile(_OBST_SRC, OBSTACLE_SOURCE_SHA256, "obstacle_kernel", also=(_SRC,))
+            fn = lib.obstacle_run
+            fn.restype = ctypes.c_int
+            fn.argtypes = [ctypes.c_void_p] * 4
+            _state["ofn"] = fn
+        except OSError as exc:
+            _state["oerror"] = (f"compiled obstacle step unavailable ({exc}); cache folder {_cache_dir()} "
+                                f"(set WAVEFAMILY_CACHE to a writable folder); the numpy step runs")
+            raise OSError(_state["oerror"]) from exc
+    return _state["ofn"]
 
 
 def load_adaptive():

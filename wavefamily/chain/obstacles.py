@@ -46,7 +46,7 @@ from wavefamily.scene import Obstacle, ObstacleField, Repulsion, Scene, SceneErr
 
 __all__ = ["ObstacleContact", "ObstacleSet", "obstacle_term", "obstacle_model", "field_posts",
            "ContactCheckedStepper", "ObstacleChainSystem", "ImplicitObstacleSBDF2", "ImplicitObstacleIMEXEuler",
-           "obstacle_integrator", "integrator_for", "TREATMENTS"]
+           "obstacle_integrator", "integrator_for", "TREATMENTS", "CObstacleStep"]
 
 
 class ObstacleContact(WallContact, ProjectionFailed):
@@ -441,6 +441,109 @@ def _implicit_solve(model, S_rows, S, a: float, c: float, z: np.ndarray) -> np.n
     return x.reshape(N, d)
 
 
+class CObstacleStep:
+    """The compiled obstacle step (``_obstacle_kernel.c``'s ``obstacle_run``, built and loaded by
+    :func:`wavefamily.chain.accel.load_obstacle`) bound to one :class:`ImplicitObstacleSBDF2`: ``n`` of its
+    steps, each followed by :class:`ContactCheckedStepper`'s contact check, in one C call (the
+    numpy step's arithmetic without its ~150 numpy calls a step).  :meth:`run` returns the state
+    after the steps that succeeded; the step that failed (contact, a failed projection or implicit
+    operator, the wall) is for the numpy path to redo (it raises or is rescued by substeps).
+
+    Raises OSError (no compiler, a failed build) or ValueError (a model or obstacle set the kernel
+    does not know: terms other than motor, flow, wall and one obstacle set; a group without a cell
+    list; ``search="tree"``) from the constructor; then the numpy step runs."""
+
+    _ARR = ("r", "r_old", "d", "d_old", "lam", "lam_old", "g")
+
+    def __init__(self, integ):
+        from wavefamily.chain import accel
+        from wavefamily.chain.model import Flow, Motor, Wall
+
+        m, obs = integ.model, integ.obstacles
+        kinds = [type(t) for t in m.terms]
+        if (kinds.count(Motor) != 1 or sum(isinstance(t, ObstacleSet) for t in m.terms) != 1
+                or any(k not in (Motor, Flow, Wall, ObstacleSet) for k in kinds) or kinds.count(Wall) > 1
+                or kinds.count(Flow) > 1 or obs not in m.terms):
+            raise ValueError("the model has terms the compiled obstacle step does not know")
+        if obs.search != "cells" or any(g.cand is None for g in obs._groups):
+            raise ValueError("the compiled obstacle step needs the cell lists (search='cells')")
+        self.fn = accel.load_obstacle()
+        N, D = m.N, m.dimension
+        self.N, self.D = N, D
+        ng = len(obs._groups)
+        gi = np.zeros((ng, 6), dtype=np.int64)
+        gd = np.zeros((ng, 13))
+        keep = []
+        for i, g in enumerate(obs._groups):
+            p = g.centres.shape[1]
+            gi[i, :3] = (p, g.cand.shape[1], g.centres.shape[0])
+            gi[i, 3:3 + p] = g.shape
+            gd[i, 0] = g.cutoff
+            gd[i, 1:1 + p] = g.lo
+            gd[i, 4:4 + p * D] = np.asarray(g.P, dtype=float).ravel()
+            keep.append((np.ascontiguousarray(g.cand, dtype=np.int64), np.ascontiguousarray(g.padded, dtype=float),
+                         np.ascontiguousarray(g.radii, dtype=float)))
+        cap = N * int(sum(g.cand.shape[1] for g in obs._groups))
+        gcand = np.array([k[0].ctypes.data for k in keep], dtype=np.uintp)
+        gcent = np.array([k[1].ctypes.data for k in keep], dtype=np.uintp)
+        grad = np.array([k[2].ctypes.data for k in keep], dtype=np.uintp)
+        ND = N * D
+        c = 2.0 * integ.dt / 3.0  # the projection's c, as SBDF2._general_finish
+        ndw, offw, cw = (np.ascontiguousarray(a, dtype=float).ravel() for a in m._scaled_inv_w(c))
+        k0, k1, k2 = (np.ascontiguousarray(b if b.size else np.zeros(1), dtype=float) for b in m.bending.bands)
+        chol = np.ascontiguousarray(integ._solve._chol, dtype=float)
+        w = np.ascontiguousarray(m.w, dtype=float)
+        self.st = {k: np.empty(N) if k.startswith("lam") else np.empty((N, D)) for k in self._ARR}
+        work = np.empty(9 * ND + 2 * ND * D + 2 * cap * D + 6 * N + (2 * D + 1) * ND)
+        iwork = np.zeros(2 * cap + N + 8, dtype=np.intc)
+        self._keep = (keep, gi, gd, gcand, gcent, grad, ndw, offw, cw, k0, k1, k2, chol, w, work, iwork)
+        ptrs = ([self.st[k].ctypes.data for k in self._ARR]
+                + [a.ctypes.data for a in (w, chol, k0, k1, k2, ndw, offw, cw, work, iwork, gi, gd, gcand, gcent,
+                                           grad)])
+        self.ptrs = np.array(ptrs, dtype=np.uintp)
+        wall = m._wall
+        w_on, w_A, w_l = (1, float(wall.strength), float(wall.width)) if wall is not None else (0, 0.0, 1.0)
+        self.ip = np.array([N, D, w_on, 20, 0, 0, ng, cap], dtype=np.intc)  # 20: ChainModel._project's max_iter
+        rep = obs.repulsion
+        self.par = np.array([2.0 * integ.dt, 0.5 * m.f_k, m._v_s, w_A, w_l, m.b * m.b, 1e-12 * m.b * m.b,
+                             float(rep.strength), float(rep.range), float(rep.exponent)])
+        self.cnt = np.zeros(6, dtype=np.int64)
+        self._args = tuple(a.ctypes.data for a in (self.ptrs, self.ip, self.par, self.cnt))
+
+    def run(self, state: dict, n: int):
+        """(state after the steps taken, steps taken, Newton iterations, force evaluations, implicit
+        steps, code of the failed step or 0); ``state`` needs r_old (past the first step)."""
+        st = self.st
+        for k in self._ARR[:-1]:
+            np.copyto(st[k], state[k])
+        g = state.get("g")
+        if g is not None:
+            np.copyto(st["g"], g)
+        self.ip[4], self.ip[5] = n, g is not None
+        self.fn(*self._args)
+        steps, newton, rhs, impl, code, have_g = (int(x) for x in self.cnt)
+        if steps:
+            new = {k: v.copy() for k, v in st.items()}
+            new["u_old"] = state.get("u_old")
+        elif have_g and g is None:
+            new = {**state, "g": st["g"].copy()}
+        else:
+            new = state
+        return new, steps, newton, rhs, impl, code
+
+
+def _obstacle_kernel(integ, kernel):
+    """(CObstacleStep or None, kernel that runs, note) for ``ImplicitObstacleSBDF2(kernel=...)``."""
+    from wavefamily.chain import accel
+
+    if accel.requested(kernel) != "c":
+        return None, "numpy", ""
+    try:
+        return CObstacleStep(integ), "c", ""
+    except (OSError, ValueError) as exc:
+        return None, "numpy", str(exc)
+
+
 def _implicit_integrators():
     from wavefamily.chain.integrators import SBDF2, IMEXEuler
 
@@ -496,11 +599,27 @@ def _implicit_integrators():
 
         name = "sbdf2"
 
-        def __init__(self, model, dt: float, obstacles: "ObstacleSet"):
-            super().__init__(model, dt)
+        def __init__(self, model, dt: float, obstacles: "ObstacleSet", kernel: str | None = None):
+            """``kernel``: "numpy" (the reference) or "c" (:class:`CObstacleStep`, the compiled step;
+            agrees with numpy to rounding); default $WAVEFAMILY_CHAIN_KERNEL, else "numpy".  "c"
+            falls back to numpy (``self.kernel`` says which runs, ``kernel_note`` why) when the
+            kernel cannot be built or does not know the model."""
+            super().__init__(model, dt, kernel="numpy")
             self.obstacles = obstacles
             self._euler = ImplicitObstacleIMEXEuler(model, dt, obstacles)
             self.n_implicit = 0
+            self._cobst, self.kernel, self.kernel_note = _obstacle_kernel(self, kernel)
+
+        def run_steps(self, state: dict, n: int):
+            """Up to ``n`` compiled steps (each contact-checked) from ``state`` (past the first step):
+            (state, steps taken); fewer than ``n`` means the next step failed in C and must be
+            redone by :meth:`step` (numpy, which raises or is rescued)."""
+            new, steps, newton, rhs, impl, _ = self._cobst.run(state, n)
+            self.n_steps += steps
+            self.n_rhs += rhs
+            self.n_newton += newton
+            self.n_implicit += impl
+            return new, steps
 
         def step(self, state: dict) -> dict:
             new = super().step(state)
@@ -510,6 +629,11 @@ def _implicit_integrators():
             return new
 
         def _step_general(self, state: dict) -> dict:
+            if self._cobst is not None:
+                new, steps = self.run_steps(state, 1)
+                if steps == 1:
+                    return new
+                state = new  # (with g_old if the kernel evaluated it: the same arithmetic)
             m, dt = self.model, self.dt
             r, r_old = state["r"], state["r_old"]
             rhs, g, lam_hat, e_hat = self._general_rhs(state, state.get("g"))
@@ -539,15 +663,17 @@ ImplicitObstacleIMEXEuler, ImplicitObstacleSBDF2 = _implicit_integrators()
 TREATMENTS = ("implicit", "explicit")
 
 
-def obstacle_integrator(name: str, model, dt: float, obstacles: "ObstacleSet", treatment: str = "implicit"):
+def obstacle_integrator(name: str, model, dt: float, obstacles: "ObstacleSet", treatment: str = "implicit",
+                        kernel: str | None = None):
     """The integrator ``name`` (rk4 | imex_euler | sbdf2) of a model with the obstacle term ``obstacles``:
     with ``treatment="implicit"`` the linearly implicit SBDF2 / IMEX Euler of this module, else (and
-    for rk4) ``wavefamily.chain.integrators.INTEGRATORS[name]`` (the repulsion explicit)."""
+    for rk4) ``wavefamily.chain.integrators.INTEGRATORS[name]`` (the repulsion explicit).  ``kernel``:
+    the implicit SBDF2's (``ImplicitObstacleSBDF2(kernel=...)``; default $WAVEFAMILY_CHAIN_KERNEL)."""
     from wavefamily.chain.integrators import INTEGRATORS
 
     treatment = choice("treatment", treatment, TREATMENTS)
     if treatment == "implicit" and name == "sbdf2":
-        return ImplicitObstacleSBDF2(model, dt, obstacles)
+        return ImplicitObstacleSBDF2(model, dt, obstacles, kernel=kernel)
     if treatment == "implicit" and name == "imex_euler":
         return ImplicitObstacleIMEXEuler(model, dt, obstacles)
     return INTEGRATORS[name](model, dt)
@@ -578,8 +704,11 @@ class ContactCheckedStepper:
     """
 
     def __init__(self, name: str, model, dt: float, obstacles: ObstacleSet, max_depth: int = 3, _depth: int = 0,
-                 treatment: str = "implicit"):
-        self.inner = obstacle_integrator(name, model, dt, obstacles, treatment)
+                 treatment: str = "implicit", kernel: str | None = None):
+        self.inner = obstacle_integrator(name, model, dt, obstacles, treatment, kernel)
+        self.kernel = getattr(self.inner, "kernel", "numpy") if isinstance(self.inner, ImplicitObstacleSBDF2) \
+            else "numpy"
+        self._kernel_req = kernel
         self.treatment = treatment if name != "rk4" else "explicit"
         self.name, self.model, self.dt, self.obstacles = name, model, self.inner.dt, obstacles
         self.explicit, self.order = self.inner.explicit, self.inner.order
@@ -610,7 +739,7 @@ class ContactCheckedStepper:
                                        "is stiff near contact)") from None
         if self._sub is None:
             self._sub = ContactCheckedStepper(self.name, self.model, self.dt / 4, self.obstacles, self.max_depth,
-                                              self._depth + 1, self.treatment)
+                                              self._depth + 1, self.treatment, self._kernel_req)
         s = self._sub.start(st["r"], st.get("lam"))
         for _ in range(4):
             s = self._sub.step(s)
@@ -622,6 +751,23 @@ class ContactCheckedStepper:
         from wavefamily.chain.integrators import SBDF2
 
         return SBDF2.from_history(self.model, s["r"], st["r"], s["lam"], st["lam"])
+
+    def run(self, st: dict, n: int) -> dict:
+        """``n`` calls of :meth:`step` from ``st``: with the compiled step (``kernel == "c"``, past the
+        first step) in runs of compiled steps, each step that fails there redone by :meth:`step`
+        (the numpy step, its contact check and substeps), so the steps are :meth:`step`'s."""
+        if self.kernel != "c" or st.get("r_old") is None:
+            for _ in range(n):
+                st = self.step(st)
+            return st
+        left = n
+        while left > 0:
+            st, done = self.inner.run_steps(st, left)
+            left -= done
+            if left > 0:
+                st = self.step(st)
+                left -= 1
+        return st
 
     @property
     def n_reduced_total(self) -> int:
@@ -646,9 +792,15 @@ class ObstacleChainSystem(_orbit_chain_system()):
     obstacle term, every step is contact-checked (:class:`ContactCheckedStepper`), and there is no
     continuous symmetry (the obstacles break the rotations)."""
 
-    def __init__(self, scene: Scene, steps: int, integrator: str | None = None, treatment: str = "implicit"):
+    def __init__(self, scene: Scene, steps: int, integrator: str | None = None, treatment: str = "implicit",
+                 kernel: str | None = None):
+        """``kernel``: the implicit SBDF2's (:class:`ImplicitObstacleSBDF2`): "c" (compiled), "numpy"
+        (the reference) or None ($WAVEFAMILY_CHAIN_KERNEL, else numpy); :attr:`kernel` says which runs."""
         super().__init__(scene, steps, integrator)
         self.treatment = choice("treatment", treatment, TREATMENTS)
+        if kernel is not None:
+            kernel = choice("kernel", kernel, ("c", "numpy"))
+        self._obst_kernel = kernel
         self.obstacle_set = obstacle_term(scene)
         if self.obstacle_set is None:
             raise SceneError(f"scene {scene.name!r} names no obstacles", name="obstacles")
@@ -657,6 +809,27 @@ class ObstacleChainSystem(_orbit_chain_system()):
         self.has_symmetry = False
         self._cache = {}
         self._reduced_gone = 0
+        probe = self._stepper(scene.run.dt)
+        self.kernel = probe.kernel
+        self.kernel_note = getattr(probe.inner, "kernel_note", "")
+
+    def flow(self, x, T):
+        """phi^T(x): M contact-checked steps of length T/M from the packed state x
+        (:meth:`ContactCheckedStepper.run`: compiled where it can be, the numpy step otherwise)."""
+        from wavefamily.orbits.core import FlowFailed
+
+        if not (T > 0 and math.isfinite(T)):
+            raise FlowFailed(f"shooting time T = {T!r} is not positive")
+        integ = self._stepper(T / self.steps)
+        st = self.unpack(np.asarray(x, dtype=float))
+        try:
+            st = integ.run(st, self.steps)
+        except (ProjectionFailed, WallContact) as exc:
+            raise FlowFailed(str(exc)) from None
+        y = self.pack(st)
+        if not np.all(np.isfinite(y)):
+            raise FlowFailed("the chain state became non-finite")
+        return y
 
     @property
     def n_reduced(self) -> int:
@@ -671,5 +844,5 @@ class ObstacleChainSystem(_orbit_chain_system()):
                 self._reduced_gone += sum(s.n_reduced_total for s in self._cache.values())
                 self._cache.clear()
             integ = self._cache[dt] = ContactCheckedStepper(self.integrator, self.model, dt, self.obstacle_set,
-                                                            treatment=self.treatment)
+                                                            treatment=self.treatment, kernel=self._obst_kernel)
         return integ
