@@ -166,3 +166,11 @@ def test_obstacle_flow_map_compiled_and_numpy_agree():
     x = sn.pack(s)
     a, b = sn.flow(x, 1.0), scc.flow(x, 1.0)
     assert np.max(np.abs(a - b)) <= 1e-11 * np.max(np.abs(a))
+
+
+def test_recorded_source_hash_is_the_kernels():
+    # accel.OBSTACLE_SOURCE_SHA256 keys the cached results (the figures' fingerprints hash Python
+    # sources, not the C file): it must be the file's hash, or the kernel is not loaded
+    import hashlib
+
+    assert hashlib.sha256(accel._OBST_SRC.read_bytes()).hexdigest() == accel.OBSTACLE_SOURCE_SHA256

@@ -34,6 +34,7 @@ per step).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -333,8 +334,14 @@ def field_posts(scene: Scene) -> tuple:
     fd: ObstacleField | None = scene.obstacle_field
     if fd is None or fd.lattice is None:
         return ()
-    d = scene.effects.dimension
-    L = scene.filament.links * scene.filament.b
+    return _field_posts(fd, scene.effects.dimension, scene.filament.links * scene.filament.b)
+
+
+@functools.lru_cache(maxsize=16)
+def _field_posts(fd: ObstacleField, d: int, L: float) -> tuple:
+    """:func:`field_posts` of a field (frozen, hashable), dimension and filament length, kept for the
+    last few fields: a study builds several flow maps of one scene (a random field of ~900 posts
+    took ~0.6 s a build)."""
     R = fd.radius
     if fd.lattice in ("square", "hexagonal"):
         a = fd.spacing
@@ -362,16 +369,18 @@ def field_posts(scene: Scene) -> tuple:
         rng = np.random.default_rng(fd.seed)
         n = int(round(fd.density * (2 * ext) ** 2))
         cand = rng.uniform(-ext, ext, size=(n, 2))
-        keep = []
+        kept = np.empty((len(cand), 2))  # the posts kept so far: kept[:m] (one array, not a list per test)
+        m = 0
         rng_range = fd.repulsion.range
         for p in cand:
             zc = min(max(p[1], 0.0), L)
             if math.hypot(p[0], p[1] - zc) - R < rng_range:
                 continue
-            if keep and np.min(np.hypot(*(np.array(keep) - p).T)) < 2 * R:
+            if m and np.min(np.hypot(*(kept[:m] - p).T)) < 2 * R:
                 continue
-            keep.append(p)
-        pts = np.array(keep).reshape(-1, 2)
+            kept[m] = p
+            m += 1
+        pts = kept[:m].copy()
     out = []
     for k, (x, z) in enumerate(pts):
         if d == 2:
@@ -801,10 +810,10 @@ class ObstacleChainSystem(_orbit_chain_system()):
         if kernel is not None:
             kernel = choice("kernel", kernel, ("c", "numpy"))
         self._obst_kernel = kernel
-        self.obstacle_set = obstacle_term(scene)
+        # the model ChainSystem built (model_of: obstacle_model of the scene) holds the obstacle term
+        self.obstacle_set = next((t for t in self.model.terms if isinstance(t, ObstacleSet)), None)
         if self.obstacle_set is None:
             raise SceneError(f"scene {scene.name!r} names no obstacles", name="obstacles")
-        self.model = obstacle_model(scene, term=self.obstacle_set)
         self.group_dim = 0
         self.has_symmetry = False
         self._cache = {}
