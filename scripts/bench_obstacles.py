@@ -15,9 +15,16 @@ figure's FULL_SETTINGS) in a fresh subprocess per kernel (``WAVEFAMILY_CHAIN_KER
 point's lambda_1, lambda_2 and verdict; the CPU of ``import scipy.signal`` (the tip spectrum's
 import, once per process) is measured alike and printed.
 
+Part 3 (``--compare DIR``): the figure at the full level, computed into DIR by
+``OMP_NUM_THREADS=1 nice -n 10 python3 -m wavefamily reproduce --full --force --jobs 1 --no-report --only
+obstacles_chaos --out DIR``, against the committed record ``paper_figures/full/data/obstacles_chaos.json``:
+every point's lambda_1, lambda_2 (difference in units of the two runs' combined error bar) and verdict,
+every REPORT row's text, and the compute CPU seconds (output ``scripts/bench_obstacles_full.out``).
+
 Usage::
 
     PYTHONPATH=$PWD python3 scripts/bench_obstacles.py [--part steps point] [--repeat 3]
+    PYTHONPATH=$PWD python3 scripts/bench_obstacles.py --compare /tmp/obst_full
 """
 
 from __future__ import annotations
@@ -114,14 +121,56 @@ def child(kind, geo, val):
                       "lyapunov_seconds": round(r["lyapunov_seconds"], 2)}))
 
 
+def compare(after_dir: str, before_dir: str = "paper_figures/full/data") -> None:
+    import csv
+    import math
+    from pathlib import Path
+
+    def load(d):
+        d = Path(d)
+        return (json.loads((d / "obstacles_chaos.json").read_text()),
+                list(csv.DictReader(open(d / "obstacles_chaos__points.csv"))))
+
+    (b, rb), (a, ra) = load(before_dir), load(Path(after_dir) / "data")
+    geo = {0: "free", 1: "post", 2: "square", 3: "hexagonal", 4: "random"}
+    verdict = {v: k for k, v in b["meta"]["verdict_codes"].items()}
+    print(f"compute CPU s: before (committed record, {b['computed_at']}) {b['compute_cpu_seconds']:.1f}, "
+          f"after ({a['computed_at']}) {a['compute_cpu_seconds']:.1f}: "
+          f"{b['compute_cpu_seconds'] / a['compute_cpu_seconds']:.1f}x\n")
+    print("| point | lambda_1 before | lambda_1 after | diff / err | lambda_2 before | lambda_2 after | diff / err | "
+          "verdict before / after |")
+    print("|---|---|---|---|---|---|---|---|")
+    worst, same = 0.0, 0
+    for x, y in zip(rb, ra):
+        assert (x["geometry"], x["value"], x["seed"]) == (y["geometry"], y["value"], y["seed"])
+        f = float
+        z = [abs(f(x[k]) - f(y[k])) / math.hypot(f(x[k + "_err"]), f(y[k + "_err"])) for k in ("lambda1", "lambda2")]
+        worst = max(worst, *z)
+        g = geo[int(f(x["geometry"]))]
+        name = f"{g} {x['value']}" + (f" seed {int(f(x['seed']))}" if g == "random" else "")
+        vb, va = verdict[int(f(x["verdict"]))], verdict[int(f(y["verdict"]))]
+        same += vb == va
+        print(f"| {name} | {f(x['lambda1']):+.5f} +- {f(x['lambda1_err']):.5f} | {f(y['lambda1']):+.5f} +- "
+              f"{f(y['lambda1_err']):.5f} | {z[0]:.1e} | {f(x['lambda2']):+.5f} +- {f(x['lambda2_err']):.5f} | "
+              f"{f(y['lambda2']):+.5f} +- {f(y['lambda2_err']):.5f} | {z[1]:.1e} | {vb} / {va} |")
+    print(f"\nverdicts equal: {same} of {len(rb)}; largest exponent difference: {worst:.1e} of the combined error bar")
+    print("\nREPORT rows (ours):")
+    for cb, ca in zip(b["comparisons"], a["comparisons"]):
+        print(f"* {cb['statement']}: {'same text' if cb['ours'] == ca['ours'] else 'DIFFERS'}; before: {cb['ours']}"
+              + ("" if cb["ours"] == ca["ours"] else f"; after: {ca['ours']}"))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--part", nargs="+", default=["steps", "point"], choices=["steps", "point"])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--compare", metavar="DIR", help="compare the full-level figure in DIR with the committed record")
     a = ap.parse_args(argv)
     if a.child:
         return child(*a.child)
+    if a.compare:
+        return compare(a.compare)
     from wavefamily.chain import accel
 
     print(f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load {os.getloadavg()[0]:.1f}; compiled obstacle "
