@@ -150,6 +150,11 @@ def test_fallback_to_numpy(monkeypatch):
     s = ObstacleChainSystem(sc, 5, kernel="c")
     assert s.kernel == "numpy"
     monkeypatch.undo()
+    # a kernel name that is not one is a ValidationError (a ValueError naming the parameter)
+    with pytest.raises(ValueError, match="kernel"):
+        ImplicitObstacleSBDF2(m, 0.05, T, kernel="fast")
+    with pytest.raises(ValueError, match="kernel"):
+        ObstacleChainSystem(sc, 5, kernel="fast")
     tree = replace(T, search="tree")
     st = ImplicitObstacleSBDF2(obstacle_model(sc, term=tree), 0.05, tree, kernel="c")
     assert st.kernel == "numpy" and "cell lists" in st.kernel_note
