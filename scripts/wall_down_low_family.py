@@ -48,7 +48,8 @@ from wavefamily.orbits.core import OrbitOptions  # noqa: E402
 LINKS = 128
 M = 2068
 H_ABOVE = 0.0689652440687517  # the down_low point above 0.06 whose state starts A
-SAME = 0.1  # d(down_low, X) / d(A, B) below this: the trace is on family X
+SAME = 0.1
+INTERMEDIATE = (0.06, 0.045, 0.0275)  # natural-step points between the trace's h (steps <= 0.01, as at 64 links)  # d(down_low, X) / d(A, B) below this: the trace is on family X
 
 
 def memo_states(folder) -> dict:
@@ -101,12 +102,17 @@ def main(argv=None):
         xa, Ta = st(H_ABOVE)
         a0 = fam.shot(memo, budget, "A", H_ABOVE, xa, Ta, opts, a.replay)
         log("A", a0)
-        res["A"] = [a0] + fam.walk(memo, budget, "A", a0["vector"], a0["T"], H_ABOVE, hs, opts, a.replay, log)
+        # natural steps of <= 0.01 in h (as at 64 links), through the trace's h
+        gridA = sorted(set(hs) | {h for h in INTERMEDIATE if h < H_ABOVE}, reverse=True)
+        res["A"] = [a0] + fam.walk(memo, budget, "A", a0["vector"], a0["T"], H_ABOVE, gridA, opts, a.replay, log)
         sB = fam.system(pB["h"], pB["steps"])
         xb = fam.system(pB["h"]).start_vector(sB.physical(np.asarray(fd["last_stable_vector"], float)), pB["T"] / M)
         b0 = fam.shot(memo, budget, "B", pB["h"], xb, pB["T"], opts, a.replay)
         log("B", b0)
-        hB = [h for h in hs if h < pB["h"] - 1e-9]
+        # from the flat branch's lowest stable point outward (up from h = 0.02 at 128 links) through the trace's h
+        gridB = [h for h in sorted(set(hs) | set(INTERMEDIATE), key=lambda h: abs(h - pB["h"]))
+                 if abs(h - pB["h"]) > 1e-9 and (h - pB["h"]) * (max(hs) - pB["h"]) > 0 and min(hs) <= h <= max(hs)]
+        hB = gridB
         res["B"] = [b0] + fam.walk(memo, budget, "B", b0["vector"], b0["T"], pB["h"], hB, opts, a.replay, log)
         for h in hs:  # the trace's own states, shot again at their h (their x_rms; P' must be the committed)
             x, T = st(h)

@@ -22,7 +22,8 @@ the re-verification's memos (``--reverify-memo``, the corrector states it shot).
 
 Every shot is a memo (wavefamily.store, a kill loses at most the point in progress).  With --commit the records go
 to each committed study as ``summary["trivial_off_points"]`` and a refined point gets the 4 M values (the earlier
-ones under ``previous_refine``).
+ones under ``previous_refine``; a point whose M state is its branch's stored ``last_vector`` /
+``last_stable_vector`` keeps its M values and status, with the 4 M ones under ``refined_4M``).
 """
 
 from __future__ import annotations
@@ -193,7 +194,14 @@ def main(argv=None):
             for r in rows:
                 res = r.get("result")
                 if res is not None and res["status"] == "converged":
-                    q = br[r["branch"]]["points"][r["index"]]
+                    b = br[r["branch"]]
+                    q = b["points"][r["index"]]
+                    if r["index"] in (len(b["points"]) - 1, b.get("last_stable_index")):
+                        # the branch's stored state (last_vector / last_stable_vector) is this point's M state:
+                        # it keeps its M values (a restart from the state needs them), the 4 M ones beside them
+                        q["refined_4M"] = {k: res[k] for k in ("P", "T", "steps", "mu", "trivial_error", "residual",
+                                                               "status", "stability")}
+                        continue
                     prev = {k: v for k, v in q.items() if k not in ("previous", "reverified", "previous_refine")}
                     q.update({k: res[k] for k in ("P", "T", "steps", "mu", "trivial_error", "residual", "status",
                                                   "stability", "flatness")},

@@ -165,6 +165,18 @@ def reverification_note(r: dict, prov: dict | None) -> str:
             + "; the current values stored, the earlier ones under 'previous'")
 
 
+def flat_down_end(b: dict) -> str:
+    """How a traced part ends, from its stored transitions and points: a fold, a loss of stability (a crossing),
+    a jump onto another orbit (:func:`wavefamily.orbits.wall.jump_ratio`) or its interval's end."""
+    trs = [t for t in b.get("transitions", []) if t["kind"] != "none"]
+    if trs:
+        return "; " + ", ".join(f"{t['kind']} at h = {t['h']:.6g} +- {t['error']:.2g}"
+                                + (" (the corrector passed onto another orbit, not a bifurcation)"
+                                   if t["kind"] == "jump" else "") for t in trs)
+    pts = b.get("points", [])
+    return f"; no special point down to h = {min(q['h'] for q in pts):.6g}" if pts else ""
+
+
 def total_error(t: dict) -> float:
     """A located transition's uncertainty: its location error at fixed M plus, where the study
     checked it (``step_check``, :func:`wavefamily.orbits.wall.fold_step_check`), the time step's
@@ -268,9 +280,37 @@ def compute(p: dict, ctx) -> FigureData:
                           "(the paper does not say)", paper="not stated",
                 ours=("none" if not stab else f"[{min(stab):.6g}, {max(stab):.6g}]")
                 + (f"; unstable points at h = {', '.join(f'{u:.4g}' for u in sorted(uns))}" if uns else ""),
-                uncertainty=None, method=f"branch 'flat_down': {fd.get('message')} (docs/orbits.md: below h ~ 0.09 "
-                                         "the flat, out-of-plane and planar orbits are not resolved as distinct)",
+                uncertainty=None, method=f"branch 'flat_down': {fd.get('message')}" + flat_down_end(fd)
+                + (f"; from {fd['start']}" if fd.get("start") else "")
+                + " (docs/orbits.md: below h ~ 0.09 the flat, out-of-plane and planar orbits are near-degenerate)",
                 agrees=None))
+        dlf = s.get("down_low_family")
+        if dlf:  # scripts/wall_down_low_family.py: is the out-of-plane trace one family below h = 0.06?
+            comps.append(Comparison(
+                statement=f"the out-of-plane trace below h = 0.06, {N} links: which family its points are on "
+                          "(the paper does not say)", paper="not stated", ours=dlf["verdict"], uncertainty=None,
+                method="distance minimised over the phase between the trace's orbit and the out-of-plane family A "
+                       "(natural steps from the trace's point at h = 0.069) and the flat family B (natural steps from "
+                       "the flat branch's lowest stable point): " + "; ".join(
+                           f"h = {r['h']:.4g}: d(trace, A) {r['d_down_low_A']:.2g}, d(trace, B) "
+                           + ("-" if r["d_down_low_B"] is None else f"{r['d_down_low_B']:.2g}") + ", d(A, B) "
+                           + ("-" if r["d_A_B"] is None else f"{r['d_A_B']:.2g}") for r in dlf["comparison"])
+                       + f" (on a family: distance < {dlf['same_ratio']:g} d(A, B))", agrees=None))
+        tof = s.get("trivial_off_points")
+        if tof:  # scripts/wall_trivial_off.py: the points beside the folds left at trivial_multiplier_off
+            rows = [r for r in tof["points"] if r["plan"] != "done_2M"]
+            ok = [r for r in rows if (r.get("result") or {}).get("status") == "converged"]
+            comps.append(Comparison(
+                statement=f"points beside the folds whose refinement to 2 M left the trivial multiplier off by "
+                          f"> 1e-6, {N} links", paper="(issue 10: 1 to 1e-6)",
+                ours=f"{len(ok)} of {len(rows)} refined to <= 1e-6 at 4 M; {len(rows) - len(ok)} keep "
+                     "trivial_multiplier_off", uncertainty=None,
+                method="scripts/wall_trivial_off.py: " + "; ".join(
+                    f"{r['branch']}[{r['index']}] h = {r['h']:.7g}: "
+                    + ("refined, " + f"{r['result']['trivial_error']:.2g} at {r['result']['steps']}" if r in ok else
+                       "2 M found no orbit (at the fold)" if r.get("order") is None else
+                       f"order {r['order']:.2f} (e {r['trivial_error_M']:.2g} -> {r['trivial_error_2M']:.2g})")
+                    for r in rows), agrees=None))
     for key, target, branch, label in TRANSITIONS:  # the chain length's effect, where both sizes are located
         a, b = num.get(f"{key}_64"), num.get(f"{key}_128")
         if a is not None and b is not None:
