@@ -152,3 +152,25 @@ def test_flat_down_128_lowest_stable_orbit_by_time_stepping():
         y = sysq.flow(y, q["T"])
     assert np.linalg.norm(y - x) / np.linalg.norm(x) <= 1e-3
     assert wall._flatness(sysq.physical(y)) < 0.3
+
+
+def test_low_h_scaled_families_stay_off_the_wall_plane():
+    """scripts/wall_low_h_scaled.py: the 64-link families A and B below h = 0.00625.  Each point called off-plane
+    has x_rms within a factor 2 of the h^2 law fitted at the start (the planar orbit's x_rms at these h is
+    4e-8 .. 1e-6 in scripts/wall_low_h_families.py, 30x or more below the law: the factor 2 separates the two), a converged residual (<= 1e-10: the
+    script's tol 1e-11 with margin), the trivial multiplier at 1 to the 1e-6 contract; lowest_off_plane recomputed."""
+    s = _study(64)
+    lhs = s.get("low_h_scaled")
+    if lhs is None:
+        pytest.skip("run scripts/wall_low_h_scaled.py --commit")
+    for f, pts in lhs["families"].items():
+        c = pts[0]["x_rms"] / lhs["h_start"] ** 2
+        for q in pts[1:]:
+            law = c * q["h"] ** 2
+            assert q["x_rms_law"] == pytest.approx(law, rel=1e-12)
+            assert q["off_plane"] == (q["status"] in ("converged", "trivial_multiplier_off") and q["residual"] <= 1e-8
+                                      and 0.5 * law <= q["x_rms"] <= 2 * law)
+            if q["off_plane"]:
+                assert q["residual"] <= 1e-10 and q["trivial_error"] <= 1e-6
+        assert lhs["lowest_off_plane"][f] == min(q["h"] for q in pts if q["off_plane"])
+        assert lhs["lowest_off_plane"][f] < lhs["h_start"]

@@ -296,6 +296,21 @@ def compute(p: dict, ctx) -> FigureData:
                            + ("-" if r["d_down_low_B"] is None else f"{r['d_down_low_B']:.2g}") + ", d(A, B) "
                            + ("-" if r["d_A_B"] is None else f"{r['d_A_B']:.2g}") for r in dlf["comparison"])
                        + f" (on a family: distance < {dlf['same_ratio']:g} d(A, B))", agrees=None))
+        lhs = s.get("low_h_scaled")
+        if lhs:  # scripts/wall_low_h_scaled.py: the off-plane families below h = 0.00625 by a scaled predictor
+            fams = lhs["families"]
+            comps.append(Comparison(
+                statement=f"the off-plane orbits below h = {lhs['h_start']:g}, {N} links: lowest h reached off the "
+                          "wall plane, and their stability (the paper does not say)", paper="not stated",
+                ours="; ".join(f"{f}: h = {lhs['lowest_off_plane'][f]:g}, " + (
+                    "all stable" if all(q["stability"] == "stable" for q in v if q["off_plane"]) else "not all stable")
+                    for f, v in fams.items()), uncertainty=None,
+                method="natural steps with the wall-normal coordinate scaled by (h / h_prev)^2, shoot to residual "
+                       f"{lhs['tol']:g}; x_rms / h^2 of the states: " + "; ".join(
+                           f"{f} " + ", ".join(f"{q['x_rms'] / q['h'] ** 2:.3g}" for q in v) for f, v in fams.items())
+                       + "; max |mu| at the lowest h: " + ", ".join(
+                           f"{f} {max(abs(complex(*m)) for m in v[-1]['mu']):.6f}" for f, v in fams.items()),
+                agrees=None))
         tof = s.get("trivial_off_points")
         if tof:  # scripts/wall_trivial_off.py: the points beside the folds left at trivial_multiplier_off
             rows = [r for r in tof["points"] if r["plan"] != "done_2M"]
