@@ -198,3 +198,23 @@ def test_bad_inputs_refused():
         mobility(x[:, :2], A, ETA)
     with pytest.raises(ValidationError):
         fluid_velocity(x, x, np.ones((3, 3)), A, ETA)
+
+
+@pytest.mark.parametrize("normal", [0, 1, 2])
+@pytest.mark.parametrize("cols", [(0, 1, 2), (0, 2)])
+def test_wall_mobility_matrix_is_the_blocks(normal, cols):
+    """wall_mobility_matrix (the bead-major assembly HydroEuler uses above the wall) equals rpy_blocks'
+    (n, n, 3, 3) blocks, sliced and transposed, to rounding: 1e-14 of the largest entry (the same
+    terms summed in another order; measured 1.2e-16), on a random cloud with overlaps and beads below a."""
+    from wavefamily.hydro.rpy import wall_mobility_matrix
+
+    rng = np.random.default_rng(7)
+    x = rng.normal(size=(40, 3)) * 2.0
+    x[:, normal] = np.abs(x[:, normal]) + 0.1 - 0.5  # some heights below a = 0.5 above the wall at -0.5
+    n, c = x.shape[0], len(cols)
+    cols = list(cols)
+    B = rpy_blocks(x, x, 0.5, wall=-0.5, normal=normal, self_pairs=np.eye(n, dtype=bool))
+    ref = B[:, :, cols][:, :, :, cols].transpose(0, 2, 1, 3).reshape(n * c, n * c)
+    got = wall_mobility_matrix(x, 0.5, -0.5, normal, cols)
+    assert got.shape == ref.shape
+    assert np.abs(got - ref).max() <= 1e-14 * np.abs(ref).max()

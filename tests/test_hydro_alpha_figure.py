@@ -85,11 +85,14 @@ def test_full_level_asks_for_every_point_once():
     asked = []
 
     class Full(_Ctx):
-        def memo(self, key, fn):
+        def probe(self, key):
             c = key["case"]
             asked.append((c["h"], c["drag"]))
             assert c == ha.case(c["h"], c["drag"])
             return dict(ref[(c["name"], c["drag"])])
+
+        def memo(self, key, fn):
+            raise AssertionError("every point is stored: nothing is computed")
 
     full = ha.compute(ha.params("full"), Full(None))
     quick = ha.compute(ha.params("quick"), _Ctx(dict(ref[("wall_N32_h0.3", "local_sbdf2")])))
@@ -97,3 +100,37 @@ def test_full_level_asks_for_every_point_once():
     for k in ("h", "drag", "Rc", "P", "alpha", "steady"):
         assert np.array_equal(full.tables["points"][k], quick.tables["points"][k])
     assert full.comparisons == ()
+
+
+def test_full_level_computes_the_missing_points_longest_first_and_stores_each(monkeypatch):
+    # the points the memo lacks go through map_points (here a thread pool, one worker: the submission order
+    # is the run order), the RPY ones first, and each is stored through ctx.memo; ha.point is replaced by the
+    # stored lines (no simulation), so the table must equal the quick level's
+    from concurrent.futures import ThreadPoolExecutor
+
+    if not ha.STORED.exists():
+        pytest.skip("the stored table wavefamily/figures/forest_hydro_alpha.out is missing")
+    ref = _lines()
+    missing = {(0.1, "local_sbdf2"), (0.4, "rpy"), (0.2, "rft")}
+    ran, stored = [], {}
+    monkeypatch.setattr(ha, "point", lambda c: ran.append((c["h"], c["drag"])) or dict(ref[(c["name"], c["drag"])]))
+
+    class Part(_Ctx):
+        def probe(self, key):
+            c = key["case"]
+            return None if (c["h"], c["drag"]) in missing else dict(ref[(c["name"], c["drag"])])
+
+        def memo(self, key, fn):
+            c = key["case"]
+            stored[(c["h"], c["drag"])] = v = fn()
+            return v
+
+    cases = [ha.case(h, d) for h in ha.HS for d in ha.DRAGS]
+    with ThreadPoolExecutor(max_workers=1) as ex:
+        pts = ha._full_points(cases, Part(None), executor=ex)
+    assert ran == [(0.4, "rpy"), (0.2, "rft"), (0.1, "local_sbdf2")]
+    assert set(stored) == missing and len(pts) == 18
+    quick = ha.compute(ha.params("quick"), _Ctx(dict(ref[("wall_N32_h0.3", "local_sbdf2")])))
+    for (h, d), v in pts.items():
+        j = np.flatnonzero((quick.tables["points"]["h"] == h) & (quick.tables["points"]["drag"] == ha.DRAGS.index(d)))
+        assert quick.tables["points"]["Rc"][j[0]] == v["Rc_mid"]

@@ -120,7 +120,8 @@ def _dense_reference_step(H, state):
 @pytest.mark.parametrize("dim, wall", [(2, False), (3, False), (3, True)])
 def test_sparse_product_step_is_the_dense_step(dim, wall):
     # the dense step's M K and M G^T as sparse-dense products and the free-space mobility written straight
-    # into the bead-major matrix (HydroEuler._dense_operators, rpy.free_mobility_matrix) against the dense
+    # into the bead-major matrix (HydroEuler._dense_operators, rpy.free_mobility_matrix, and above the wall
+    # rpy.wall_mobility_matrix) against the dense
     # formulas written out above, 3 filaments (touching at spacing 3 b), 20 steps of dt = 0.02: measured
     # 3e-14 of the extent (positions) and 1e-12 (multipliers) -- rounding of reordered sums; bound 1e-11
     from wavefamily.chain.forest import straight_state

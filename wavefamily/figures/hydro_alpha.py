@@ -10,7 +10,8 @@ one would read off Rc' with Eq. R.
 
 quick: the stored points of ``scripts/forest_hydro_alpha.py`` (its output, committed as the package
 data ``wavefamily/figures/forest_hydro_alpha.out``, read with its SHA-256 as provenance; not recomputed) and one point recomputed here (local drag, h = 0.3)
-against its stored value; full: every point computed (each a memo: a kill loses one point).
+against its stored value; full: every point computed (each a memo: a kill loses the points in progress), the missing points in
+parallel through :func:`wavefamily.chain.sweep.map_points` (``reproduce --jobs N``), longest first.
 """
 
 from __future__ import annotations
@@ -59,6 +60,40 @@ def case(h: float, drag: str, *, t_max: float = 600.0) -> dict:
     """The point (h, drag) of the study (the same dicts key scripts/forest_hydro_alpha.py's memos)."""
     return dict(name=f"wall_N32_h{h:g}", links=32, dimension=3, h=h, wall=True, drag=drag, dt=0.04, t_max=t_max,
                 window=100.0, rtol=1e-3, max_seconds=3000.0)
+
+
+#: relative CPU cost of a point by drag (measured per step at N = 32 with the wall: the dense RFT and RPY
+#: steps ~2-3 ms, the compiled local SBDF2 step ~0.05 ms), to submit the longest points first
+_COST = {"rpy": 3.0, "rft": 2.0, "local_sbdf2": 0.1}
+
+
+def _full_points(todo: list, ctx, executor=None) -> dict:
+    """(h, drag) -> :func:`point` for every case of ``todo``: stored points from the figure's memo
+    (``ctx.probe``), the others through the package's one parallel driver
+    (:func:`wavefamily.chain.sweep.map_points`: ``reproduce --jobs N`` gives it N worker processes),
+    longest first, each stored through ``ctx.memo`` as it finishes (a kill loses the points in progress)."""
+    from wavefamily.chain.sweep import map_points
+
+    pts, missing = {}, []
+    for c in todo:
+        v = ctx.probe({"case": c})
+        if v is None:
+            missing.append(c)
+        else:
+            pts[(c["h"], c["drag"])] = v
+    missing.sort(key=lambda c: -_COST.get(c["drag"], 1.0) * c["t_max"] / c["dt"])
+    n_stored = len(pts)
+
+    def done(i, value):
+        c = missing[i]
+        v = ctx.memo({"case": c}, lambda: value)
+        pts[(c["h"], c["drag"])] = v
+        ctx.progress(f"h = {c['h']:g} {c['drag']}: {v['status']}, Rc' = {v['Rc_mid']}", len(pts), len(todo))
+
+    if n_stored:
+        ctx.progress(f"{n_stored} of {len(todo)} points stored, {len(missing)} to compute")
+    map_points(point, [(i, (c,)) for i, c in enumerate(missing)], done, executor=executor)
+    return pts
 
 
 def _stored_sha() -> str | None:
@@ -119,13 +154,7 @@ def compute(p: dict, ctx) -> FigureData:
                 method=f"simulate() SBDF2 dt 0.02, the same point; tolerance {CHECK_RTOL:g} relative (the steadiness "
                        "test's 1e-3 between windows, twice)", agrees=v[k]))
     else:
-        todo = [case(h, d) for h in p["hs"] for d in p["drags"]]
-        todo.sort(key=lambda c: c["drag"] == "rpy")  # the cheap points first: a cut-off run keeps most of them
-        pts = {}
-        for i, c in enumerate(todo):
-            v = ctx.memo({"case": c}, lambda c=c: point(c))
-            pts[(c["h"], c["drag"])] = v
-            ctx.progress(f"h = {c['h']:g} {c['drag']}: {v['status']}, Rc' = {v['Rc_mid']}", i + 1, len(todo))
+        pts = _full_points([case(h, d) for h in p["hs"] for d in p["drags"]], ctx)
         provenance = "computed (each point a memo of this figure)"
     cols: dict[str, list] = {k: [] for k in ("h", "drag", "steady", "Rc", "P", "alpha", "alpha_over_h", "beta_fit", "pvsrc", "t_end")}
     for (h, drag), v in sorted(pts.items(), key=lambda kv: (DRAGS.index(kv[0][1]), kv[0][0])):

@@ -44,7 +44,7 @@ from wavefamily._validate import Budget, BudgetExceeded, ValidationError, choice
 from wavefamily.chain.forest import _Stack
 from wavefamily.chain.model import ProjectionFailed
 from wavefamily.errors import SolverError
-from wavefamily.hydro.rpy import free_mobility_matrix, rpy_blocks
+from wavefamily.hydro.rpy import free_mobility_matrix, wall_mobility_matrix
 
 __all__ = ["DRAGS", "HydroEuler", "simulate_hydro", "HydroResult", "bead_forces"]
 
@@ -147,9 +147,9 @@ class HydroEuler(_Stack):
         x = _embed(self.world(r))
         if self.wall is None:  # free space: written straight into the bead-major matrix
             return free_mobility_matrix(x, self.a, self._cols) / (6.0 * math.pi * self.eta * self.a)
-        B = rpy_blocks(x, x, self.a, wall=self.wall, normal=0, self_pairs=np.eye(n, dtype=bool))
-        B = B[:, :, self._cols][:, :, :, self._cols]
-        return B.transpose(0, 2, 1, 3).reshape(n * d, n * d) / (6.0 * math.pi * self.eta * self.a)
+        # above the wall: the same blocks as rpy_blocks(..., wall=self.wall), written straight into the
+        # bead-major matrix (wall_mobility_matrix; equal to rounding, tests/test_hydro.py)
+        return wall_mobility_matrix(x, self.a, self.wall, 0, self._cols) / (6.0 * math.pi * self.eta * self.a)
 
     # ---- the step ---------------------------------------------------------------------------
     def start(self, r0, lam=None) -> dict:

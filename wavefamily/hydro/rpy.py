@@ -42,7 +42,8 @@ import numpy as np
 
 from wavefamily._validate import ValidationError, array_real, integer, real
 
-__all__ = ["mobility", "mobility_times", "self_mobility_wall", "rpy_blocks", "check_positions", "free_mobility_matrix"]
+__all__ = ["mobility", "mobility_times", "self_mobility_wall", "rpy_blocks", "check_positions", "free_mobility_matrix",
+           "wall_mobility_matrix"]
 
 
 def check_positions(name: str, x, *, wall: float | None = None, normal: int = 0) -> np.ndarray:
@@ -150,14 +151,9 @@ def free_mobility_matrix(x: np.ndarray, a: float, cols=(0, 1, 2)) -> np.ndarray:
     return out.reshape(n * c, n * c)
 
 
-def _wall_correction(yi: np.ndarray, yj: np.ndarray, a: float) -> np.ndarray:
-    """Swan & Brady's (2007) image correction to M_ij / mu0, wall z = 0 (frame of :func:`_to_wall_frame`).
-
-    Written in units of a with R = (r_i - r_j*) / a, r_j* the image (x_j, y_j, -h_j), e = R/|R|,
-    hh = h_j / (h_i + h_j); in the units 1/(8 pi eta a) of the appendix it reads
-    dM = f1 I + f2 e e + f3 e e_z^T ... (see the code), and 3/4 of it in units of mu0.
-    Shape (m, n, 3, 3).  Heights are clamped to >= a (see the module docstring).
-    """
+def _wall_scalars(yi: np.ndarray, yj: np.ndarray, a: float):
+    """The scalars of Swan & Brady's image correction (:func:`_wall_correction`) in the wall frame:
+    (ex, ey, ez, f1, f2, f3, f4, f5), each of shape (m, n).  The one copy both assemblies use."""
     hi = np.maximum(yi[:, 2], a) / a
     hj = np.maximum(yj[:, 2], a) / a
     Rx = (yi[:, None, 0] - yj[None, :, 0]) / a
@@ -177,6 +173,56 @@ def _wall_correction(yi: np.ndarray, yj: np.ndarray, a: float) -> np.ndarray:
                + 10.0 * (2.0 - 7.0 * ez2) * iR5) * (2.0 / 3.0)
     f4 = ez * (3.0 * hh * iR - 10.0 * iR5) * (2.0 / 3.0)
     f5 = -(3.0 * hh * hh * ez2 * iR + 3.0 * ez2 * iR3 + (2.0 - 15.0 * ez2) * iR5) * (4.0 / 3.0)
+    return ex, ey, ez, f1, f2, f3, f4, f5
+
+
+def wall_mobility_matrix(x: np.ndarray, a: float, wall: float, normal: int = 0, cols=(0, 1, 2)) -> np.ndarray:
+    """The blocks M_ij / mu0 of :func:`rpy_blocks` above the wall ``x[normal] = wall`` (self pairs: the
+    free-space I plus their image correction), written straight into the dense bead-major matrix: shape
+    (n c, n c), row c i + k = velocity component cols[k] of bead i, for the force components ``cols``.
+
+    The same numbers as ``rpy_blocks(x, x, a, wall=wall, normal=normal, self_pairs=eye)[:, :, cols][:, :, :,
+    cols]`` transposed to (n, c, n, c), to rounding: the free part is :func:`free_mobility_matrix`, the image
+    part the scalars of :func:`_wall_scalars` added component pair by component pair, without the two
+    (n, n, 3, 3) intermediates, their permutations and copies (tests/test_hydro.py compares the two).
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    cols = list(cols)
+    c = len(cols)
+    out = free_mobility_matrix(x, a, cols).reshape(n, c, n, c)
+    order = [k for k in range(3) if k != normal] + [normal]
+    y = x[:, order].copy()
+    y[:, 2] -= wall
+    ex, ey, ez, f1, f2, f3, f4, f5 = _wall_scalars(y, y, a)
+    e = (ex, ey, ez)
+    pos = {k: order.index(k) for k in range(3)}  # wall-frame axis of each coordinate (the normal is 2)
+    for p, k in enumerate(cols):
+        al = pos[k]
+        for q, l in enumerate(cols):
+            be = pos[l]
+            D = f2 * e[al] * e[be]
+            if al == be:
+                D += f1
+            if be == 2:
+                D += f3 * e[al]
+            if al == 2:
+                D += f4 * e[be]
+                if be == 2:
+                    D += f5
+            out[:, p, :, q] += 0.75 * D
+    return out.reshape(n * c, n * c)
+
+
+def _wall_correction(yi: np.ndarray, yj: np.ndarray, a: float) -> np.ndarray:
+    """Swan & Brady's (2007) image correction to M_ij / mu0, wall z = 0 (frame of :func:`_to_wall_frame`).
+
+    Written in units of a with R = (r_i - r_j*) / a, r_j* the image (x_j, y_j, -h_j), e = R/|R|,
+    hh = h_j / (h_i + h_j); in the units 1/(8 pi eta a) of the appendix it reads
+    dM = f1 I + f2 e e + f3 e e_z^T ... (see the code), and 3/4 of it in units of mu0.
+    Shape (m, n, 3, 3).  Heights are clamped to >= a (see the module docstring).
+    """
+    ex, ey, ez, f1, f2, f3, f4, f5 = _wall_scalars(yi, yj, a)
     e = np.stack([ex, ey, ez], axis=-1)
     D = f1[..., None, None] * np.eye(3) + f2[..., None, None] * e[..., :, None] * e[..., None, :]
     # column z (force normal to the wall) gains f3 e_i; row z (normal velocity) gains f4 e_j
