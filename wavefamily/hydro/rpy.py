@@ -126,8 +126,14 @@ def free_mobility_matrix(x: np.ndarray, a: float, cols=(0, 1, 2)) -> np.ndarray:
     (n, n, 3, 3) intermediate and its two copies: one (n, c, n, c) array filled column pair by column pair.
     """
     x = np.asarray(x, dtype=float)
+    n, c = x.shape[0], len(cols)
+    return _free_ccnn(x, a, list(cols)).transpose(2, 0, 3, 1).reshape(n * c, n * c)
+
+
+def _free_ccnn(x: np.ndarray, a: float, cols: list) -> np.ndarray:
+    """:func:`free_mobility_matrix`'s numbers in the layout (c, c, n, n) (component pair first: each
+    (n, n) slab contiguous, so every operation is one call on a contiguous array)."""
     n = x.shape[0]
-    cols = list(cols)
     c = len(cols)
     rij = x[:, None, :] - x[None, :, :]
     r2 = np.einsum("mnk,mnk->mn", rij, rij)
@@ -138,17 +144,13 @@ def free_mobility_matrix(x: np.ndarray, a: float, cols=(0, 1, 2)) -> np.ndarray:
     idx = np.arange(n)
     c1[idx, idx] = 1.0
     c2[idx, idx] = 0.0
-    out = np.empty((n, c, n, c))
-    for p, k in enumerate(cols):
-        ck = c2 * rij[..., k]
-        for q, l in enumerate(cols):
-            if q < p:
-                out[:, p, :, q] = out[:, q, :, p]
-                continue
-            np.multiply(ck, rij[..., l], out=out[:, p, :, q])
-            if p == q:
-                out[:, p, :, q] += c1
-    return out.reshape(n * c, n * c)
+    R = np.moveaxis(rij, 2, 0)[cols]  # (c, n, n)
+    D = (c2 * R)[:, None] * R[None, :]  # D[p, q] = (c2 r_p) r_q
+    for p in range(c):
+        for q in range(p):
+            D[p, q] = D[q, p]  # the lower pairs copy the upper ones (the same products as the upper)
+        D[p, p] += c1
+    return D
 
 
 def _wall_scalars(yi: np.ndarray, yj: np.ndarray, a: float):
@@ -190,28 +192,24 @@ def wall_mobility_matrix(x: np.ndarray, a: float, wall: float, normal: int = 0, 
     n = x.shape[0]
     cols = list(cols)
     c = len(cols)
-    out = free_mobility_matrix(x, a, cols).reshape(n, c, n, c)
     order = [k for k in range(3) if k != normal] + [normal]
     y = x[:, order].copy()
     y[:, 2] -= wall
     ex, ey, ez, f1, f2, f3, f4, f5 = _wall_scalars(y, y, a)
     e = (ex, ey, ez)
-    pos = {k: order.index(k) for k in range(3)}  # wall-frame axis of each coordinate (the normal is 2)
-    for p, k in enumerate(cols):
-        al = pos[k]
-        for q, l in enumerate(cols):
-            be = pos[l]
-            D = f2 * e[al] * e[be]
-            if al == be:
-                D += f1
-            if be == 2:
-                D += f3 * e[al]
-            if al == 2:
-                D += f4 * e[be]
-                if be == 2:
-                    D += f5
-            out[:, p, :, q] += 0.75 * D
-    return out.reshape(n * c, n * c)
+    al = [order.index(k) for k in cols]  # wall-frame axis of each component (the normal is axis 2)
+    E = np.stack([e[q] for q in al])  # (c, n, n)
+    D = f2 * E[:, None] * E[None, :]  # (c, c, n, n): f2 e_al e_be
+    for p in range(c):
+        D[p, p] += f1
+    z = al.index(2) if 2 in al else None
+    if z is not None:  # column z (force normal to the wall) gains f3 e_al, row z gains f4 e_be, zz f5
+        D[:, z] += f3 * E
+        D[z, :] += f4 * E
+        D[z, z] += f5
+    D *= 0.75
+    D += _free_ccnn(x, a, cols)
+    return D.transpose(2, 0, 3, 1).reshape(n * c, n * c)
 
 
 def _wall_correction(yi: np.ndarray, yj: np.ndarray, a: float) -> np.ndarray:
