@@ -52,16 +52,37 @@ class Steric:
         self.self_avoid = boolean("self_avoid", self_avoid)
         self.exclude = integer("exclude", exclude, 0)
         self.n_pairs = 0
+        # the contact-free skip of __call__ (see there): the positions at the last clear check, and counters
+        self.skin = float(sigma)
+        self._clear_ref = None
+        self._wait = 0
+        self.n_skipped = self.n_searched = 0
 
     def pairs(self, X: np.ndarray) -> np.ndarray:
         """Interacting pairs (i < j), shape (p, 2): within sigma and allowed by the filament rule."""
         X = np.asarray(X, dtype=float)
         if X.shape[0] != self.filament.size:
             raise ValidationError("X", f"<array of shape {X.shape}>", f"positions of the {self.filament.size} beads")
-        P = cKDTree(X).query_pairs(self.sigma, output_type="ndarray")
+        return self._pairs_in(cKDTree(X), self.sigma)
+
+    def _pairs_in(self, tree, radius: float) -> np.ndarray:
+        P = tree.query_pairs(radius, output_type="ndarray")
         if P.size == 0:
             return np.zeros((0, 2), dtype=int)
         return P[self._allowed(P)]
+
+    def _still_clear(self, X: np.ndarray) -> bool:
+        """True if no allowed pair can be within sigma of X: at the reference positions no allowed pair was
+        within sigma + skin, and no bead has moved skin / 2 since (so every such pair is still farther than
+        sigma apart: |r_ij| >= |r_ij(ref)| - |dx_i| - |dx_j| > sigma).  A margin of 1e-9 covers rounding."""
+        ref = self._clear_ref
+        if ref is None or ref.shape != X.shape:
+            return False
+        dX = X - ref
+        if np.einsum("ij,ij->i", dX, dX).max() < (0.5 * self.skin) ** 2 * (1.0 - 1e-9):
+            return True
+        self._clear_ref = None
+        return False
 
     def _allowed(self, P):
         same = self.filament[P[:, 0]] == self.filament[P[:, 1]]
@@ -71,11 +92,32 @@ class Steric:
         return ~same | far
 
     def __call__(self, X: np.ndarray) -> np.ndarray:
+        """The forces (n, d) on the beads X (n, d).
+
+        Contact-free skip (the same forces bit for bit, tests/test_steric.py): when a search finds no
+        interacting pair, the same tree is asked once more for pairs within sigma + skin (skin = sigma); if
+        there are none either, the next calls return zero forces without a search until some bead has
+        moved skin / 2 from those positions (:meth:`_still_clear`).  A failed attempt waits 20 calls
+        before the next.  Calls with contacts search exactly as :meth:`pairs` does."""
         X = np.asarray(X, dtype=float)
         F = np.zeros_like(X)
-        P = self.pairs(X)
+        if self._still_clear(X):
+            self.n_pairs = 0
+            self.n_skipped += 1
+            return F
+        if X.shape[0] != self.filament.size:
+            raise ValidationError("X", f"<array of shape {X.shape}>", f"positions of the {self.filament.size} beads")
+        tree = cKDTree(X)
+        P = self._pairs_in(tree, self.sigma)
+        self.n_searched += 1
         self.n_pairs = len(P)
         if len(P) == 0:
+            if self._wait > 0:
+                self._wait -= 1
+            elif len(self._pairs_in(tree, self.sigma + self.skin)) == 0:
+                self._clear_ref = X.copy()
+            else:
+                self._wait = 20
             return F
         dx = X[P[:, 0]] - X[P[:, 1]]
         r = np.linalg.norm(dx, axis=1)
