@@ -337,7 +337,9 @@ def run_point(spec: dict, keep_series: bool = True) -> dict:
     A run that spends its ``max_seconds`` returns status "budget" with what it has.
     """
     from wavefamily.chain.forest import simulate_forest
+    from wavefamily.hydro._heap import retain_heap
 
+    retain_heap()  # the allocator keeps its heap: the same numbers, less system CPU (wavefamily.hydro._heap)
     m, anchors, dirs, steric = _build(spec)
     F = len(anchors)
     res = simulate_forest([m] * F, anchors, dirs, drag="local", steric=steric if F > 1 else None, dt=spec["dt"],

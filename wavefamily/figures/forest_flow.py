@@ -89,6 +89,9 @@ def _case(p, F, ctx):
 
 
 def compute(p: dict, ctx) -> FigureData:
+    from wavefamily.hydro._heap import retain_heap
+
+    retain_heap()  # the allocator keeps its heap: the same numbers, less system CPU (wavefamily.hydro._heap)
     t0 = time.perf_counter()
     tables, meta = {}, {"level_note": "quick: local-drag motion drives the flow one way; full: RPY two-way"}
     for F, tag in ((1, "one"), (p["forest"], "forest")):

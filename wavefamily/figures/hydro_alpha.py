@@ -40,8 +40,10 @@ def point(case: dict) -> dict:
     """One point (top level: picklable for a process pool): Rc', P', alpha, status, windows."""
     import wavefamily as wf
     from wavefamily.chain.simulate import simulate
+    from wavefamily.hydro._heap import retain_heap
     from wavefamily.hydro.filament import simulate_hydro
 
+    retain_heap()  # the allocator keeps its heap: the same numbers, less system CPU (wavefamily.hydro._heap)
     sc = wf.paper_scene(links=case["links"], h=case["h"], wall=case["wall"], dimension=case["dimension"])
     t0 = time.perf_counter()
     if case["drag"] == "local_sbdf2":

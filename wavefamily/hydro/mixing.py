@@ -190,7 +190,10 @@ def mixing_point(spec: dict) -> dict:
     """
     from wavefamily.chain.collective import density
     from wavefamily.chain.forest import simulate_forest
+    from wavefamily.hydro._heap import retain_heap
     from wavefamily.hydro.flow import advect_tracers
+
+    retain_heap()  # the allocator keeps its heap: the same numbers, less system CPU (wavefamily.hydro._heap)
 
     f = spec["forest"]
     budget_s = spec.get("max_seconds")
