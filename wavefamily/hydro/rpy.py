@@ -42,7 +42,8 @@ import numpy as np
 
 from wavefamily._validate import ValidationError, array_real, integer, real
 
-__all__ = ["mobility", "mobility_times", "self_mobility_wall", "rpy_blocks", "check_positions", "free_mobility_matrix"]
+__all__ = ["mobility", "mobility_times", "self_mobility_wall", "rpy_blocks", "check_positions", "free_mobility_matrix",
+           "wall_mobility_matrix"]
 
 
 def check_positions(name: str, x, *, wall: float | None = None, normal: int = 0) -> np.ndarray:
@@ -125,8 +126,14 @@ def free_mobility_matrix(x: np.ndarray, a: float, cols=(0, 1, 2)) -> np.ndarray:
     (n, n, 3, 3) intermediate and its two copies: one (n, c, n, c) array filled column pair by column pair.
     """
     x = np.asarray(x, dtype=float)
+    n, c = x.shape[0], len(cols)
+    return _free_ccnn(x, a, list(cols)).transpose(2, 0, 3, 1).reshape(n * c, n * c)
+
+
+def _free_ccnn(x: np.ndarray, a: float, cols: list) -> np.ndarray:
+    """:func:`free_mobility_matrix`'s numbers in the layout (c, c, n, n) (component pair first: each
+    (n, n) slab contiguous, so every operation is one call on a contiguous array)."""
     n = x.shape[0]
-    cols = list(cols)
     c = len(cols)
     rij = x[:, None, :] - x[None, :, :]
     r2 = np.einsum("mnk,mnk->mn", rij, rij)
@@ -137,27 +144,18 @@ def free_mobility_matrix(x: np.ndarray, a: float, cols=(0, 1, 2)) -> np.ndarray:
     idx = np.arange(n)
     c1[idx, idx] = 1.0
     c2[idx, idx] = 0.0
-    out = np.empty((n, c, n, c))
-    for p, k in enumerate(cols):
-        ck = c2 * rij[..., k]
-        for q, l in enumerate(cols):
-            if q < p:
-                out[:, p, :, q] = out[:, q, :, p]
-                continue
-            np.multiply(ck, rij[..., l], out=out[:, p, :, q])
-            if p == q:
-                out[:, p, :, q] += c1
-    return out.reshape(n * c, n * c)
+    R = np.moveaxis(rij, 2, 0)[cols]  # (c, n, n)
+    D = (c2 * R)[:, None] * R[None, :]  # D[p, q] = (c2 r_p) r_q
+    for p in range(c):
+        for q in range(p):
+            D[p, q] = D[q, p]  # the lower pairs copy the upper ones (the same products as the upper)
+        D[p, p] += c1
+    return D
 
 
-def _wall_correction(yi: np.ndarray, yj: np.ndarray, a: float) -> np.ndarray:
-    """Swan & Brady's (2007) image correction to M_ij / mu0, wall z = 0 (frame of :func:`_to_wall_frame`).
-
-    Written in units of a with R = (r_i - r_j*) / a, r_j* the image (x_j, y_j, -h_j), e = R/|R|,
-    hh = h_j / (h_i + h_j); in the units 1/(8 pi eta a) of the appendix it reads
-    dM = f1 I + f2 e e + f3 e e_z^T ... (see the code), and 3/4 of it in units of mu0.
-    Shape (m, n, 3, 3).  Heights are clamped to >= a (see the module docstring).
-    """
+def _wall_scalars(yi: np.ndarray, yj: np.ndarray, a: float):
+    """The scalars of Swan & Brady's image correction (:func:`_wall_correction`) in the wall frame:
+    (ex, ey, ez, f1, f2, f3, f4, f5), each of shape (m, n).  The one copy both assemblies use."""
     hi = np.maximum(yi[:, 2], a) / a
     hj = np.maximum(yj[:, 2], a) / a
     Rx = (yi[:, None, 0] - yj[None, :, 0]) / a
@@ -177,6 +175,52 @@ def _wall_correction(yi: np.ndarray, yj: np.ndarray, a: float) -> np.ndarray:
                + 10.0 * (2.0 - 7.0 * ez2) * iR5) * (2.0 / 3.0)
     f4 = ez * (3.0 * hh * iR - 10.0 * iR5) * (2.0 / 3.0)
     f5 = -(3.0 * hh * hh * ez2 * iR + 3.0 * ez2 * iR3 + (2.0 - 15.0 * ez2) * iR5) * (4.0 / 3.0)
+    return ex, ey, ez, f1, f2, f3, f4, f5
+
+
+def wall_mobility_matrix(x: np.ndarray, a: float, wall: float, normal: int = 0, cols=(0, 1, 2)) -> np.ndarray:
+    """The blocks M_ij / mu0 of :func:`rpy_blocks` above the wall ``x[normal] = wall`` (self pairs: the
+    free-space I plus their image correction), written straight into the dense bead-major matrix: shape
+    (n c, n c), row c i + k = velocity component cols[k] of bead i, for the force components ``cols``.
+
+    The same numbers as ``rpy_blocks(x, x, a, wall=wall, normal=normal, self_pairs=eye)[:, :, cols][:, :, :,
+    cols]`` transposed to (n, c, n, c), to rounding: the free part is :func:`free_mobility_matrix`, the image
+    part the scalars of :func:`_wall_scalars` added component pair by component pair, without the two
+    (n, n, 3, 3) intermediates, their permutations and copies (tests/test_hydro.py compares the two).
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    cols = list(cols)
+    c = len(cols)
+    order = [k for k in range(3) if k != normal] + [normal]
+    y = x[:, order].copy()
+    y[:, 2] -= wall
+    ex, ey, ez, f1, f2, f3, f4, f5 = _wall_scalars(y, y, a)
+    e = (ex, ey, ez)
+    al = [order.index(k) for k in cols]  # wall-frame axis of each component (the normal is axis 2)
+    E = np.stack([e[q] for q in al])  # (c, n, n)
+    D = f2 * E[:, None] * E[None, :]  # (c, c, n, n): f2 e_al e_be
+    for p in range(c):
+        D[p, p] += f1
+    z = al.index(2) if 2 in al else None
+    if z is not None:  # column z (force normal to the wall) gains f3 e_al, row z gains f4 e_be, zz f5
+        D[:, z] += f3 * E
+        D[z, :] += f4 * E
+        D[z, z] += f5
+    D *= 0.75
+    D += _free_ccnn(x, a, cols)
+    return D.transpose(2, 0, 3, 1).reshape(n * c, n * c)
+
+
+def _wall_correction(yi: np.ndarray, yj: np.ndarray, a: float) -> np.ndarray:
+    """Swan & Brady's (2007) image correction to M_ij / mu0, wall z = 0 (frame of :func:`_to_wall_frame`).
+
+    Written in units of a with R = (r_i - r_j*) / a, r_j* the image (x_j, y_j, -h_j), e = R/|R|,
+    hh = h_j / (h_i + h_j); in the units 1/(8 pi eta a) of the appendix it reads
+    dM = f1 I + f2 e e + f3 e e_z^T ... (see the code), and 3/4 of it in units of mu0.
+    Shape (m, n, 3, 3).  Heights are clamped to >= a (see the module docstring).
+    """
+    ex, ey, ez, f1, f2, f3, f4, f5 = _wall_scalars(yi, yj, a)
     e = np.stack([ex, ey, ez], axis=-1)
     D = f1[..., None, None] * np.eye(3) + f2[..., None, None] * e[..., :, None] * e[..., None, :]
     # column z (force normal to the wall) gains f3 e_i; row z (normal velocity) gains f4 e_j
