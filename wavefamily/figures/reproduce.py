@@ -408,12 +408,16 @@ def prepare_process() -> tuple[str, str]:
     one BLAS thread per process (the figures run one process per core already; forked workers
     inherit the limit; OPENBLAS_NUM_THREADS etc. set by the user win), and the compiled chain step
     where it can be built (:mod:`wavefamily.chain.accel`; agrees with the numpy reference to
-    rounding) unless the user set WAVEFAMILY_CHAIN_KERNEL.  Returns (what was done to the BLAS
+    rounding) unless the user set WAVEFAMILY_CHAIN_KERNEL, and glibc's heap kept rather than
+    trimmed after every free (:func:`wavefamily.hydro._heap.retain_heap`: the allocator's policy
+    only, every number the same; forked workers inherit it).  Returns (what was done to the BLAS
     threads, the chain kernel in use)."""
     from wavefamily._threads import limit_blas_threads
     from wavefamily.chain import accel
+    from wavefamily.hydro._heap import retain_heap
 
     blas = limit_blas_threads(1)
+    retain_heap()
     if not os.environ.get(accel.KERNEL_ENV):
         usable, why = accel.available()
         os.environ[accel.KERNEL_ENV] = "c" if usable else "numpy"
