@@ -179,12 +179,31 @@ class _Restricted:
         return self._sol(x, nu)[: self._n]
 
 
-def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, max_nodes=None):
+def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, max_nodes=None,
+           fail_above: float | None = None):
     """solve_bvp with the driver's tolerances; floating-point trouble is a failed solve.
 
     ``budget`` (the running continuation's): its wall time is checked at every right-hand-side
     evaluation (:meth:`Budget.wrap`; :class:`wavefamily._validate.BudgetExceeded` propagates to
     the core).
+
+    Newton before refinement (``options.settle_rounds``, mesh="residual" only): solve_bvp refines
+    after each Newton round (at most 4 Jacobians), and where that round has not converged its
+    residuals are the Newton error's, not the mesh's: it then inserts 2 nodes in nearly every
+    interval.  Measured on the rotating branch near the separatrix (E/g 1.001 .. 1.01): from a
+    residual-adapted mesh that suffices for the converged state (5829 nodes at tol 1e-9), every
+    corrector and the second fixed-E/g solve went to 3x the nodes (17485) and the next
+    residual mesh shrank them back by 3x, and each failed corrector Newton-iterated on 3x the
+    nodes up to max_nodes (2-5 CPU s each at tol 1e-9; 9 of them at the branch's start).  So the
+    solve first runs up to ``settle_rounds`` solve_bvp calls that may not add a node
+    (max_nodes = the mesh size: one Newton round each, from the last one's iterate), until it
+    converges there or its largest residual stops halving (the Newton has settled: what is left
+    is the mesh's); only then solve_bvp refines, from the settled iterate, within the cap.  The
+    returned ``niter`` is the larger of the settling rounds and the refining call's rounds (the
+    step control's measure).  ``fail_above`` (the
+    pseudo-arclength corrector's): a settled iterate whose largest residual is above it fails
+    without refinement (a predictor the Newton cannot reach from: refining its iterate only
+    spends Newton rounds on ever more nodes up to the cap).
     """
     if budget is not None:
         fun = budget.wrap(fun, note=lambda xx, *_: f"solve_bvp on {xx.size} nodes")
@@ -193,17 +212,48 @@ def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, ma
         kw["fun_jac"] = fun_jac
     if bc_jac is not None:
         kw["bc_jac"] = bc_jac
-    # solve_bvp's Newton may wander through huge trial states: overflow there is a failed
-    # solve (we check finiteness below), not an exception.
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
-        try:
-            res = solve_bvp(fun, bc, x, y, p=p, tol=options.bvp_tol, bc_tol=options.bc_tol,
-                            max_nodes=options.max_nodes if max_nodes is None else max_nodes, **kw)
-        except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+    cap = options.max_nodes if max_nodes is None else max_nodes
+
+    def call(xx, yy, pp, nodes):
+        # solve_bvp's Newton may wander through huge trial states: overflow there is a failed
+        # solve (we check finiteness below), not an exception.
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
+            try:
+                r = solve_bvp(fun, bc, xx, yy, p=pp, tol=options.bvp_tol, bc_tol=options.bc_tol, max_nodes=nodes, **kw)
+            except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+                return None
+        rp = np.zeros(0) if r.p is None else np.asarray(r.p, dtype=float)
+        if not (np.all(np.isfinite(r.y)) and np.all(np.isfinite(rp))):
             return None
-    pp = np.zeros(0) if res.p is None else np.asarray(res.p, dtype=float)
-    if not res.success or not (np.all(np.isfinite(res.y)) and np.all(np.isfinite(pp))):
+        return r
+
+    rounds = 0
+    settle = getattr(options, "settle_rounds", 0) if options.mesh == "residual" else 0
+    prev = np.inf
+    for _ in range(settle):
+        res = call(x, y, p, max(x.size, 2))
+        if res is None or res.status == 2:  # overflow or a singular Jacobian: failed
+            return None
+        rounds += int(res.niter)
+        if res.success:
+            res.niter = rounds
+            return res
+        r = float(np.max(res.rms_residuals)) if res.rms_residuals is not None else np.inf
+        x, y, p = res.x, res.y, (None if p is None else np.asarray(res.p, dtype=float))
+        if not np.isfinite(r) or r > 0.5 * prev or r <= 10.0 * options.bvp_tol:
+            # settled (what is left is the mesh's: within 10 tol the Newton has converged, a few
+            # intervals are just above tol) or not converging: refine from here
+            break
+        prev = r
+    if settle and fail_above is not None and not r <= fail_above:
         return None
+    res = call(x, y, p, max(cap, x.size))
+    if res is None or not res.success:
+        return None
+    # the step control's measure: the Newton rounds it took to settle, or the rounds of the
+    # refining call (its first is the Newton from the settled iterate), whichever is larger --
+    # a plain solve_bvp call counts the same rounds (first Newton round, then one per refinement)
+    res.niter = max(rounds, int(res.niter))
     return res
 
 
@@ -413,7 +463,10 @@ def _arclength_solve(problem, base: _Point, t0: _Point, t1: _Point, dt: float, d
     cap = options.max_nodes
     if options.max_node_growth is not None and options.mesh == "residual":
         cap = min(cap, max(int(options.max_node_growth * x.size), 100))
-    res = _solve(problem.fun, bc, x, y, p, options, problem.fun_jac, bc_jac, budget, max_nodes=cap)
+    # a corrector whose settled residual asks for more than max_node_growth times the nodes
+    # (the residual ~ h^3) fails at once and the step is halved
+    fail = None if options.max_node_growth is None else options.bvp_tol * options.max_node_growth ** _RESIDUAL_ORDER
+    res = _solve(problem.fun, bc, x, y, p, options, problem.fun_jac, bc_jac, budget, max_nodes=cap, fail_above=fail)
     if res is None:
         return None
     return _point(problem, res, options)

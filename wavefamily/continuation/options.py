@@ -60,6 +60,11 @@ class ContinuationOptions:
         (a diverging corrector otherwise refines up to ``max_nodes`` before it fails).  >= 1;
         None: only ``max_nodes``.  Used with ``mesh="residual"`` only (the predictor's mesh is
         then sized for the solution; "grow" re-adapts to the fixed ``remesh_nodes``).
+    settle_rounds : int
+        Newton-only solve_bvp rounds (no node added) before a solve may refine, ``mesh="residual"``
+        only (:func:`wavefamily.continuation.driver._solve`: solve_bvp otherwise refines nearly
+        every interval after a Newton round that has not converged yet).  >= 0; 0: solve_bvp
+        refines after its first round (the behaviour before the option existed).
     max_corrector_distance : float
         A corrected point farther than ``max_corrector_distance * ds`` from its predictor is
         rejected (protects against jumping to another branch); > 0.
@@ -105,6 +110,7 @@ class ContinuationOptions:
     mesh: str = "residual"
     mesh_safety: float = 0.5
     max_node_growth: float | None = 4.0
+    settle_rounds: int = 3
     max_corrector_distance: float = 0.75
     detect_folds: bool = True
     fold_tol: float = 1e-6
@@ -143,6 +149,7 @@ class ContinuationOptions:
                              f"{self.remesh_nodes!r} (max_nodes={self.max_nodes})")
         from wavefamily import _validate as V
 
+        V.integer("ContinuationOptions.settle_rounds", self.settle_rounds, 0, 100)
         V.integer("ContinuationOptions.bifurcation_max_evaluations", self.bifurcation_max_evaluations, 1, 10_000)
 
         if self.max_seconds is not None:

@@ -305,19 +305,19 @@ class RotatingStability:
                 "mu_lead_period": float(abs(np.exp(self.leading * self.period)))}
 
 
-def _base_3d(result: RotatingResult, n: int):
-    """t, e1, e2 (a parallel-transported normal frame) and T of a converged state on the n + 1
-    Chebyshev points (shapes (3, n+1) and (n+1,)).
+def _frame_transport(result: RotatingResult):
+    """(state, frame): the state on x = sigma/L in spatial form (callable, shape (12, len(x)))
+    and the dense output of the parallel-transported normal vector e1(x) (shape (3, len(x))).
 
     The frame solves e1' = -(e1 . t') t from e1(0) perpendicular to t(0) (DOP853, rtol 1e-12, on
-    the state's interpolant), so it is as smooth as t and spectral differentiation applies."""
+    the state's interpolant), so it is as smooth as t and spectral differentiation applies.  It
+    does not depend on the Chebyshev degree: :func:`rotating_stability` solves it once and samples
+    it at both degrees (the same numbers as two solves: the integration is deterministic)."""
     from scipy.integrate import solve_ivp
 
     from wavefamily.filament.rotating import planar_to_spatial
 
     L = result.L
-    _, sigma = _cheb_on(L, n)
-    x = sigma / L
 
     def state(xx):
         y = result.state(np.atleast_1d(np.asarray(xx, dtype=float)))
@@ -340,9 +340,19 @@ def _base_3d(result: RotatingResult, n: int):
     sol = solve_ivp(rhs, (0.0, 1.0), e0, method="DOP853", rtol=1e-12, atol=1e-13, dense_output=True)
     if not sol.success:  # pragma: no cover - a smooth linear ODE on a converged state
         raise ValidationError("result", result.status, "a state whose frame can be transported", sol.message)
+    return state, sol.sol
+
+
+def _base_3d(result: RotatingResult, n: int, transport=None):
+    """t, e1, e2 (a parallel-transported normal frame) and T of a converged state on the n + 1
+    Chebyshev points (shapes (3, n+1) and (n+1,)).  ``transport``: the state's
+    :func:`_frame_transport` (default: solved here)."""
+    state, frame = _frame_transport(result) if transport is None else transport
+    _, sigma = _cheb_on(result.L, n)
+    x = sigma / result.L
     y = state(x)
     t = y[3:6] / np.linalg.norm(y[3:6], axis=0)
-    e1 = sol.sol(x)
+    e1 = frame(x)
     e1 = e1 - np.sum(e1 * t, axis=0) * t  # re-orthonormalise (the transport keeps it to ~1e-12)
     e1 /= np.linalg.norm(e1, axis=0)
     e2 = np.cross(t, e1, axis=0)
@@ -418,10 +428,10 @@ def check_degree(n: int) -> int:
     return int(n + max(8, n // 8))
 
 
-def _spectrum_3d(result: RotatingResult, n: int, k: int, angle: float = 0.0):
+def _spectrum_3d(result: RotatingResult, n: int, k: int, angle: float = 0.0, transport=None):
     """(leading eigenvalues, symmetry-mode indices, symmetry error) of Eq. (S4) at degree n with
-    the normal frame turned by ``angle``."""
-    t, e1, e2, T = _base_3d(result, n)
+    the normal frame turned by ``angle`` (``transport``: the state's :func:`_frame_transport`)."""
+    t, e1, e2, T = _base_3d(result, n, transport)
     if angle:
         c, s = np.cos(angle), np.sin(angle)
         e1, e2 = c * e1 + s * e2, -s * e1 + c * e2
@@ -484,11 +494,12 @@ def rotating_stability(result: RotatingResult, n: int | None = None, k: int = 8,
         nc = check_degree(n) if n_check is None else integer("n_check", n_check, 24, 400)
         if nc == n:
             raise ValidationError("n_check", n_check, f"a degree other than n = {n}")
-    w, picked, left, err = _spectrum_3d(result, n, k)
+    transport = _frame_transport(result)  # one frame transport for both degrees
+    w, picked, left, err = _spectrum_3d(result, n, k, transport=transport)
     rest = w[left][:k]
     lead_error = float("nan")
     if estimate_error:
-        w2, _, left2, err2 = _spectrum_3d(result, nc, k, CHECK_ANGLE)
+        w2, _, left2, err2 = _spectrum_3d(result, nc, k, CHECK_ANGLE, transport)
         rest2 = w2[left2]
         if rest.size and rest2.size:
             lead_error = max(abs(float(rest[0].real) - float(rest2[0].real)), err, err2)
