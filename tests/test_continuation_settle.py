@@ -21,20 +21,40 @@ def test_settle_rounds_is_validated(bad):
 
 
 def test_rotating_start_keeps_its_mesh():
-    """The start of the rotating branch next to the separatrix (E/g 1.001 .. 1.02, tol 1e-8):
-    before settle_rounds every corrector there refined its residual-adapted mesh 3x (solve_bvp
-    inserting 2 nodes per interval after an unconverged first Newton round: 3247 nodes at the
-    start point, 8236-8477 at the next ones).  Asserted: no point needs more than 1.5x the
-    start's nodes (the states there need fewer nodes the farther from the separatrix; measured
-    with the settling: at most 2874 against 3247), and alpha = <w_z> against the closed form
-    (pendulum.alpha: AGM sums, a path that shares nothing with solve_bvp) to 1e-8 relative
-    (the tolerance; measured 1.6e-9 on the whole branch at tol 1e-8 with and without the
-    settling)."""
-    br = trace_alpha_branch("rotating", 1.001, 1.02, tol=1e-8, method="bvp")
-    assert br.status.ok
-    assert br.nodes.max() <= 1.5 * br.nodes[0], list(br.nodes)
-    err = np.abs(np.asarray(br.alpha) / alpha(np.asarray(br.energy_ratio)) - 1)
-    assert err.max() < 1e-8
+    """The second point of the rotating branch next to the separatrix (tol 1e-8): the state at
+    E/g = 1.001 (from the closed-form guess, 3247 nodes), then the fixed-E/g solve at
+    E/g = 1.00145 from its residual-adapted mesh (2746 nodes), as trace_alpha_branch's first step
+    makes it.  Without the settling (settle_rounds = 0) solve_bvp refines after its first,
+    unconverged Newton round and inserts 2 nodes in nearly every interval (measured: 8236 nodes,
+    3.0x); with it, the Newton converges on the given mesh first and a few intervals are refined
+    (measured: 2828 nodes, 1.03x).  Asserted: the settled mesh within 1.3x of the given one and
+    the unsettled one above 2x (the mechanism the option removes); both states' g = the closed
+    form's to 1e-7 relative (pendulum.alpha's AGM path shares nothing with solve_bvp;
+    g ~ log^2(E/g - 1) is steep here, so g is the sensitive parameter; measured 5.3e-9 settled,
+    1.5e-11 unsettled on its 3x mesh; the start point 4.0e-9)."""
+    from wavefamily.bvp.guesses import planar_closed_form_guess
+    from wavefamily.bvp.problem import PLANE_STATES
+    from wavefamily.bvp.solve import plane_continuation_problem
+    from wavefamily.continuation.driver import solve_fixed
+    from wavefamily.continuation.waves import _E_WEIGHT
+
+    prob = plane_continuation_problem("rotating", "energy_ratio", _E_WEIGHT["rotating"])
+    opts = planar_branch_options(1e-8, "bvp")
+    g = planar_closed_form_guess("rotating", 1.001, nodes=400)
+    first = solve_fixed(prob, g.x, g.y[list(PLANE_STATES)], np.array([g.g, 0.0, 1.001]), opts)
+    assert first is not None
+    x = first.guess_x
+    p = first.p.copy()
+    p[2] = 1.00145
+    got = {}
+    for rounds in (3, 0):
+        pt = solve_fixed(prob, x, first.sol(x), p, dataclasses.replace(opts, settle_rounds=rounds))
+        assert pt is not None
+        ref = planar_closed_form_guess("rotating", 1.00145, nodes=50).g
+        assert abs(pt.p[0] / ref - 1) < 1e-7
+        got[rounds] = pt.x.size / x.size
+    assert got[3] <= 1.3, got
+    assert got[0] > 2.0, got
 
 
 @pytest.mark.slow

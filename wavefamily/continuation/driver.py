@@ -239,6 +239,12 @@ def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, ma
             res.niter = rounds
             return res
         r = float(np.max(res.rms_residuals)) if res.rms_residuals is not None else np.inf
+        if fail_above is not None and not r <= max(1.0, fail_above):
+            # a relative residual above 1 (the collocation defect larger than the right-hand
+            # side): the corrector's iterate is nowhere near a solution.  Measured on the
+            # rotating branch's start at tol 1e-8 and 1e-9: the correctors that failed had
+            # 20 .. 6000 after their first round, those that converged at most 5e-2
+            return None
         x, y, p = res.x, res.y, (None if p is None else np.asarray(res.p, dtype=float))
         if not np.isfinite(r) or r > 0.5 * prev or r <= 10.0 * options.bvp_tol:
             # settled (what is left is the mesh's: within 10 tol the Newton has converged, a few
