@@ -77,7 +77,7 @@ from wavefamily.continuation import core
 from wavefamily.continuation.branch import Branch
 from wavefamily.continuation.options import ContinuationOptions
 
-__all__ = ["ContinuationProblem", "BVPKind", "continuation", "solve_fixed", "remesh", "residual_mesh"]
+__all__ = ["ContinuationProblem", "BVPKind", "continuation", "solve_fixed", "remesh", "residual_mesh", "settled_mesh"]
 
 
 @dataclass(frozen=True)
@@ -197,10 +197,13 @@ def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, ma
     nodes up to max_nodes (2-5 CPU s each at tol 1e-9; 9 of them at the branch's start).  So the
     solve first runs up to ``settle_rounds`` solve_bvp calls that may not add a node
     (max_nodes = the mesh size: one Newton round each, from the last one's iterate), until it
-    converges there or its largest residual stops halving (the Newton has settled: what is left
-    is the mesh's); only then solve_bvp refines, from the settled iterate, within the cap.  The
-    returned ``niter`` is the larger of the settling rounds and the refining call's rounds (the
-    step control's measure).  ``fail_above`` (the
+    converges there, or at most half its intervals are above tol (the mesh's residual, which
+    solve_bvp refines locally), or its largest residual stops halving; only then solve_bvp
+    refines, from the settled iterate, within the cap.  The
+    returned ``niter`` counts solve_bvp's mesh rounds as a plain call would (the first Newton
+    round and the refining rounds; the step control's measure).  When the first round needs
+    no settling, the refining call starts from solve_bvp's own next mesh and state
+    (:func:`settled_mesh`), so the solve is the plain solve_bvp call's, node for node.  ``fail_above`` (the
     pseudo-arclength corrector's): a settled iterate whose largest residual is above it fails
     without refinement (a predictor the Newton cannot reach from: refining its iterate only
     spends Newton rounds on ever more nodes up to the cap).
@@ -228,7 +231,7 @@ def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, ma
         return r
 
     rounds = 0
-    settle = getattr(options, "settle_rounds", 0) if options.mesh == "residual" else 0
+    settle = options.settle_rounds if options.mesh == "residual" else 0
     prev = np.inf
     for _ in range(settle):
         res = call(x, y, p, max(x.size, 2))
@@ -246,9 +249,11 @@ def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, ma
             # 20 .. 6000 after their first round, those that converged at most 5e-2
             return None
         x, y, p = res.x, res.y, (None if p is None else np.asarray(res.p, dtype=float))
-        if not np.isfinite(r) or r > 0.5 * prev or r <= 10.0 * options.bvp_tol:
-            # settled (what is left is the mesh's: within 10 tol the Newton has converged, a few
-            # intervals are just above tol) or not converging: refine from here
+        if not np.isfinite(r) or r > 0.5 * prev or np.mean(res.rms_residuals > options.bvp_tol) <= 0.5:
+            # settled: at most half the intervals above tol (the mesh's residual, not the
+            # Newton's: solve_bvp refines only those), or the residual no longer halves:
+            # refine from here, as solve_bvp's next round would (its insertion, its spline)
+            x, y = settled_mesh(res, options.bvp_tol)
             break
         prev = r
     if settle and fail_above is not None and not r <= fail_above:
@@ -256,11 +261,25 @@ def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, ma
     res = call(x, y, p, max(cap, x.size))
     if res is None or not res.success:
         return None
-    # the step control's measure: the Newton rounds it took to settle, or the rounds of the
-    # refining call (its first is the Newton from the settled iterate), whichever is larger --
-    # a plain solve_bvp call counts the same rounds (first Newton round, then one per refinement)
-    res.niter = max(rounds, int(res.niter))
+    # the step control's measure, solve_bvp's mesh rounds: the first Newton round and the
+    # refining call's rounds (the extra settling rounds on the same mesh not counted), so an
+    # uninterrupted solve_bvp path counts what a plain solve_bvp call does
+    res.niter = int(res.niter) + (1 if rounds else 0)
     return res
+
+
+def settled_mesh(res, tol: float):
+    """(x (m',), y (n, m')): the mesh and starting state solve_bvp's next round would use after
+    the round that returned ``res`` (its insertion rule: one node in each interval with
+    tol < rms < 100 tol, two where rms >= 100 tol; the state from its C1 spline ``res.sol``), so
+    that a solve continued from them takes the path of an uninterrupted solve_bvp."""
+    x, r = res.x, res.rms_residuals
+    one = np.flatnonzero((r > tol) & (r < 100 * tol))
+    two = np.flatnonzero(r >= 100 * tol)
+    # scipy.integrate._bvp.modify_mesh's arithmetic, so that the nodes are the very same
+    new = np.sort(np.hstack((x, 0.5 * (x[one] + x[one + 1]), (2 * x[two] + x[two + 1]) / 3,
+                             (x[two] + 2 * x[two + 1]) / 3)))
+    return new, res.sol(new)
 
 
 def remesh(sol, x, nodes: int) -> np.ndarray:

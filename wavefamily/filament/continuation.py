@@ -59,6 +59,11 @@ __all__ = ["FilamentBranch", "BranchOptions", "onset_state", "planar_branch", "h
 HELIX_COARSEN = 10.0
 
 
+#: Newton-only rounds of a helix corrector before solve_bvp may refine (rotating._bvp's
+#: settle_rounds; the planar correctors keep 0)
+HELIX_SETTLE = 3
+
+
 def _mesh(result: RotatingResult, tol: float, L_new: float | None = None, max_nodes: int | None = None,
           safety: float = 0.4) -> np.ndarray:
     """The starting mesh (on x = sigma/L) of a solve from ``result``: rotating.adapted_mesh for a
@@ -314,7 +319,7 @@ class _RotatingKind:
         cap = max(5000, 4 * base.n_nodes)
         x = _mesh(base, self.options.tol, L_new=L, max_nodes=cap)
         sol, status = _bvp(mode, _extrap(g0, g1, s), [zp[1] / w, zp[0]], self.options, node_cap=cap, x=x,
-                           budget=self.budget)
+                           budget=self.budget, settle_rounds=HELIX_SETTLE if self.model == SPATIAL else 0)
         res = _result_from(sol, status, mode, self.options)
         lam_new = getattr(res, self.parameter) if res.ok else float("nan")
         if res.ok and (self.parameter != "h" or 0.0 <= lam_new < 1.0) and lam_new > 0:

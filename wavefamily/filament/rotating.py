@@ -387,14 +387,17 @@ def _fresh_mesh(L: float, options: RotatingOptions) -> np.ndarray:
 
 
 def _bvp(mode: _Mode, guess_fn, p0, options: RotatingOptions, node_cap: int | None = None,
-         x: np.ndarray | None = None, budget: Budget | None = None):
+         x: np.ndarray | None = None, budget: Budget | None = None, settle_rounds: int = 0):
     """Run solve_bvp from guess_fn(x).  Returns (sol, status).
 
     ``x``: the starting mesh on [0, 1] (e.g. :func:`adapted_mesh` of a neighbouring state);
     default a fresh uniform mesh.  ``node_cap`` (continuation trial steps) lowers max_nodes so
     that a step that is too long fails fast instead of refining a non-converging iterate up to
     options.max_nodes.  ``budget``: one tick per call (the unit is one BVP solve) and its
-    wall-time limit checked inside; BudgetExceeded propagates to the entry point."""
+    wall-time limit checked inside; BudgetExceeded propagates to the entry point.
+    ``settle_rounds`` (default 0: off): Newton-only solve_bvp rounds on the given mesh before it
+    may refine, as :func:`wavefamily.continuation.driver._solve` (solve_bvp refines nearly every
+    interval after a first Newton round that has not converged yet)."""
     if x is None:
         L_mesh = p0[1] if mode.free == "L" else mode.L
         x = _fresh_mesh(L_mesh, options)
@@ -413,11 +416,34 @@ def _bvp(mode: _Mode, guess_fn, p0, options: RotatingOptions, node_cap: int | No
     scale = mode.L if mode.free is None else 1.0
     m_solve = mode if mode.free is not None else replace(mode, L=1.0)
     fun, bc, fun_jac = _funs(m_solve, budget, note)
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        # a diverging Newton iterate may overflow inside solve_bvp; it reports that as a
-        # failure status, which we turn into SINGULAR below (never a silent NaN)
-        sol = solve_bvp(fun, bc, x * scale, y0, p=np.asarray(p0, dtype=float), tol=solve_tol(options, mode.free),
-                        bc_tol=options.bc_tol, fun_jac=fun_jac, max_nodes=max_nodes)
+    xs, pp, tol = x * scale, np.asarray(p0, dtype=float), solve_tol(options, mode.free)
+    prev, rounds = np.inf, 0
+    for _ in range(settle_rounds):
+        rounds += 1
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            sol = solve_bvp(fun, bc, xs, y0, p=pp, tol=tol, bc_tol=options.bc_tol, fun_jac=fun_jac, max_nodes=xs.size)
+        if sol.status != 1 or not (np.all(np.isfinite(sol.y)) and np.all(np.isfinite(sol.p))):
+            break  # converged on the given mesh (status 0), or failed: taken as it is below
+        r = float(np.max(sol.rms_residuals))
+        xs, y0, pp = sol.x, sol.y, np.asarray(sol.p, dtype=float)
+        if not r <= 0.5 * prev or np.mean(sol.rms_residuals > tol) <= 0.5:
+            from wavefamily.continuation.driver import settled_mesh
+
+            xs, y0 = settled_mesh(sol, tol)  # settled: solve_bvp's next round from here
+            sol = None
+            break
+        prev = r
+        sol = None
+    else:
+        sol = None
+    if sol is None:
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            # a diverging Newton iterate may overflow inside solve_bvp; it reports that as a
+            # failure status, which we turn into SINGULAR below (never a silent NaN)
+            sol = solve_bvp(fun, bc, xs, y0, p=pp, tol=tol, bc_tol=options.bc_tol, fun_jac=fun_jac,
+                            max_nodes=max(max_nodes, xs.size))
+        if rounds:
+            sol.niter = int(sol.niter) + 1  # solve_bvp's mesh rounds: the first Newton round and the refining ones
     if scale != 1.0:
         sol = _Unscaled(sol, scale)
     finite = np.all(np.isfinite(sol.y)) and np.all(np.isfinite(sol.p))
