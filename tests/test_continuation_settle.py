@@ -58,18 +58,17 @@ def test_rotating_start_keeps_its_mesh():
 
 
 @pytest.mark.slow
-def test_rotating_branch_at_tol_1e9_settled_and_unsettled_agree():
-    """The full rotating branch (E/g 1.001 .. 100) at tol 1e-9 with settle_rounds = 3 (default)
-    and 0 (solve_bvp refining after its first round, the behaviour before): both alpha within
-    1e-9 relative of the closed form (tol; measured 2.4e-10 before the change), and the settled
-    one uses fewer solve_bvp nodes at its largest point."""
-    opts = planar_branch_options(1e-9, "bvp")
-    new = trace_alpha_branch("rotating", 1.001, 100.0, options=opts, method="bvp")
-    old = trace_alpha_branch("rotating", 1.001, 100.0, options=dataclasses.replace(opts, settle_rounds=0), method="bvp")
-    for br in (new, old):
-        err = np.abs(np.asarray(br.alpha) / alpha(np.asarray(br.energy_ratio)) - 1)
-        assert err.max() < 1e-9
-    assert new.nodes.max() < old.nodes.max()
+def test_rotating_branch_at_tol_1e9():
+    """The work_precision row: the full rotating branch (E/g 1.001 .. 100) at tol 1e-9 with the
+    solve_bvp corrector.  Asserted: alpha within 1e-9 relative of the closed form along the whole
+    branch (pendulum.alpha, AGM sums; tol; measured 2.2e-10 settled, 2.4e-10 in the committed
+    record before the change), and no point above 8000 nodes (measured: 6835 at the start point,
+    the largest; before the settling the second point had 17743 and every early corrector tried
+    17485: the defect this guards against).  ~25 CPU s (391 before)."""
+    br = trace_alpha_branch("rotating", 1.001, 100.0, tol=1e-9, method="bvp")
+    err = np.abs(np.asarray(br.alpha) / alpha(np.asarray(br.energy_ratio)) - 1)
+    assert err.max() < 1e-9
+    assert br.nodes.max() <= 8000, list(br.nodes)
 
 
 def test_one_frame_transport_for_both_degrees():
