@@ -47,7 +47,9 @@ bounded by ``max_nodes``.  With ``mesh="residual"`` (default) it is re-adapted a
 accepted point from that solution's collocation residuals (:func:`residual_mesh`: pruned where
 the solution became easy, refined where it became hard), and a corrector's mesh may grow at
 most ``max_node_growth`` times (a diverging corrector fails fast instead of refining to
-``max_nodes``); with ``mesh="grow"`` the accepted mesh is kept (solve_bvp only adds nodes)
+``max_nodes``), and every solve settles its Newton on the given mesh before solve_bvp may
+refine (``settle_rounds``, :func:`_solve`: an unconverged first round otherwise makes solve_bvp
+triple the mesh); with ``mesh="grow"`` the accepted mesh is kept (solve_bvp only adds nodes)
 and re-adapted (equidistributed arclength of the solution curve) when it grows past
 ``remesh_threshold * max_nodes``.  Folds: sign change of the ``lam``
 component of consecutive secants, then located as the extremum of ``lam`` along the local
