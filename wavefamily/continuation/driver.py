@@ -258,7 +258,25 @@ def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, ma
             x, y = settled_mesh(res, options.bvp_tol)
             break
         prev = r
-    if settle and fail_above is not None and not r <= fail_above:
+    if settle and fail_above is not None:
+        if not r <= fail_above:
+            return None
+        # a settled corrector needs a local refinement (at most half its intervals above tol):
+        # beyond CORRECTOR_ROUNDS refining rounds solve_bvp is refining a wandering Newton
+        # (measured on the librating branch at tol 1e-9 near E/g = 0.964, 0.966 and 0.997:
+        # settled at 3e-9 .. 9e-9, then 14-16 rounds to 13000-17000 nodes and the cap, ~30 CPU s
+        # each; the good refinements there and on the rotating branch take at most 3 rounds)
+        for k in range(CORRECTOR_ROUNDS):
+            res = call(x, y, p, x.size)
+            if res is None or res.status == 2:
+                return None
+            if res.success:
+                res.niter = k + 2  # the first Newton round and these
+                return res
+            x, y = settled_mesh(res, options.bvp_tol)
+            p = None if p is None else np.asarray(res.p, dtype=float)
+            if x.size > cap:
+                return None
         return None
     res = call(x, y, p, max(cap, x.size))
     if res is None or not res.success:
@@ -268,6 +286,10 @@ def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, ma
     # uninterrupted solve_bvp path counts what a plain solve_bvp call does
     res.niter = int(res.niter) + (1 if rounds else 0)
     return res
+
+
+#: Refining rounds a settled pseudo-arclength corrector may take (:func:`_solve`)
+CORRECTOR_ROUNDS = 6
 
 
 def settled_mesh(res, tol: float):
