@@ -63,8 +63,12 @@ class ContinuationOptions:
     settle_rounds : int
         Newton-only solve_bvp rounds (no node added) before a solve may refine, ``mesh="residual"``
         only (:func:`wavefamily.continuation.driver._solve`: solve_bvp otherwise refines nearly
-        every interval after a Newton round that has not converged yet).  >= 0; 0: solve_bvp
-        refines after its first round (the behaviour before the option existed).
+        every interval after a Newton round that has not converged yet).  >= 0; 0 (default):
+        solve_bvp refines after its first round (the behaviour before the option existed).
+        ``trace_alpha_branch("rotating", method="bvp")`` uses 3; on the librating branch the
+        settled (smaller) meshes carry alpha to 2.4e-8 at tol 1e-8 next to the separatrix
+        against 9.6e-9 with solve_bvp's over-resolved ones, beyond the 1e-8 the branch promises,
+        so it stays off there and in the other callers.
     max_corrector_distance : float
         A corrected point farther than ``max_corrector_distance * ds`` from its predictor is
         rejected (protects against jumping to another branch); > 0.
@@ -110,7 +114,7 @@ class ContinuationOptions:
     mesh: str = "residual"
     mesh_safety: float = 0.5
     max_node_growth: float | None = 4.0
-    settle_rounds: int = 3
+    settle_rounds: int = 0
     max_corrector_distance: float = 0.75
     detect_folds: bool = True
     fold_tol: float = 1e-6

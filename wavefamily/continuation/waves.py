@@ -150,6 +150,14 @@ def trace_alpha_branch(family: str, e_min: float | None = None, e_max: float | N
     if options is not None and not isinstance(options, ContinuationOptions):
         raise V.ValidationError("options", options, "a ContinuationOptions")
     opts = planar_branch_options(V.real("tol", tol, 0.0, lo_open=True), method) if options is None else options
+    if options is None and method == "bvp" and family == "rotating":
+        # settle the Newton before solve_bvp refines (ContinuationOptions.settle_rounds): next to
+        # the separatrix every solve otherwise tripled its mesh and every failed corrector refined
+        # to max_nodes (391 CPU s at tol 1e-9 against 18 s at 1e-8; settled: the same 46 points and
+        # alpha errors, 24-32 CPU s at load ~8, docs/performance.md).  Not on the librating branch,
+        # whose alpha next to E/g = 0.999 relies on the over-resolved meshes (2.4e-8 at tol 1e-8
+        # settled, 9.6e-9 not)
+        opts = dataclasses.replace(opts, settle_rounds=3)
     over: dict[str, Any] = {}
     if max_seconds is not None:
         over["max_seconds"] = max_seconds
