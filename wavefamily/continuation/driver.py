@@ -47,7 +47,9 @@ bounded by ``max_nodes``.  With ``mesh="residual"`` (default) it is re-adapted a
 accepted point from that solution's collocation residuals (:func:`residual_mesh`: pruned where
 the solution became easy, refined where it became hard), and a corrector's mesh may grow at
 most ``max_node_growth`` times (a diverging corrector fails fast instead of refining to
-``max_nodes``); with ``mesh="grow"`` the accepted mesh is kept (solve_bvp only adds nodes)
+``max_nodes``), and every solve settles its Newton on the given mesh before solve_bvp may
+refine (``settle_rounds``, :func:`_solve`: an unconverged first round otherwise makes solve_bvp
+triple the mesh); with ``mesh="grow"`` the accepted mesh is kept (solve_bvp only adds nodes)
 and re-adapted (equidistributed arclength of the solution curve) when it grows past
 ``remesh_threshold * max_nodes``.  Folds: sign change of the ``lam``
 component of consecutive secants, then located as the extremum of ``lam`` along the local
@@ -77,7 +79,7 @@ from wavefamily.continuation import core
 from wavefamily.continuation.branch import Branch
 from wavefamily.continuation.options import ContinuationOptions
 
-__all__ = ["ContinuationProblem", "BVPKind", "continuation", "solve_fixed", "remesh", "residual_mesh"]
+__all__ = ["ContinuationProblem", "BVPKind", "continuation", "solve_fixed", "remesh", "residual_mesh", "settled_mesh"]
 
 
 @dataclass(frozen=True)
@@ -179,12 +181,34 @@ class _Restricted:
         return self._sol(x, nu)[: self._n]
 
 
-def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, max_nodes=None):
+def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, max_nodes=None,
+           fail_above: float | None = None):
     """solve_bvp with the driver's tolerances; floating-point trouble is a failed solve.
 
     ``budget`` (the running continuation's): its wall time is checked at every right-hand-side
     evaluation (:meth:`Budget.wrap`; :class:`wavefamily._validate.BudgetExceeded` propagates to
     the core).
+
+    Newton before refinement (``options.settle_rounds``, mesh="residual" only): solve_bvp refines
+    after each Newton round (at most 4 Jacobians), and where that round has not converged its
+    residuals are the Newton error's, not the mesh's: it then inserts 2 nodes in nearly every
+    interval.  Measured on the rotating branch near the separatrix (E/g 1.001 .. 1.01): from a
+    residual-adapted mesh that suffices for the converged state (5829 nodes at tol 1e-9), every
+    corrector and the second fixed-E/g solve went to 3x the nodes (17485) and the next
+    residual mesh shrank them back by 3x, and each failed corrector Newton-iterated on 3x the
+    nodes up to max_nodes (2-5 CPU s each at tol 1e-9; 9 of them at the branch's start).  So the
+    solve first runs up to ``settle_rounds`` solve_bvp calls that may not add a node
+    (max_nodes = the mesh size: one Newton round each, from the last one's iterate), until it
+    converges there, or at most half its intervals are above tol (the mesh's residual, which
+    solve_bvp refines locally), or its largest residual stops halving; only then solve_bvp
+    refines, from the settled iterate, within the cap.  The
+    returned ``niter`` counts solve_bvp's mesh rounds as a plain call would (the first Newton
+    round and the refining rounds; the step control's measure).  When the first round needs
+    no settling, the refining call starts from solve_bvp's own next mesh and state
+    (:func:`settled_mesh`), so the solve is the plain solve_bvp call's, node for node.  ``fail_above`` (the
+    pseudo-arclength corrector's): a settled iterate whose largest residual is above it fails
+    without refinement (a predictor the Newton cannot reach from: refining its iterate only
+    spends Newton rounds on ever more nodes up to the cap).
     """
     if budget is not None:
         fun = budget.wrap(fun, note=lambda xx, *_: f"solve_bvp on {xx.size} nodes")
@@ -193,18 +217,93 @@ def _solve(fun, bc, x, y, p, options, fun_jac=None, bc_jac=None, budget=None, ma
         kw["fun_jac"] = fun_jac
     if bc_jac is not None:
         kw["bc_jac"] = bc_jac
-    # solve_bvp's Newton may wander through huge trial states: overflow there is a failed
-    # solve (we check finiteness below), not an exception.
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
-        try:
-            res = solve_bvp(fun, bc, x, y, p=p, tol=options.bvp_tol, bc_tol=options.bc_tol,
-                            max_nodes=options.max_nodes if max_nodes is None else max_nodes, **kw)
-        except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+    cap = options.max_nodes if max_nodes is None else max_nodes
+
+    def call(xx, yy, pp, nodes):
+        # solve_bvp's Newton may wander through huge trial states: overflow there is a failed
+        # solve (we check finiteness below), not an exception.
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
+            try:
+                r = solve_bvp(fun, bc, xx, yy, p=pp, tol=options.bvp_tol, bc_tol=options.bc_tol, max_nodes=nodes, **kw)
+            except (FloatingPointError, np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+                return None
+        rp = np.zeros(0) if r.p is None else np.asarray(r.p, dtype=float)
+        if not (np.all(np.isfinite(r.y)) and np.all(np.isfinite(rp))):
             return None
-    pp = np.zeros(0) if res.p is None else np.asarray(res.p, dtype=float)
-    if not res.success or not (np.all(np.isfinite(res.y)) and np.all(np.isfinite(pp))):
+        return r
+
+    rounds = 0
+    settle = options.settle_rounds if options.mesh == "residual" else 0
+    prev = np.inf
+    for _ in range(settle):
+        res = call(x, y, p, max(x.size, 2))
+        if res is None or res.status == 2:  # overflow or a singular Jacobian: failed
+            return None
+        rounds += int(res.niter)
+        if res.success:
+            res.niter = rounds
+            return res
+        r = float(np.max(res.rms_residuals)) if res.rms_residuals is not None else np.inf
+        if fail_above is not None and not r <= max(1.0, fail_above):
+            # a relative residual above 1 (the collocation defect larger than the right-hand
+            # side): the corrector's iterate is nowhere near a solution.  Measured on the
+            # rotating branch's start at tol 1e-8 and 1e-9: the correctors that failed had
+            # 20 .. 6000 after their first round, those that converged at most 5e-2
+            return None
+        x, y, p = res.x, res.y, (None if p is None else np.asarray(res.p, dtype=float))
+        if not np.isfinite(r) or r > 0.5 * prev or np.mean(res.rms_residuals > options.bvp_tol) <= 0.5:
+            # settled: at most half the intervals above tol (the mesh's residual, not the
+            # Newton's: solve_bvp refines only those), or the residual no longer halves:
+            # refine from here, as solve_bvp's next round would (its insertion, its spline)
+            x, y = settled_mesh(res, options.bvp_tol)
+            break
+        prev = r
+    if settle and fail_above is not None:
+        if not r <= fail_above:
+            return None
+        # a settled corrector needs a local refinement (at most half its intervals above tol):
+        # beyond CORRECTOR_ROUNDS refining rounds solve_bvp is refining a wandering Newton
+        # (measured on the librating branch at tol 1e-9 near E/g = 0.964, 0.966 and 0.997:
+        # settled at 3e-9 .. 9e-9, then 14-16 rounds to 13000-17000 nodes and the cap, ~30 CPU s
+        # each; the good refinements there and on the rotating branch take at most 3 rounds)
+        for k in range(CORRECTOR_ROUNDS):
+            res = call(x, y, p, x.size)
+            if res is None or res.status == 2:
+                return None
+            if res.success:
+                res.niter = k + 2  # the first Newton round and these
+                return res
+            x, y = settled_mesh(res, options.bvp_tol)
+            p = None if p is None else np.asarray(res.p, dtype=float)
+            if x.size > cap:
+                return None
         return None
+    res = call(x, y, p, max(cap, x.size))
+    if res is None or not res.success:
+        return None
+    # the step control's measure, solve_bvp's mesh rounds: the first Newton round and the
+    # refining call's rounds (the extra settling rounds on the same mesh not counted), so an
+    # uninterrupted solve_bvp path counts what a plain solve_bvp call does
+    res.niter = int(res.niter) + (1 if rounds else 0)
     return res
+
+
+#: Refining rounds a settled pseudo-arclength corrector may take (:func:`_solve`)
+CORRECTOR_ROUNDS = 6
+
+
+def settled_mesh(res, tol: float):
+    """(x (m',), y (n, m')): the mesh and starting state solve_bvp's next round would use after
+    the round that returned ``res`` (its insertion rule: one node in each interval with
+    tol < rms < 100 tol, two where rms >= 100 tol; the state from its C1 spline ``res.sol``), so
+    that a solve continued from them takes the path of an uninterrupted solve_bvp."""
+    x, r = res.x, res.rms_residuals
+    one = np.flatnonzero((r > tol) & (r < 100 * tol))
+    two = np.flatnonzero(r >= 100 * tol)
+    # scipy.integrate._bvp.modify_mesh's arithmetic, so that the nodes are the very same
+    new = np.sort(np.hstack((x, 0.5 * (x[one] + x[one + 1]), (2 * x[two] + x[two + 1]) / 3,
+                             (x[two] + 2 * x[two + 1]) / 3)))
+    return new, res.sol(new)
 
 
 def remesh(sol, x, nodes: int) -> np.ndarray:
@@ -413,7 +512,10 @@ def _arclength_solve(problem, base: _Point, t0: _Point, t1: _Point, dt: float, d
     cap = options.max_nodes
     if options.max_node_growth is not None and options.mesh == "residual":
         cap = min(cap, max(int(options.max_node_growth * x.size), 100))
-    res = _solve(problem.fun, bc, x, y, p, options, problem.fun_jac, bc_jac, budget, max_nodes=cap)
+    # a corrector whose settled residual asks for more than max_node_growth times the nodes
+    # (the residual ~ h^3) fails at once and the step is halved
+    fail = None if options.max_node_growth is None else options.bvp_tol * options.max_node_growth ** _RESIDUAL_ORDER
+    res = _solve(problem.fun, bc, x, y, p, options, problem.fun_jac, bc_jac, budget, max_nodes=cap, fail_above=fail)
     if res is None:
         return None
     return _point(problem, res, options)
