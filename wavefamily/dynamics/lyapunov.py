@@ -42,7 +42,7 @@ from wavefamily._validate import Budget, BudgetExceeded, ValidationError, array_
 from wavefamily.errors import SolverError
 from wavefamily.orbits.core import FlowFailed, FlowSystem
 
-__all__ = ["lyapunov", "LyapunovResult", "LyapunovStatus"]
+__all__ = ["lyapunov", "LyapunovResult", "LyapunovStatus", "chain_flow"]
 
 
 class LyapunovStatus(enum.Enum):
@@ -151,10 +151,13 @@ class LyapunovResult:
                                                                    if isinstance(v, (int, float, str, bool))}}
 
 
-def chain_system(scene, steps: int, integrator: str | None = None, treatment: str = "implicit"):
+def chain_system(scene, steps: int, integrator: str | None = None, treatment: str = "implicit",
+                 kernel: str | None = None):
     """The flow map of ``scene``'s chain over ``steps`` steps: :class:`ChainSystem`, or, when the scene
     names obstacles, :class:`wavefamily.chain.obstacles.ObstacleChainSystem` (contact-checked steps;
-    ``treatment`` of the repulsion: "implicit" (linearly implicit, the default) or "explicit")."""
+    ``treatment`` of the repulsion: "implicit" (linearly implicit, the default) or "explicit").
+    ``kernel`` (plain chains only): the SBDF2 step's kernel, as :class:`ChainSystem` (None: the
+    environment variable WAVEFAMILY_CHAIN_KERNEL, else numpy)."""
     fd = getattr(scene, "obstacle_field", None)
     if getattr(scene, "obstacles", None) or (fd is not None and fd.lattice is not None):
         from wavefamily.chain.obstacles import ObstacleChainSystem
@@ -162,7 +165,47 @@ def chain_system(scene, steps: int, integrator: str | None = None, treatment: st
         return ObstacleChainSystem(scene, steps, integrator, treatment=treatment)
     from wavefamily.orbits.chain import ChainSystem
 
-    return ChainSystem(scene, steps, integrator)
+    return ChainSystem(scene, steps, integrator, kernel=kernel)
+
+
+_NO_ROWS = np.empty(0, dtype=np.int64)
+
+
+def chain_flow(system, x, T):
+    """phi^T(x) of ``system`` (shape (n,) -> (n,)): for a plain :class:`wavefamily.orbits.ChainSystem`
+    whose SBDF2 step is compiled, its M steps in **one** C call (the compiled sampling loop,
+    :meth:`wavefamily.chain.integrators.SBDF2.run_samples`, one sample of M steps, no rows sampled),
+    else ``system.flow(x, T)``.
+
+    Why (issue 14): :meth:`ChainSystem.flow` calls the compiled step once per step from Python, and at
+    64 links the ctypes call with its ~40 converted arguments and the copies in and out of every step
+    cost about twice the step's arithmetic; the loop runs the very same C step (``sbdf2_step``) on the
+    same state, so ``chain_flow`` equals ``system.flow`` **to the bit** (tests/test_lyapunov_fast.py).
+    A step that fails in C (projection, wall) is redone, with the steps after it, by ``system``'s own
+    per-step path (the numpy step raises its error, turned into :class:`FlowFailed` as ``flow`` does)."""
+    from wavefamily.orbits.chain import ChainSystem
+
+    if type(system) is not ChainSystem or system.integrator != "sbdf2" or system.kernel != "c":
+        return system.flow(x, T)
+    if not (T > 0 and math.isfinite(T)):
+        raise FlowFailed(f"shooting time T = {T!r} is not positive")
+    integ = system._stepper(T / system.steps)
+    state = system.unpack(np.asarray(x, dtype=float))
+    if not integ.can_run(state):
+        return system.flow(x, T)
+    new, done, partial = integ.run_samples(state, 1, system.steps, _NO_ROWS, np.empty((1, 0, system.d)))
+    if done < 1:  # step `partial` failed in C: it and the rest per step (numpy redoes it, raises or rescues)
+        from wavefamily.chain.model import ProjectionFailed, WallContact
+
+        try:
+            for _ in range(system.steps - partial):
+                new = integ.step(new)
+        except (ProjectionFailed, WallContact) as exc:
+            raise FlowFailed(str(exc)) from None
+    y = system.pack(new)
+    if not np.all(np.isfinite(y)):
+        raise FlowFailed("the chain state became non-finite")
+    return y
 
 
 def start_vector(system, scene, r0, t_settle: float = 10.0):
@@ -179,7 +222,7 @@ def start_vector(system, scene, r0, t_settle: float = 10.0):
             return system.start_vector(r0, dt)
         except FlowFailed:
             fine = chain_system(scene, max(1, int(round(8 * t_settle / dt))), system.integrator,
-                                getattr(system, "treatment", "implicit"))
+                                getattr(system, "treatment", "implicit"), getattr(system, "kernel", None))
             x = fine.flow(fine.start_vector(r0, dt / 8), t_settle)
             return system.start_vector(fine.physical(x), dt)
     except (ProjectionFailed, WallContact) as exc:  # e.g. a start with a bead inside an obstacle's core
@@ -190,7 +233,7 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
              n_blocks: int = 10, start=None, seed: int = 0, fd_eps: float = 1e-7, integrator: str | None = None,
              vectorized: bool = False, max_seconds: float | None = None, max_flow_maps: int | None = None,
              progress=None, raise_on_failure: bool = True, treatment: str = "implicit", checkpoint=None,
-             checkpoint_every: float = 60.0) -> LyapunovResult:
+             checkpoint_every: float = 60.0, kernel: str | None = None) -> LyapunovResult:
     """The k largest Lyapunov exponents, with block-average error bars and running estimates.
 
     Parameters
@@ -243,6 +286,11 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
         overwritten.  A run stopped by its budget resumes the same way with a new budget.
     checkpoint_every : float
         Seconds of wall time between checkpoints (> 0).
+    kernel : "auto" | "c" | "numpy" | None
+        A scene without obstacles: the SBDF2 step's kernel (:class:`wavefamily.orbits.ChainSystem`;
+        None: $WAVEFAMILY_CHAIN_KERNEL, else numpy).  With "c" each flow map over tau runs its steps
+        in one C call (:func:`chain_flow`, the same steps to the bit as the compiled step called per
+        step; ~2.5x less CPU at 64 links than that, ~6x less than numpy); "numpy" is the reference.
 
     Returns
     -------
@@ -275,7 +323,7 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
     info: dict = {}
     if isinstance(system_or_scene, Scene):
         scene = system_or_scene
-        probe = chain_system(scene, 1, integrator, treatment)
+        probe = chain_system(scene, 1, integrator, treatment, kernel)
         omega0 = probe.model.omega0
         dt = scene.run.dt
         if tau is None:
@@ -283,7 +331,7 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
         tau = real("tau", tau, 0.0, lo_open=True)
         M = max(1, int(round(tau / dt)))
         tau = M * dt
-        system = chain_system(scene, M, integrator, treatment)
+        system = chain_system(scene, M, integrator, treatment, kernel)
         if start is None:
             from wavefamily.chain.simulate import initial_state
 
@@ -298,9 +346,11 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
 
         key_system = {"scene": scene.to_dict(), "integrator": system.integrator,
                       "treatment": getattr(system, "treatment", None)}
+        if getattr(system, "kernel", "numpy") != "numpy":  # (numpy: the key of the runs before the kernel)
+            key_system["kernel"] = system.kernel
         key_start = np.asarray(r0, dtype=float)
         info.update(scene=scene.name, integrator=system.integrator, dt=dt, steps_per_interval=M, N=system.N,
-                    dimension=system.d)
+                    dimension=system.d, kernel=getattr(system, "kernel", "numpy"))
         if hasattr(system, "obstacle_set"):
             info.update(treatment=system.treatment, n_obstacles=system.obstacle_set.n_obstacles)
     elif isinstance(system_or_scene, FlowSystem) or (hasattr(system_or_scene, "flow") and hasattr(system_or_scene, "n")):
@@ -397,7 +447,7 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
             next_j = j
             if j < -n_align:  # the transient: the state only
                 budget.tick(1, "transient")
-                x = system.flow(x, tau)
+                x = chain_flow(system, x, tau)
                 flows += 1
                 continue
             if reduced_at_align is None:
@@ -408,10 +458,10 @@ def lyapunov(system_or_scene, k: int = 1, *, t_transient: float, t_max: float, t
                 Y = np.asarray(system.flow(np.column_stack([x[:, None], x[:, None] + h * Q]), tau))
                 y, JQ = Y[:, 0], (Y[:, 1:] - Y[:, :1]) / h
             else:
-                y = system.flow(x, tau)
+                y = chain_flow(system, x, tau)
                 JQ = np.empty((n, k))
                 for i in range(k):
-                    JQ[:, i] = (system.flow(x + h * Q[:, i], tau) - y) / h
+                    JQ[:, i] = (chain_flow(system, x + h * Q[:, i], tau) - y) / h
             flows += k + 1
             if not (np.all(np.isfinite(JQ)) and np.all(np.isfinite(y))):
                 raise FlowFailed("the tangent map became non-finite")
