@@ -51,7 +51,8 @@ except wf.SolverError as exc:
 # chain/forest.py joined with 3, 1 and 4 Optional-field errors of the forest merge; on the merged
 # 0.5.0 tree: 183 errors in 43 files, wall_multipliers.py down from 4 to 1.  Re-measured on the merged 0.6.0
 # tree: 180 errors in 42 files, figures/reproduce.py down from 3 to 0; on the merged 0.7.0 tree: 179 in 42,
-# figures/helical_branch.py down from 3 to 2.)
+# figures/helical_branch.py down from 3 to 2; on the merged 0.8.0 tree: 178 in 42, chain/obstacles.py down
+# from 22 to 21.)
 BASELINE = {
     "wavefamily/_validate.py": 5,
     "wavefamily/bvp/guesses.py": 6,
@@ -61,7 +62,7 @@ BASELINE = {
     "wavefamily/chain/forest.py": 4,
     "wavefamily/chain/model.py": 6,
     "wavefamily/chain/observables.py": 10,
-    "wavefamily/chain/obstacles.py": 22,
+    "wavefamily/chain/obstacles.py": 21,
     "wavefamily/chain/simulate.py": 14,
     "wavefamily/chain/studies.py": 1,
     "wavefamily/chain/sweep.py": 6,

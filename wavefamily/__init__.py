@@ -14,7 +14,7 @@ imports no submodule until a name is used.
 
 from importlib import import_module as _import_module
 
-__version__ = "0.7.0"  # the one place (pyproject reads it); semantic versioning, see CHANGELOG.md
+__version__ = "0.8.0"  # the one place (pyproject reads it); semantic versioning, see CHANGELOG.md
 
 # public name -> submodule that defines it.  One place, so that `dir(wavefamily)` and the
 # docs agree with what is importable.

@@ -176,7 +176,7 @@ def argtype(check: Callable[..., Any], name: str, *, parse: Callable[[str], Any]
     """
     import argparse
 
-    kind = {float: "a number", int: "an integer"}.get(parse, "valid")
+    kind = "a number" if parse is float else "an integer" if parse is int else "valid"
 
     def convert(text: str) -> Any:
         try:

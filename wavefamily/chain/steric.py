@@ -54,7 +54,7 @@ class Steric:
         self.n_pairs = 0
         # the contact-free skip of __call__ (see there): the positions at the last clear check, and counters
         self.skin = float(sigma)
-        self._clear_ref = None
+        self._clear_ref: np.ndarray | None = None
         self._wait = 0
         self.n_skipped = self.n_searched = 0
 

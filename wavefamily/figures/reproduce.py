@@ -202,15 +202,16 @@ COST_HINT = {"helical_branch": 150, "work_precision": 30, "obstacles_chaos": 29,
              "r_vs_l": 11.5, "selection": 6.4, "forest_states": 6.3, "chain_convergence": 5.1, "wave_shapes": 3.8,
              "rad_curv_vs_h": 2.2, "wall_period_vs_h": 2.2, "onset": 0.7, "alpha_vs_e": 0.7, "hydro_alpha": 0.5,
              "wall_multipliers": 0.2, "wall_nearly_flat": 0.2, "prolate": 0.1, "period_vs_h": 0.05}
-# CPU seconds of each figure from scratch at the full level (scripts/bench_full_level.py and its .out,
-# 2026-12-17, 0.6.0 + this branch, compiled chain step, one BLAS thread: small figures run whole,
-# the long ones as one or two timed units times their number of units, the forest figures from the
-# previous session's measurement).  As COST_HINT: only to start the longest first when the folder
-# holds no record of a previous full run; never a limit.  A figure not listed: COST_HINT x 10.
-COST_HINT_FULL = {"obstacles_chaos": 834, "helical_branch": 518, "hydro_alpha": 374, "forest_flow": 371,
-                  "work_precision": 506, "wall_period_vs_h": 308, "forest_states": 293, "wall_nearly_flat": 270,
-                  "selection": 63, "chain_convergence": 62, "rad_curv_vs_h": 43, "r_vs_l": 30, "wave_shapes": 21,
-                  "wall_multipliers": 10, "onset": 5, "alpha_vs_e": 4.4, "prolate": 2.7, "period_vs_h": 1.3}
+# CPU seconds of each figure from scratch at the full level: paper_figures/full's records (0.7.0,
+# reproduce --full --force --jobs 2 on the idle machine), less what each 0.8.0 change measured on its
+# figure at the full level (obstacles_chaos 734 -> 35, wall_nearly_flat 267 -> 172, the forest three
+# 956 -> 869, the 128-link helix unit ~370 -> 231, work_precision's 1e-9 bvp trace 391 -> ~30).  As
+# COST_HINT: only to start the longest first when the folder holds no record of a previous full run;
+# never a limit.  A figure not listed: COST_HINT x 10.
+COST_HINT_FULL = {"helical_branch": 390, "hydro_alpha": 341, "wall_period_vs_h": 316, "forest_flow": 264,
+                  "forest_states": 263, "work_precision": 180, "wall_nearly_flat": 172, "chain_convergence": 67,
+                  "selection": 62, "rad_curv_vs_h": 41, "r_vs_l": 36, "obstacles_chaos": 35, "wave_shapes": 25,
+                  "wall_multipliers": 11, "onset": 8, "alpha_vs_e": 7, "prolate": 2.7, "period_vs_h": 2}
 #: figures that measure wall times: run alone, after the parallel ones.  None today:
 #: work_precision, the one figure that times methods, measures CPU time (time.process_time of the
 #: measuring process), which a neighbour on the other core does not enter, so it runs in the pool
