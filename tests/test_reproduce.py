@@ -200,16 +200,16 @@ def test_only_keeps_the_other_figures_rows(tmp_path, monkeypatch):
 
 def test_full_level_order_uses_the_full_levels_costs(tmp_path):
     """At the full level with no record of a previous full run, the order is COST_HINT_FULL's (the measured
-    full-level CPU of scripts/bench_full_level.out), not the quick level's times 10: the quick level ranks
-    helical_branch (150 s) above obstacles_chaos (29 s); at the full level obstacles_chaos (29 Lyapunov points)
-    and the forest figures come first."""
+    full-level CPU), not the quick level's times 10: the quick level ranks obstacles_chaos (29 s) above
+    hydro_alpha (0.5 s); at the full level hydro_alpha (18 RPY/RFT/local points to t = 600, 341 s) comes
+    before obstacles_chaos (35 s with the compiled obstacle step)."""
     from wavefamily.figures.reproduce import COST_HINT, COST_HINT_FULL, _order, measured_costs
 
-    names = ["prolate", "helical_branch", "obstacles_chaos", "forest_flow"]
+    names = ["prolate", "hydro_alpha", "obstacles_chaos", "forest_flow"]
     tasks = [[f"wavefamily.figures.{n}"] for n in names]
     quick = [t[0].rsplit(".", 1)[1] for t in _order(tasks, "quick", measured_costs(tmp_path, "quick"))]
     full = [t[0].rsplit(".", 1)[1] for t in _order(tasks, "full", measured_costs(tmp_path, "full"))]
     assert quick == sorted(names, key=lambda n: -COST_HINT[n])
     assert full == sorted(names, key=lambda n: -COST_HINT_FULL[n])
-    assert quick.index("helical_branch") < quick.index("obstacles_chaos")
-    assert full.index("obstacles_chaos") < full.index("helical_branch") and full[-1] == "prolate"
+    assert quick.index("obstacles_chaos") < quick.index("hydro_alpha")
+    assert full.index("hydro_alpha") < full.index("obstacles_chaos") and full[-1] == "prolate"
