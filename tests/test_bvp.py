@@ -162,10 +162,9 @@ def test_pq_wave_closed_nonplanar_along_k():
     assert sv[-1] / sv[0] > 1e-6
 
 
-# 3/4 in the default run; 3/5 and 4/5 (the same path, 20-25 s each on a loaded machine: longer
-# orbits, finer meshes) in the slow run
-@pytest.mark.parametrize("name", ["3/4", pytest.param("3/5", marks=pytest.mark.slow),
-                                  pytest.param("4/5", marks=pytest.mark.slow)])
+# slow (3-9 s each idle): the (p, q) path is in the default run through test_pq_wave_closed_nonplanar_along_k (2/3)
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["3/4", "3/5", "4/5"])
 def test_more_pq_families(name):
     # a few more (p, q) waves: closed after q oscillations and p turns, <w> along k
     fam = parse_family(name)

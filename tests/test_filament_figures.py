@@ -33,6 +33,7 @@ def test_onset_figure(tmp_path):
     assert s["n_unstable"][s["L"] < 3.1].max() == 0 and s["n_unstable"][(s["L"] > 3.2) & (s["L"] < 4.7)].min() == 1
 
 
+@pytest.mark.slow  # ~10 s: the figure's compute path; its verdicts are re-derived from the committed record by tests/test_verdicts.py in the default run, and `reproduce --quick` runs it whole
 def test_r_vs_l_figure_and_chain_overlay(tmp_path):
     # two chain lengths bracket L_c (one straight, one moving): the chain comparison is still
     # computed; the quick level's five lengths only add simulation time (chain tests cover them)
@@ -50,6 +51,7 @@ def test_r_vs_l_figure_and_chain_overlay(tmp_path):
     assert np.isinf(chain["period"][0]) and np.isfinite(chain["period"][1])
 
 
+@pytest.mark.slow  # ~8 s: the figure's compute path; its verdicts are re-derived from the committed record by tests/test_verdicts.py, its driver by the stand-in test below, the 3-D stability by tests/test_stability_3d.py, in the default run
 def test_helical_branch_figure_small(tmp_path):
     # a CI-sized run: one length, h up to 0.5 (the quick level, both lengths to h = 0.9, is slow-marked)
     p = {"links": [64], "h_end": 0.5, "tol": 1e-5, "ds_max": 0.1, "shape_h": [0.3]}

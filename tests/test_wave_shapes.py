@@ -71,6 +71,8 @@ def test_bad_wavelength(waves):
         filament_shape(waves["lib"], [0.0], wavelength=0.0)
 
 
+@pytest.mark.slow  # ~8 s: the figure's compute path; its verdicts are re-derived from the committed record by
+# tests/test_verdicts.py and the shapes by test_shape_is_travelling_wave in the default run
 def test_wave_shapes_figure_quick(tmp_path):
     from wavefamily.figures import wave_shapes as fig
     from wavefamily.figures._framework import Context
